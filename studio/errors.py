@@ -1,0 +1,54 @@
+"""Exception hierarchy for misuse (bad names, bad files, bad configs).
+
+Expected planning failures are *statuses* with reasons, never exceptions; these classes are for
+input that cannot be used at all. Every message says what was wrong and what would be valid, and the
+API maps the whole hierarchy to 4xx responses in one place.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class StudioError(Exception):
+    """Base class of every error the studio raises on bad input."""
+
+
+class UnknownNameError(StudioError, KeyError):
+    """A name (object, gripper, robot, scene, role…) that is not one of the valid ones."""
+
+    def __init__(self, kind: str, name: str, valid: Iterable[str]):
+        self.kind, self.name, self.valid = kind, name, sorted(valid)
+        listed = ", ".join(self.valid) if self.valid else "(none available)"
+        super().__init__(f"unknown {kind} {name!r}; valid: {listed}")
+
+    def __str__(self) -> str:  # KeyError would repr() the message
+        return self.args[0]
+
+
+class AnnotationError(StudioError, ValueError):
+    """An object.yaml (or a config YAML) that does not follow the documented format."""
+
+
+class ConfigError(StudioError, ValueError):
+    """A planner or gripper configuration that is invalid."""
+
+
+class MeshError(StudioError, ValueError):
+    """A mesh that cannot be used: missing, unreadable, empty, non-finite, bad indices, too large."""
+
+
+class PathEscapeError(StudioError, PermissionError):
+    """A file reference that points outside the folder it must stay in."""
+
+
+def format_pydantic_error(source: str, exc) -> str:
+    """One readable line per pydantic error: ``source: field.path: message``."""
+    lines = []
+    for err in exc.errors():
+        loc = ".".join(str(p) for p in err.get("loc", ())) or "(root)"
+        msg = err.get("msg", "invalid")
+        if err.get("type") == "extra_forbidden":
+            msg = "unknown key"
+        lines.append(f"{source}: {loc}: {msg}")
+    return "; ".join(lines)

@@ -1,0 +1,90 @@
+"""Small rigid-body helpers. Poses are 4x4 ``T_a_b`` (frame b in frame a); batches are (N, 4, 4).
+
+Quaternions are wxyz everywhere in the studio.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def unit(v: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Normalise vectors along ``axis``; zero vectors stay zero."""
+    v = np.asarray(v, dtype=float)
+    n = np.linalg.norm(v, axis=axis, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
+
+
+def make_T(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Stack rotations (..., 3, 3) and positions (..., 3) into poses (..., 4, 4)."""
+    R = np.asarray(R, dtype=float)
+    p = np.asarray(p, dtype=float)
+    T = np.zeros(R.shape[:-2] + (4, 4))
+    T[..., :3, :3] = R
+    T[..., :3, 3] = p
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def transform_points(T: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Apply one pose (4, 4) to points (N, 3)."""
+    return pts @ T[:3, :3].T + T[:3, 3]
+
+
+def rotation_about(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Rodrigues: rotations (K, 3, 3) about one unit ``axis`` by ``angles`` (K,) [rad]."""
+    a = unit(np.asarray(axis, dtype=float))
+    angles = np.atleast_1d(np.asarray(angles, dtype=float))
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    s, c = np.sin(angles)[:, None, None], np.cos(angles)[:, None, None]
+    return np.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+def rpy_to_matrix(rpy) -> np.ndarray:
+    """Extrinsic x-y-z roll/pitch/yaw [rad] to a rotation matrix (R = Rz @ Ry @ Rx)."""
+    r, p, y = (float(v) for v in rpy)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def any_perpendicular(v: np.ndarray) -> np.ndarray:
+    """Unit vectors (N, 3) perpendicular to each row of ``v`` (N, 3), chosen deterministically."""
+    v = unit(np.atleast_2d(v))
+    helper = np.where(np.abs(v[:, [0]]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
+    return unit(np.cross(v, helper))
+
+
+def frames_from_axis(y_axes: np.ndarray, x_hint: np.ndarray | None = None) -> np.ndarray:
+    """Rotations (N, 3, 3) whose y column is ``y_axes`` (N, 3); x is ``x_hint`` made orthogonal."""
+    y = unit(np.atleast_2d(y_axes))
+    x = any_perpendicular(y) if x_hint is None else unit(
+        np.atleast_2d(x_hint) - np.sum(np.atleast_2d(x_hint) * y, axis=1, keepdims=True) * y)
+    z = np.cross(x, y)
+    return np.stack([x, y, z], axis=-1)
+
+
+def quat_wxyz_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Rotation (3, 3) to a unit quaternion wxyz with w >= 0."""
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(R).as_quat()
+    q = np.array([w, x, y, z])
+    return q if q[0] >= 0 else -q
+
+
+def matrix_from_quat_wxyz(q) -> np.ndarray:
+    """Unit quaternion wxyz to a rotation (3, 3)."""
+    from scipy.spatial.transform import Rotation
+
+    w, x, y, z = (float(v) for v in q)
+    return Rotation.from_quat([x, y, z, w]).as_matrix()
+
+
+def points_in_obb(pts: np.ndarray, T_frame_box: np.ndarray, size: np.ndarray,
+                  inflate: float = 0.0) -> np.ndarray:
+    """Mask (N,) of points (N, 3) inside the oriented box (pose (4, 4), full ``size`` (3,))."""
+    local = (pts - T_frame_box[:3, 3]) @ T_frame_box[:3, :3]
+    return np.all(np.abs(local) <= np.asarray(size) / 2 + inflate, axis=1)

@@ -1,0 +1,254 @@
+"""Grasp sites (paper §3.1): antipodal facet pairs, ray-cast pairs on curved parts, pad measurement.
+
+A site is a centre ``c`` (3,), a closing axis ``y`` (3,) pointing from contact 1 to contact 2, and a
+width ``w`` [m]: contact 1 at ``c - w/2 y`` with outward normal ~ ``-y``, contact 2 at ``c + w/2 y``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from ..config import GraspConfig, GripperSpec
+from ..geometry import any_perpendicular, unit
+from ..objects import ObjectModel
+from .funnel import Funnel
+from .prep import Facets, planar_facets, ray_hits, smoothed_normals, surface_samples
+
+
+@dataclass(frozen=True)
+class Sites:
+    """S grasp sites. centres (S, 3), axes (S, 3), widths (S,), facet_ids (S, 2) (-1: ray site),
+    contacts (S, 2, 3), normals (S, 2, 3) outward, overlap (S,) [m^2], parallel_err (S,) [rad],
+    source (S,) 0 = facet pair, 1 = ray pair."""
+
+    centres: np.ndarray
+    axes: np.ndarray
+    widths: np.ndarray
+    facet_ids: np.ndarray
+    contacts: np.ndarray
+    normals: np.ndarray
+    overlap: np.ndarray
+    parallel_err: np.ndarray
+    source: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.centres)
+
+
+def _raw(c, y, w, fid, src):
+    return {"c": np.asarray(c, float).reshape(-1, 3), "y": np.asarray(y, float).reshape(-1, 3),
+            "w": np.asarray(w, float).ravel(), "f": np.asarray(fid, int).reshape(-1, 2),
+            "s": np.full(len(np.asarray(w).ravel()), src, int)}
+
+
+def facet_pair_sites(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, funnel: Funnel):
+    """The paper's method on planar facets, with a grid of sites over large overlaps."""
+    fac = planar_facets(obj, cfg.facet_angle_tol_deg, cfg.normal_smoothing_rings, cfg.min_facet_area)
+    r_pad = pad_radius(gripper)
+    # a facet narrower than half a pad is a strip of a curved surface: the ray pairs cover those
+    wide = fac.areas / np.maximum(2 * fac.radii, 1e-9) >= 0.5 * r_pad
+    idx = np.flatnonzero(wide)
+    funnel = funnel.add("facets", "facets", len(fac.areas), len(idx), narrower_than_half_a_pad=len(fac.areas) - len(idx))
+    i, j = (idx[k] for k in np.triu_indices(len(idx), k=1))
+    n_pairs = len(i)
+    opp = np.einsum("ij,ij->i", fac.normals[i], fac.normals[j]) < -np.cos(np.radians(cfg.antipodal_tol_deg))
+    i, j = i[opp], j[opp]
+    y = unit(fac.normals[j] - fac.normals[i])
+    d = np.einsum("ij,ij->i", fac.centroids[j] - fac.centroids[i], y)
+    within = (d >= gripper.min_opening) & (d <= gripper.max_opening)
+    i, j, y, d = i[within], j[within], y[within], d[within]
+    # projected discs must meet before the polygons can overlap
+    sep = fac.centroids[j] - fac.centroids[i]
+    sep -= np.einsum("ij,ij->i", sep, y)[:, None] * y
+    meet = np.linalg.norm(sep, axis=1) <= fac.radii[i] + fac.radii[j]
+    i, j, y, d = i[meet], j[meet], y[meet], d[meet]
+    sites, n_overlap = [], 0
+    used = []
+    for a, b, ya, da in zip(i, j, y, d):
+        out = _pair_overlap(obj, fac, a, b, ya, cfg, r_pad)
+        if out is not None:
+            used += [a, b]
+            n_overlap += 1
+            sites.append(_raw(out, np.tile(ya, (len(out), 1)), np.full(len(out), da),
+                              np.tile([a, b], (len(out), 1)), 0))
+    funnel = funnel.add("facet pairs", "pairs", n_pairs, n_overlap,
+                        normals_not_opposite=n_pairs - int(opp.sum()),
+                        width_outside_opening=int(opp.sum()) - int(within.sum()),
+                        overlap_too_small=int(within.sum()) - n_overlap)
+    # note: the facet stage's 'entered' counts planar facets; pairs are formed among the wide ones
+    return sites, funnel, fac.labels, np.unique(np.array(used, int))
+
+
+def pad_radius(gripper: GripperSpec) -> float:
+    return 0.5 * min(gripper.finger.size[0], gripper.pad_length)
+
+
+def _facet_polygon(obj: ObjectModel, fac: Facets, k: int, U: np.ndarray):
+    tri = obj.mesh.triangles[fac.labels == k] @ U  # (T, 3, 2)
+    hull = shapely.MultiPoint(tri.reshape(-1, 2)).convex_hull
+    if hull.area > 0 and fac.areas[k] / hull.area >= 0.9:
+        return hull
+    polys = shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1))
+    return shapely.union_all(shapely.buffer(polys, 1e-5)).buffer(0)
+
+
+def _pair_overlap(obj, fac, a, b, y, cfg: GraspConfig, r_pad: float):
+    """Site centres (n, 3) on the overlap of facets a and b projected along y, or None."""
+    u = any_perpendicular(y[None])[0]
+    U = np.stack([u, np.cross(y, u)], axis=1)  # (3, 2) plane basis
+    pa, pb = _facet_polygon(obj, fac, a, U), _facet_polygon(obj, fac, b, U)
+    ov = pa.intersection(pb)
+    if ov.is_empty or ov.area < cfg.min_overlap_area:
+        return None
+    mid = 0.5 * (fac.centroids[a] + fac.centroids[b]) @ y
+    pts = [np.array(ov.centroid.coords[0]) if ov.contains(ov.centroid) else
+           np.array(ov.representative_point().coords[0])]
+    # grid aligned with the overlap's minimum rotated rectangle; erode by the pad radius, or by
+    # less for narrow overlaps so that a long strip still gets a row of sites
+    rect = np.array(ov.minimum_rotated_rectangle.exterior.coords)[:4]
+    e1, e2 = rect[1] - rect[0], rect[2] - rect[1]
+    short = min(np.linalg.norm(e1), np.linalg.norm(e2))
+    inner = ov.buffer(-min(r_pad, 0.45 * short))
+    if not inner.is_empty and inner.area > 0:
+        a1, a2 = unit(e1), unit(e2)
+        c0 = pts[0]
+        ext = np.abs((np.array(inner.exterior.coords if inner.geom_type == "Polygon" else
+                               shapely.get_coordinates(inner)) - c0) @ np.stack([a1, a2], 1)).max(0)
+        g = cfg.site_grid_spacing
+        k1 = np.arange(-np.floor(ext[0] / g), np.floor(ext[0] / g) + 1)
+        k2 = np.arange(-np.floor(ext[1] / g), np.floor(ext[1] / g) + 1)
+        K1, K2 = np.meshgrid(k1, k2)
+        grid = c0 + g * (K1.ravel()[:, None] * a1 + K2.ravel()[:, None] * a2)
+        grid = grid[shapely.contains_xy(inner, grid[:, 0], grid[:, 1])]
+        grid = grid[np.linalg.norm(grid - c0, axis=1) > 1e-9]
+        pts.extend(grid)
+    uv = np.array(pts)
+    return uv @ U.T + mid * y
+
+
+def ray_pair_sites(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, funnel: Funnel,
+                   face_facet: np.ndarray, paired_facets: np.ndarray):
+    """Curved parts: surface samples cast along the inward normal; exits with opposite normals.
+
+    Samples on facets that already formed a facet-pair site are skipped: the paper's sites cover them.
+    """
+    smp = surface_samples(obj, cfg.surface_sample_spacing, cfg.normal_smoothing_rings, seed=1)
+    nrm = smoothed_normals(obj, cfg.normal_smoothing_rings)
+    covered = np.zeros(len(smp.points), bool) if cfg.rays_on_paired_facets else \
+        np.isin(face_facet[smp.faces], paired_facets) & (face_facet[smp.faces] >= 0)
+    pts, nn = smp.points[~covered], smp.normals[~covered]
+    origins = pts + 1e-4 * nn
+    dirs = -nn
+    ray, t, facing, _ = ray_hits(obj, origins, dirs, nrm)
+    exit_ok = facing > np.cos(np.radians(cfg.antipodal_tol_deg))
+    reach = (t >= max(gripper.min_opening, 1e-4)) & (t <= gripper.max_opening)
+    keep = exit_ok & reach
+    ray, t = ray[keep], t[keep] - 1e-4
+    p = pts[ray]
+    y = dirs[ray]
+    n_with = len(np.unique(ray))
+    funnel = funnel.add("surface samples", "samples", len(smp.points), n_with,
+                        on_facets_paired_already=int(covered.sum()),
+                        no_opposite_exit_within_opening=len(pts) - n_with)
+    return [_raw(p + 0.5 * t[:, None] * y, y, t, -np.ones((len(t), 2)), 1)], funnel
+
+
+def merge_sites(raw: list[dict], cfg: GraspConfig, seed: int = 0) -> tuple[dict, int, int]:
+    """Merge near-duplicate sites (same place within ``site_merge_distance``, same axis), then cap.
+
+    Returns (sites, count before merging, count after merging but before the cap).
+    """
+    if not raw:
+        return _raw(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)), 0), 0, 0
+    s = {k: np.concatenate([r[k] for r in raw]) for k in raw[0]}
+    n0 = len(s["w"])
+    # canonical axis sign: the largest |component| positive (swap the contact order with it)
+    flip = np.take_along_axis(s["y"], np.abs(s["y"]).argmax(1)[:, None], 1)[:, 0] < 0
+    s["y"][flip] *= -1
+    s["f"][flip] = s["f"][flip][:, ::-1]
+    key = np.column_stack([np.floor(s["c"] / cfg.site_merge_distance), np.round(s["y"] * 4)]).astype(np.int64)
+    _, first = np.unique(key, axis=0, return_index=True)
+    first = np.sort(first)
+    # facet sites first (the paper's sites), then ray sites
+    first = first[np.argsort(s["s"][first], kind="stable")]
+    n1 = len(first)
+    if n1 > cfg.max_sites:
+        rng = np.random.default_rng(seed)
+        n_fac = int(np.sum(s["s"][first] == 0))
+        keep_fac = first[:min(n_fac, cfg.max_sites)]
+        rest = first[n_fac:]
+        room = cfg.max_sites - len(keep_fac)
+        first = np.concatenate([keep_fac, np.sort(rng.choice(rest, size=room, replace=False))]) if room > 0 else keep_fac
+    return {k: v[first] for k, v in s.items()}, n0, n1
+
+
+def measure_pads(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, s: dict,
+                 funnel: Funnel) -> tuple[Sites, Funnel]:
+    """Re-measure each site's contacts by casting along the closing axis over the pad's disc.
+
+    Rejects sites over holes, edges and stray fragments; measures the supported pad area, the true
+    width and the contact normals.
+    """
+    nrm = smoothed_normals(obj, cfg.normal_smoothing_rings)
+    S = len(s["w"])
+    r = pad_radius(gripper)
+    disc = [np.zeros((1, 2))]
+    for ring, n_ring in ((1, 6), (2, 12), (3, 18)):  # 37 points on three rings over the pad's disc
+        a = np.arange(n_ring) * 2 * np.pi / n_ring + ring * 0.3
+        disc.append(np.column_stack([np.cos(a), np.sin(a)]) * r * ring / 3)
+    disc = np.vstack(disc)
+    G = len(disc)
+    y = s["y"]
+    u = any_perpendicular(y)
+    v = np.cross(y, u)
+    offs = disc[None, :, 0, None] * u[:, None] + disc[None, :, 1, None] * v[:, None]  # (S, G, 3)
+    o = (s["c"][:, None] + offs).reshape(-1, 3)
+    yy = np.repeat(y, G, axis=0)
+    origins = np.vstack([o, o])
+    dirs = np.vstack([-yy, yy])
+    reach = np.tile(np.repeat(s["w"] / 2 + gripper.clearance + cfg.contact_tol, G), 2)
+    ray, t, facing, tri = ray_hits(obj, origins, dirs, nrm)
+    inr = (t > -1e-6) & (t <= reach[ray])
+    ray, t, facing, tri = ray[inr], t[inr], facing[inr], tri[inr]
+    R = len(origins)
+    tmax = np.full(R, -np.inf)
+    np.maximum.at(tmax, ray, t)
+    outer = np.isclose(t, tmax[ray])
+    best_face = -np.ones(R, int)
+    best_face[ray[outer]] = tri[outer]
+    best_facing = np.full(R, -1.0)
+    best_facing[ray[outer]] = facing[outer]
+    cos_tol = np.cos(np.radians(cfg.antipodal_tol_deg))
+    valid = (best_face >= 0) & (best_facing > cos_tol)
+    t1, t2 = tmax[:R // 2].reshape(S, G), tmax[R // 2:].reshape(S, G)
+    v1, v2 = valid[:R // 2].reshape(S, G), valid[R // 2:].reshape(S, G)
+    centre_ok = v1[:, 0] & v2[:, 0]
+    with np.errstate(invalid="ignore"):
+        flat = (np.abs(t1 - t1[:, [0]]) <= cfg.contact_tol) & (np.abs(t2 - t2[:, [0]]) <= cfg.contact_tol)
+    support = v1 & v2 & flat & centre_ok[:, None]
+    overlap = support.mean(axis=1) * np.pi * r * r
+    big = overlap >= cfg.min_overlap_area
+    width = np.where(support, t1, -np.inf).max(1) + np.where(support, t2, -np.inf).max(1)
+    width_ok = (width >= gripper.min_opening) & (width <= gripper.max_opening)
+    f1 = best_face[:R // 2].reshape(S, G)[:, 0]
+    f2 = best_face[R // 2:].reshape(S, G)[:, 0]
+    n1, n2 = nrm[np.maximum(f1, 0)], nrm[np.maximum(f2, 0)]
+    par = np.arccos(np.clip(-np.einsum("ij,ij->i", n1, n2), -1, 1))
+    par_ok = par <= np.radians(cfg.antipodal_tol_deg)
+    ok = centre_ok & big & width_ok & par_ok
+    funnel = funnel.add("pad contact", "sites", S, int(ok.sum()),
+                        no_contact_along_closing_axis=int((~centre_ok).sum()),
+                        pad_support_too_small=int((centre_ok & ~big).sum()),
+                        width_outside_opening=int((centre_ok & big & ~width_ok).sum()),
+                        normals_not_opposite=int((centre_ok & big & width_ok & ~par_ok).sum()))
+    k = np.flatnonzero(ok)
+    oc = o.reshape(S, G, 3)[k, 0]
+    c1 = oc - t1[k, 0, None] * y[k]
+    c2 = oc + t2[k, 0, None] * y[k]
+    sites = Sites(centres=0.5 * (c1 + c2), axes=y[k], widths=width[k], facet_ids=s["f"][k],
+                  contacts=np.stack([c1, c2], axis=1), normals=np.stack([n1[k], n2[k]], axis=1),
+                  overlap=overlap[k], parallel_err=par[k], source=s["s"][k])
+    return sites, funnel

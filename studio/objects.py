@@ -1,0 +1,286 @@
+"""Objects: the annotation format (object.yaml), the in-memory ``ObjectModel`` and loading.
+
+``load_object`` takes a library name, a path to an ``object.yaml`` or a path to any mesh trimesh reads
+(a bare mesh gets the defaults: up = +Z, front = +X, no parts). Mesh units are converted to metres
+once, here. Annotated parts are oriented boxes in the mesh frame, in metres.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import trimesh
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from .config import PlannerConfig, load_planner_config
+from .errors import AnnotationError, MeshError, StudioError, UnknownNameError, format_pydantic_error
+from .geometry import points_in_obb, rpy_to_matrix, unit
+from .meshio import MESH_SUFFIXES, read_mesh_file
+from .paths import inside, objects_dir
+
+ROLES = ("receiver", "hazard", "functional", "robot")
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+Vec3 = tuple[float, float, float]
+PosF = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class PartSpec(_Strict):
+    name: str = Field(min_length=1)
+    role: Literal["receiver", "hazard", "functional", "robot"]
+    center: Vec3
+    size: tuple[PosF, PosF, PosF]
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+
+
+class AxesSpec(_Strict):
+    up: Vec3 = (0.0, 0.0, 1.0)
+    front: Vec3 = (1.0, 0.0, 0.0)
+
+    @field_validator("up", "front")
+    @classmethod
+    def _nonzero(cls, v):
+        if np.linalg.norm(v) < 1e-9:
+            raise ValueError("axis must be a non-zero vector")
+        return v
+
+
+class EtiquetteSpec(_Strict):
+    keep_upright: bool = False
+    face_receiver: Literal["front"] | None = None
+
+
+class Annotation(_Strict):
+    """The fixed object.yaml format (see docs/objects.md)."""
+
+    name: str = Field(min_length=1)
+    mesh: str = Field(min_length=1)
+    units: Literal["m", "cm", "mm"] = "m"
+    mass: PosF | None = None  # [kg]; estimated from the volume when absent
+    axes: AxesSpec = AxesSpec()
+    etiquette: EtiquetteSpec = EtiquetteSpec()
+    parts: list[PartSpec] = []
+
+
+@dataclass(frozen=True, eq=False)
+class Part:
+    """An annotated oriented box in the object frame. center (3,), size (3,) full extents, R (3, 3)."""
+
+    name: str
+    role: str
+    center: np.ndarray
+    size: np.ndarray
+    R: np.ndarray
+
+    @property
+    def T_object_part(self) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self.R, self.center
+        return T
+
+    def contains(self, pts: np.ndarray, inflate: float = 0.0) -> np.ndarray:
+        """Mask (N,) of object-frame points (N, 3) inside the box grown by ``inflate`` [m]."""
+        return points_in_obb(np.atleast_2d(pts), self.T_object_part, self.size, inflate)
+
+    def to_spec(self) -> dict:
+        from scipy.spatial.transform import Rotation
+
+        rpy = Rotation.from_matrix(self.R).as_euler("xyz")
+        return {"name": self.name, "role": self.role, "center": [round(float(c), 6) for c in self.center],
+                "size": [round(float(s), 6) for s in self.size], "rpy": [round(float(a), 6) for a in rpy]}
+
+    @staticmethod
+    def from_spec(spec: PartSpec) -> "Part":
+        return Part(spec.name, spec.role, np.array(spec.center, float), np.array(spec.size, float),
+                    rpy_to_matrix(spec.rpy))
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectModel:
+    """An object ready for planning. The mesh is in metres in the object (mesh) frame.
+
+    ``up`` (3,) and ``front`` (3,) are unit vectors in the object frame. ``cache`` holds per-object
+    structures (BVHs, samples) built once on first use.
+    """
+
+    name: str
+    mesh: trimesh.Trimesh
+    mass: float
+    up: np.ndarray
+    front: np.ndarray
+    keep_upright: bool = False
+    face_receiver: str | None = None
+    parts: tuple[Part, ...] = ()
+    folder: Path | None = None
+    annotation_path: Path | None = None
+    mesh_file: str | None = None
+    units: str = "m"
+    warnings: tuple[str, ...] = ()
+    cache: dict = field(default_factory=dict, repr=False)
+
+    def parts_with_role(self, *roles: str) -> tuple[Part, ...]:
+        return tuple(p for p in self.parts if p.role in roles)
+
+    @property
+    def center_of_mass(self) -> np.ndarray:
+        if "com" not in self.cache:
+            m = self.mesh
+            ok = m.is_watertight and m.is_volume and m.volume > 1e-12
+            self.cache["com"] = np.asarray(m.center_mass if ok else m.triangles_center.T @ m.area_faces
+                                           / max(m.area, 1e-12), dtype=float)
+        return self.cache["com"]
+
+    def annotation_dict(self) -> dict:
+        """The object's annotation in the fixed object.yaml format."""
+        return {
+            "name": self.name, "mesh": self.mesh_file or f"{self.name}.ply", "units": self.units,
+            "mass": round(float(self.mass), 6),
+            "axes": {"up": [float(v) for v in self.up], "front": [float(v) for v in self.front]},
+            "etiquette": {"keep_upright": self.keep_upright, "face_receiver": self.face_receiver},
+            "parts": [p.to_spec() for p in self.parts],
+        }
+
+
+def list_objects(root: Path | None = None) -> list[str]:
+    """Names of the objects in the library (folders holding an ``object.yaml``)."""
+    root = root or objects_dir()
+    return sorted(p.parent.name for p in Path(root).glob("*/object.yaml"))
+
+
+def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig | None = None,
+                units: str = "m") -> ObjectModel:
+    """Load an object by library name, ``object.yaml`` path or bare mesh path.
+
+    ``units`` applies to bare meshes only (an object.yaml says its own). Raises a ``StudioError``
+    subclass on bad input, with a message that says what is valid.
+    """
+    if isinstance(x, ObjectModel):
+        return x
+    config = config or load_planner_config()
+    s = os.fspath(x)
+    p = Path(s)
+    suffix = p.suffix.lower().lstrip(".")
+    if suffix in ("yaml", "yml"):
+        return _load_annotated(p, config)
+    if suffix in MESH_SUFFIXES:
+        return _load_bare(p, config, units)
+    if suffix == "" and "/" not in s and "\\" not in s:
+        path = objects_dir() / s / "object.yaml"
+        if not path.is_file():
+            raise UnknownNameError("object", s, list_objects())
+        return _load_annotated(path, config)
+    if p.is_dir() and (p / "object.yaml").is_file():
+        return _load_annotated(p / "object.yaml", config)
+    raise StudioError(f"cannot load {s!r}: give a library name ({', '.join(list_objects())}), a path to "
+                      f"an object.yaml, or a mesh file ({', '.join(MESH_SUFFIXES)})")
+
+
+def _load_annotated(path: Path, config: PlannerConfig) -> ObjectModel:
+    if not path.is_file():
+        raise AnnotationError(f"annotation file not found: {path}")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise AnnotationError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise AnnotationError(f"{path}: expected a mapping with keys {', '.join(Annotation.model_fields)}")
+    try:
+        ann = Annotation.model_validate(data)
+    except ValidationError as exc:
+        msg = format_pydantic_error(str(path), exc)
+        if "unknown key" in msg:
+            msg += f" (valid keys: {', '.join(Annotation.model_fields)}; part keys: {', '.join(PartSpec.model_fields)})"
+        raise AnnotationError(msg) from None
+    folder = path.parent.resolve()
+    mesh_path = folder / ann.mesh
+    mesh, refused = read_mesh_file(mesh_path, folder, max_faces=config.limits.max_faces,
+                                   max_bytes=config.limits.max_file_bytes)
+    mesh = _scaled(mesh, ann.units, ann.mesh)
+    names = [p.name for p in ann.parts]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise AnnotationError(f"{path}: part names must be unique; repeated: {', '.join(dup)}")
+    warnings = tuple(f"ignored reference outside the model folder: {r}" for r in refused)
+    return ObjectModel(
+        name=ann.name, mesh=mesh, mass=ann.mass or _estimate_mass(mesh), up=unit(np.array(ann.axes.up)),
+        front=unit(np.array(ann.axes.front)), keep_upright=ann.etiquette.keep_upright,
+        face_receiver=ann.etiquette.face_receiver, parts=tuple(Part.from_spec(s) for s in ann.parts),
+        folder=folder, annotation_path=path.resolve(), mesh_file=ann.mesh, units=ann.units,
+        warnings=warnings)
+
+
+def _load_bare(path: Path, config: PlannerConfig, units: str) -> ObjectModel:
+    if units not in UNITS:
+        raise StudioError(f"unknown units {units!r}; valid: {', '.join(UNITS)}")
+    folder = path.parent.resolve()
+    mesh, refused = read_mesh_file(path.resolve(), folder, max_faces=config.limits.max_faces,
+                                   max_bytes=config.limits.max_file_bytes)
+    mesh = _scaled(mesh, units, path.name)
+    return ObjectModel(name=path.stem, mesh=mesh, mass=_estimate_mass(mesh), up=np.array([0.0, 0, 1]),
+                       front=np.array([1.0, 0, 0]), folder=folder, mesh_file=path.name, units=units,
+                       warnings=tuple(f"ignored reference outside the model folder: {r}" for r in refused))
+
+
+def _scaled(mesh: trimesh.Trimesh, units: str, source: str) -> trimesh.Trimesh:
+    if UNITS[units] != 1.0:
+        mesh.apply_scale(UNITS[units])
+    extent = float(np.max(mesh.extents))
+    if not 1e-3 <= extent <= 10.0:
+        raise MeshError(f"{source}: largest extent {extent:.4g} m is outside 1 mm..10 m for a hand-held "
+                        f"object; check 'units' (valid: {', '.join(UNITS)})")
+    return mesh
+
+
+def _estimate_mass(mesh: trimesh.Trimesh, density: float = 700.0) -> float:
+    """[kg] from the volume at ``density`` [kg/m^3] when watertight, else from the hull."""
+    try:
+        vol = mesh.volume if mesh.is_volume else mesh.convex_hull.volume
+    except Exception:  # degenerate hulls of flat meshes
+        vol = 0.0
+    return float(max(vol * density, 0.01))
+
+
+def save_annotation(obj: ObjectModel, extra_parts: list[Part] | tuple[Part, ...] = (),
+                    path: Path | None = None) -> Path:
+    """Write the object's annotation (plus ``extra_parts``, e.g. user zones) atomically.
+
+    The file is written next to the object's mesh; the mesh itself is never touched.
+    """
+    path = Path(path or obj.annotation_path or (obj.folder / "object.yaml"))
+    if obj.folder is not None and not inside(path, obj.folder):
+        raise StudioError(f"annotation path {path} must lie in the object's folder {obj.folder}")
+    data = obj.annotation_dict()
+    names = {p["name"] for p in data["parts"]}
+    for part in extra_parts:
+        if part.name in names:
+            raise AnnotationError(f"a part named {part.name!r} exists already; zone names must be unique")
+        names.add(part.name)
+        data["parts"].append(part.to_spec())
+    Annotation.model_validate(data)  # never write a file we could not read back
+    atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write via a temp file in the same folder, fsync, then ``os.replace``."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
