@@ -88,3 +88,31 @@ def points_in_obb(pts: np.ndarray, T_frame_box: np.ndarray, size: np.ndarray,
     """Mask (N,) of points (N, 3) inside the oriented box (pose (4, 4), full ``size`` (3,))."""
     local = (pts - T_frame_box[:3, 3]) @ T_frame_box[:3, :3]
     return np.all(np.abs(local) <= np.asarray(size) / 2 + inflate, axis=1)
+
+
+def obb_overlap(cA: np.ndarray, RA: np.ndarray, hA: np.ndarray, cB: np.ndarray, RB: np.ndarray,
+                hB: np.ndarray) -> np.ndarray:
+    """Separating-axis test of N boxes A against one box B; True (N,) where they overlap.
+
+    cA (N, 3) centres, RA (N, 3, 3) rotations (columns = box axes), hA (N, 3) half sizes;
+    cB (3,), RB (3, 3), hB (3,) for the single box B.
+    """
+    N = len(cA)
+    a = np.transpose(RA, (0, 2, 1))  # (N, 3 axes, 3)
+    b = np.broadcast_to(RB.T[None], (N, 3, 3))
+    cross = np.cross(a[:, :, None, :], b[:, None, :, :]).reshape(N, 9, 3)
+    axes = np.concatenate([a, b, cross], axis=1)  # (N, 15, 3)
+    norm = np.linalg.norm(axes, axis=2)
+    valid = norm > 1e-9
+    axes = axes / np.where(valid, norm, 1.0)[..., None]
+    dist = np.abs(np.einsum("nkj,nj->nk", axes, cB[None] - cA))
+    ra = np.einsum("nki,ni->nk", np.abs(np.einsum("nkj,nij->nki", axes, a)), hA)
+    rb = np.abs(np.einsum("nkj,ij->nki", axes, RB.T)) @ hB
+    separated = valid & (dist > ra + rb)
+    return ~separated.any(axis=1)
+
+
+def point_obb_distance(pts: np.ndarray, c: np.ndarray, R: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Distances (N,) from points (N, 3) to the solid box (centre c, rotation R, half sizes h); 0 inside."""
+    local = np.abs((np.atleast_2d(pts) - c) @ R)
+    return np.linalg.norm(np.maximum(local - h, 0.0), axis=1)

@@ -52,7 +52,7 @@ def support_check(R: np.ndarray, sites: Sites, centres: np.ndarray, half: np.nda
     if plane is None:
         return np.ones((S, K), bool), np.zeros((S, K))
     n, h0 = plane
-    corners = (centres[:, :, None, :] + _CORNERS[None, None] * half[None, :, None, :]).reshape(S, -1, 3)
+    corners = (centres[:, :, None, :] + _CORNERS[None, None] * half[None, :, None, :]).reshape(S, 24, 3)
     n_local = np.einsum("skij,i->skj", R, n)  # n expressed in each TCP frame
     h = np.einsum("scj,skj->skc", corners, n_local).min(axis=2) + (sites.centres @ n - h0)[:, None]
     need = cfg.support_clearance - h

@@ -46,9 +46,15 @@ def _cached(obj: ObjectModel, key, build):
     return obj.cache[key]
 
 
+SMOOTH_MAX_ANGLE_DEG = 30.0  # normals are averaged only across edges sharper than this (not across real edges)
+
+
 def face_adjacency_matrix(obj: ObjectModel) -> sp.csr_matrix:
+    """Sparse (F, F) adjacency over edges whose two faces differ by less than 30 degrees."""
     def build():
         adj = obj.mesh.face_adjacency
+        fn = obj.mesh.face_normals
+        adj = adj[np.einsum("ij,ij->i", fn[adj[:, 0]], fn[adj[:, 1]]) > np.cos(np.radians(SMOOTH_MAX_ANGLE_DEG))]
         n = len(obj.mesh.faces)
         data = np.ones(len(adj) * 2)
         rows = np.concatenate([adj[:, 0], adj[:, 1]])

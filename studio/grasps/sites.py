@@ -88,9 +88,12 @@ def pad_radius(gripper: GripperSpec) -> float:
 
 def _facet_polygon(obj: ObjectModel, fac: Facets, k: int, U: np.ndarray):
     tri = obj.mesh.triangles[fac.labels == k] @ U  # (T, 3, 2)
-    hull = shapely.MultiPoint(tri.reshape(-1, 2)).convex_hull
-    if hull.area > 0 and fac.areas[k] / hull.area >= 0.9:
+    pts = shapely.MultiPoint(tri.reshape(-1, 2))
+    hull = pts.convex_hull
+    if hull.area > 0 and fac.areas[k] / hull.area >= 0.85:  # convex (scan noise adds ~10 % area)
         return hull
+    if len(tri) > 64:  # large non-convex facet: a concave hull of its vertices
+        return shapely.concave_hull(pts, ratio=0.03).buffer(0)
     polys = shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1))
     return shapely.union_all(shapely.buffer(polys, 1e-5)).buffer(0)
 

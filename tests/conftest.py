@@ -1,0 +1,41 @@
+"""Shared fixtures: meshes and object folders written to real files in a temp directory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+import yaml
+
+from studio.config import load_planner_config
+
+
+def write_object(folder: Path, mesh: trimesh.Trimesh, *, name="thing", fmt="ply", **ann) -> Path:
+    """Write ``mesh`` and an object.yaml into ``folder``; returns the yaml path."""
+    folder.mkdir(parents=True, exist_ok=True)
+    mesh.export(folder / f"{name}.{fmt}")
+    doc = {"name": name, "mesh": f"{name}.{fmt}", **ann}
+    path = folder / "object.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+@pytest.fixture
+def box_mesh():
+    def make(x=0.04, y=0.06, z=0.2):
+        return trimesh.creation.box([x, y, z])
+    return make
+
+
+@pytest.fixture
+def exact_config():
+    """Facet sites only (no ray-cast sites on paired facets): analytic site counts hold exactly."""
+    base = load_planner_config()
+    return load_planner_config(grasps={**base.grasps.model_dump(), "rays_on_paired_facets": False})
+
+
+@pytest.fixture(scope="session")
+def rng():
+    return np.random.default_rng(0)
