@@ -13,7 +13,7 @@ from .errors import StudioError
 
 app = typer.Typer(help="Handover Studio: plan polite, safe robot-to-human handovers.", no_args_is_help=True,
                   add_completion=False)
-console = Console()
+console = Console(width=max(Console().width, 110))
 
 
 def _fail(exc: Exception) -> None:
@@ -48,7 +48,7 @@ def grasps(
 ) -> None:
     """Compute grasp sites of OBJECT, score them with GC5 and print the ranking and the funnel."""
     from .config import load_gripper, load_planner_config
-    from .gc5 import TERMS, score_grasps
+    from .gc5 import score_grasps
     from .grasps import compute_grasps
     from .objects import load_object
     from .report import grasps_document, write_json
@@ -67,8 +67,8 @@ def grasps(
     n_feas = int(scored.feasible.sum())
     t = Table(title=f"{o.name}: {len(cands)} collision-free candidates, {n_feas} GC5-feasible "
                     f"({g.name}, {cands.timing['total'] * 1000:.0f} ms)")
-    for col in ("rank", "site", "width [mm]", "total", *TERMS, "reason"):
-        t.add_column(col, justify="right" if col != "reason" else "left")
+    for col in ("#", "site", "w (mm)", "total", "shape", "coll", "func", "safety", "manners", "reason"):
+        t.add_column(col, justify="right" if col != "reason" else "left", overflow="fold")
     rows = scored.order if show_infeasible else scored.order[:n_feas]
     for rank, i in enumerate(rows[:top], start=1):
         style = None if scored.feasible[i] else "dim"

@@ -112,11 +112,8 @@ def compute_grasps(obj, gripper: GripperSpec | str | None = None, *, config: Pla
     timing["hand"] = time.perf_counter() - t
     t = time.perf_counter()
     # cap: round-robin over sites so that every site is represented
-    ss, kk = np.nonzero(free)
-    rank = np.empty(len(ss), int)
-    for s_id in np.unique(ss):
-        sel = np.flatnonzero(ss == s_id)
-        rank[sel] = np.arange(len(sel))
+    ss, kk = np.nonzero(free)  # row-major: ss is sorted
+    rank = np.arange(len(ss)) - np.searchsorted(ss, ss)  # position of each pose within its site
     order = np.lexsort((ss, rank))[: cfg.max_candidates]
     capped = np.zeros((S, K), bool)
     capped[ss, kk] = True
