@@ -10,6 +10,7 @@ grasps:
   rotation_step_deg: 15.0        # hand rotations about the closing axis
   surface_sample_spacing: 0.005  # m; surface samples for ray-cast antipodal sites (curved parts)
   collision_sample_spacing: 0.0025  # m; object surface points for the fast collision pre-test
+  max_collision_samples: 8000    # large objects get a wider spacing (ambiguity goes to the exact check)
   contact_tol: 0.003             # m; contacts re-measured along the closing axis
   max_backoff: 0.008             # m; hand may back off along its approach axis to clear the table
   support_clearance: 0.002       # m; gripper kept this far above the support plane

@@ -81,6 +81,7 @@ class GraspConfig(_Strict):
     rotation_step_deg: Pos = 15.0  # hand rotation about the closing axis [deg]
     surface_sample_spacing: Pos = 0.005  # [m] ray-cast samples on curved surfaces
     collision_sample_spacing: Pos = 0.0025  # [m] surface points used by the collision pre-test
+    max_collision_samples: int = Field(8000, ge=100)  # large objects get a wider spacing
     contact_tol: Pos = 0.003  # [m] re-measured contacts may differ this much from the site
     max_backoff: NonNeg = 0.008  # [m] hand may back off along -approach to clear the support
     support_clearance: NonNeg = 0.002  # [m] gripper kept this far above the support plane

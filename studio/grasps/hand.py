@@ -78,8 +78,9 @@ def object_check(obj: ObjectModel, R: np.ndarray, sites: Sites, opening: np.ndar
     near = np.zeros((S, K), bool)
     if not mask.any():
         return hit, near
-    smp = surface_samples(obj, cfg.collision_sample_spacing, cfg.normal_smoothing_rings, seed=2)
-    raster = _Raster(gripper, K, cfg)
+    spacing = collision_spacing(obj, cfg)
+    smp = surface_samples(obj, spacing, cfg.normal_smoothing_rings, seed=2)
+    raster = _Raster(gripper, K, cfg, spacing)
     level = np.clip(np.ceil(backoff / raster.step - 1e-9).astype(int), 0, raster.L - 1)
     backoff[...] = level * raster.step  # the hand backs off by whole raster steps
     active = np.flatnonzero(mask.any(axis=1))
@@ -104,17 +105,23 @@ def object_check(obj: ObjectModel, R: np.ndarray, sites: Sites, opening: np.ndar
     return hit & mask, near & mask
 
 
+def collision_spacing(obj: ObjectModel, cfg: GraspConfig) -> float:
+    """Sample spacing [m] of the collision pre-test: the configured one, widened on large objects
+    so that at most ``max_collision_samples`` points are used (ambiguity goes to the exact check)."""
+    return max(cfg.collision_sample_spacing, float(np.sqrt(obj.mesh.area / cfg.max_collision_samples)))
+
+
 class _Raster:
     """Pixel masks of the palm and finger rectangles for every rotation and back-off level."""
 
-    def __init__(self, g: GripperSpec, K: int, cfg: GraspConfig):
+    def __init__(self, g: GripperSpec, K: int, cfg: GraspConfig, spacing: float):
         import scipy.sparse as sp
 
         self.g, self.K = g, K
-        self.px = cfg.collision_sample_spacing * 0.8
+        self.px = spacing * 0.8
         self.step = 0.002
         self.L = int(np.floor(cfg.max_backoff / self.step + 1e-9)) + 1
-        self.pad = 1.5 * cfg.collision_sample_spacing
+        self.pad = 1.5 * spacing
         self.shrink = 0.0005
         c, size = g.boxes(0.0)
         half = size / 2
