@@ -78,7 +78,6 @@ def facet_pair_sites(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, f
                         normals_not_opposite=n_pairs - int(opp.sum()),
                         width_outside_opening=int(opp.sum()) - int(within.sum()),
                         overlap_too_small=int(within.sum()) - n_overlap)
-    # note: the facet stage's 'entered' counts planar facets; pairs are formed among the wide ones
     return sites, funnel, fac.labels, np.unique(np.array(used, int))
 
 
