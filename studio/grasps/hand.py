@@ -8,6 +8,8 @@ collision), then an exact BVH check for the poses that the samples leave ambiguo
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from ..config import GraspConfig, GripperSpec
@@ -80,7 +82,7 @@ def object_check(obj: ObjectModel, R: np.ndarray, sites: Sites, opening: np.ndar
         return hit, near
     spacing = collision_spacing(obj, cfg)
     smp = surface_samples(obj, spacing, cfg.normal_smoothing_rings, seed=2)
-    raster = _Raster(gripper, K, cfg, spacing)
+    raster = _raster(gripper, K, cfg, spacing)
     level = np.clip(np.ceil(backoff / raster.step - 1e-9).astype(int), 0, raster.L - 1)
     backoff[...] = level * raster.step  # the hand backs off by whole raster steps
     active = np.flatnonzero(mask.any(axis=1))
@@ -109,6 +111,12 @@ def collision_spacing(obj: ObjectModel, cfg: GraspConfig) -> float:
     """Sample spacing [m] of the collision pre-test: the configured one, widened on large objects
     so that at most ``max_collision_samples`` points are used (ambiguity goes to the exact check)."""
     return max(cfg.collision_sample_spacing, float(np.sqrt(obj.mesh.area / cfg.max_collision_samples)))
+
+
+@lru_cache(maxsize=32)
+def _raster(g: GripperSpec, K: int, cfg: GraspConfig, spacing: float) -> "_Raster":
+    """The masks depend only on the gripper, the rotation count, the config and the spacing: build once."""
+    return _Raster(g, K, cfg, spacing)
 
 
 class _Raster:

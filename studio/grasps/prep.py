@@ -46,11 +46,11 @@ def _cached(obj: ObjectModel, key, build):
     return obj.cache[key]
 
 
-SMOOTH_MAX_ANGLE_DEG = 30.0  # normals are averaged only across edges sharper than this (not across real edges)
+SMOOTH_MAX_ANGLE_DEG = 30.0  # normals are averaged only across edges gentler than this (never across real edges)
 
 
 def face_adjacency_matrix(obj: ObjectModel) -> sp.csr_matrix:
-    """Sparse (F, F) adjacency over edges whose two faces differ by less than 30 degrees."""
+    """Sparse (F, F) adjacency over edges whose two faces differ by less than ``SMOOTH_MAX_ANGLE_DEG``."""
     def build():
         adj = obj.mesh.face_adjacency
         fn = obj.mesh.face_normals
