@@ -5,10 +5,11 @@ grasps:
   normal_smoothing_rings: 2      # smooth scan normals over this many rings before clustering
   antipodal_tol_deg: 15.0        # contact normals must be opposite within this angle
   min_overlap_area: 6.0e-5       # m^2; overlap of the two contact patches' projections
+  min_pad_area: 3.0e-5          # m^2; pad contact re-measured along the closing axis (a 2 x 15 mm strip)
   min_facet_area: 5.0e-5         # m^2; smaller facets take part in no facet pair
   site_grid_spacing: 0.01        # m; large overlaps (a book cover) get a grid of sites
   rotation_step_deg: 15.0        # hand rotations about the closing axis
-  surface_sample_spacing: 0.005  # m; surface samples for ray-cast antipodal sites (curved parts)
+  surface_sample_spacing: 0.004  # m; surface samples for ray-cast antipodal sites (curved parts)
   collision_sample_spacing: 0.0025  # m; object surface points for the fast collision pre-test
   max_collision_samples: 8000    # large objects get a wider spacing (ambiguity goes to the exact check)
   contact_tol: 0.003             # m; contacts re-measured along the closing axis

@@ -55,10 +55,19 @@ def rod_x(radius: float, x0: float, x1: float, z: float, sections: int = 48) -> 
     return at(cylinder(radius=radius, height=x1 - x0, sections=sections), (x0 + x1) / 2, 0, z, ROT_Y90)
 
 
+def opening_parts(diameter, zc, height) -> list[dict]:
+    """A round cavity as one functional part of four bars turned 0/45/90/135° about z: a finger
+    anywhere inside the cavity meets a bar, and the bars' ends (with the 2 mm part margin) stay
+    inside a wall 4 mm further out."""
+    return [part("opening", "functional", [0, 0, zc], [diameter, 0.017, height], rpy=(0, 0, a))
+            for a in (0.0, np.pi / 4, np.pi / 2, 3 * np.pi / 4)]
+
+
 def part(name, role, center, size, rpy=(0, 0, 0)) -> dict:
-    d = {"name": name, "role": role, "center": [float(c) for c in center], "size": [float(s) for s in size]}
+    d = {"name": name, "role": role, "center": [round(float(c), 6) for c in center],
+         "size": [round(float(s), 6) for s in size]}
     if any(rpy):
-        d["rpy"] = [float(a) for a in rpy]
+        d["rpy"] = [round(float(a), 6) for a in rpy]
     return d
 
 
@@ -89,7 +98,7 @@ def mug():
     ann = dict(mass=0.35, axes={"up": [0, 0, 1], "front": [-1, 0, 0]},
                etiquette={"keep_upright": True, "face_receiver": None},
                parts=[part("handle", "receiver", [0.066, 0, 0.05], [0.036, 0.016, 0.068]),
-                      part("opening", "functional", [0, 0, 0.0555], [0.052, 0.052, 0.099])])
+                      *opening_parts(0.074, 0.0555, 0.099)])
     return mesh, ann
 
 
@@ -196,7 +205,9 @@ def cup():
     mesh = revolve(profile, sections=96)
     ann = dict(mass=0.25, axes={"up": [0, 0, 1], "front": [1, 0, 0]},
                etiquette={"keep_upright": True, "face_receiver": None},
-               parts=[part("opening", "functional", [0, 0, 0.056], [0.042, 0.042, 0.11])])
+               parts=[b for z0 in (0.004, 0.029, 0.054, 0.079)  # the cavity tapers: one band per 25 mm
+                      for b in opening_parts(2 * (rb + slope * z0 - wall), z0 + 0.0125 + (0.003 if z0 > 0.07 else 0),
+                                             0.025 + (0.006 if z0 > 0.07 else 0))])
     return mesh, ann
 
 

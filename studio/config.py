@@ -76,6 +76,7 @@ class GraspConfig(_Strict):
     normal_smoothing_rings: int = Field(2, ge=0, le=5)
     antipodal_tol_deg: Pos = 15.0  # max deviation from exactly opposite normals [deg]
     min_overlap_area: Pos = 6.0e-5  # [m^2] projection overlap needed for a site
+    min_pad_area: Pos = 3.0e-5  # [m^2] pad contact measured along the closing axis (a 2 x 15 mm strip)
     min_facet_area: Pos = 5.0e-5  # [m^2] facets smaller than this join no pair
     site_grid_spacing: Pos = 0.01  # [m] grid over large overlaps
     rotation_step_deg: Pos = 15.0  # hand rotation about the closing axis [deg]

@@ -205,10 +205,13 @@ def _load_annotated(path: Path, config: PlannerConfig) -> ObjectModel:
     mesh, refused = read_mesh_file(mesh_path, folder, max_faces=config.limits.max_faces,
                                    max_bytes=config.limits.max_file_bytes)
     mesh = _scaled(mesh, ann.units, ann.mesh)
-    names = [p.name for p in ann.parts]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise AnnotationError(f"{path}: part names must be unique; repeated: {', '.join(dup)}")
+    roles: dict[str, set] = {}
+    for p in ann.parts:  # a part may be several boxes (a round cavity): repeat its name, same role
+        roles.setdefault(p.name, set()).add(p.role)
+    mixed = sorted(n for n, r in roles.items() if len(r) > 1)
+    if mixed:
+        raise AnnotationError(f"{path}: boxes sharing a part name must share its role; "
+                              f"mixed roles for: {', '.join(mixed)}")
     warnings = tuple(f"ignored reference outside the model folder: {r}" for r in refused)
     return ObjectModel(
         name=ann.name, mesh=mesh, mass=ann.mass or _estimate_mass(mesh), up=unit(np.array(ann.axes.up)),

@@ -30,7 +30,14 @@ def test_bad_object_name_exits_2_with_valid_names():
     assert "unknown object 'teapot'" in r.output and "mug" in r.output
 
 
-def test_infeasible_object_says_why():
-    r = runner.invoke(app, ["grasps", "kitchen_knife"])
-    assert r.exit_code == 0
-    assert "no GC5-feasible grasp" in r.output and "handle" in r.output
+def test_infeasible_object_says_why(tmp_path):
+    # a bar that is all handle: every robot grasp would touch the receiver part
+    import trimesh
+
+    from tests.conftest import write_object
+
+    path = write_object(tmp_path / "bar", trimesh.creation.box([0.2, 0.03, 0.03]), name="bar",
+                        parts=[{"name": "grip", "role": "receiver", "center": [0, 0, 0], "size": [0.21, 0.04, 0.04]}])
+    r = runner.invoke(app, ["grasps", str(path)])
+    assert r.exit_code == 0, r.output
+    assert "no GC5-feasible grasp" in r.output and "receiver part 'grip'" in r.output

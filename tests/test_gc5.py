@@ -48,7 +48,8 @@ def test_a_mugs_opening_is_never_gripped():
     inside = ((r < 0.039) & (c.contacts[..., 2] > 0.006)).any(axis=1)  # a finger in the cavity
     assert inside.sum() > 0, "the mug's wall should produce inner-wall candidates"
     assert not s.feasible[inside].any()
-    assert set(s.reasons[inside]) <= {"fingers on functional part 'opening'", "fingers on receiver part 'handle'"}
+    assert set(s.reasons[inside]) <= {"fingers on functional part 'opening'",
+                                      "fingers on receiver part 'handle'"}
 
 
 def test_weights_rerank_and_excluded_terms_drop_their_constraints(knife):

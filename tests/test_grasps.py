@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation
 import studio
 from studio import compute_grasps, load_gripper, load_object
 from studio.meshgen import scan_like
+from studio.objects import list_objects
 
 from .conftest import write_object
 
@@ -110,11 +111,11 @@ def test_table_blocks_grasps_from_below_and_midair_frees_them():
     assert len(mid_air) > len(at_rest) and at_rest.funnel["hand rotations"].died["support plane"] > 0
 
 
-@pytest.mark.parametrize("name", ["mug", "soda_can", "cup", "book"])
-def test_scan_like_variants_still_give_candidates(name):
+@pytest.mark.parametrize("name", list_objects())
+def test_scan_like_variants_still_give_50_candidates_on_the_table(name):
     o = load_object(name)
-    scan = scan_like(o.mesh, faces=20_000, seed=1)
-    assert not scan.is_watertight and 15_000 <= len(scan.faces) <= 40_000
+    scan = scan_like(o.mesh, faces=20_000, seed=1)  # the benchmark uses seed 0
+    assert not scan.is_watertight and 16_000 <= len(scan.faces) <= 24_000
     c = compute_grasps(replace(o, mesh=scan, cache={}))
     assert len(c) >= 50, c.funnel.to_list()
     # re-measured contacts lie on the scan's surface

@@ -10,5 +10,77 @@ etiquette: {keep_upright: true, face_receiver: null}
 parts:
 - name: opening
   role: functional
-  center: [0.0, 0.0, 0.056]
-  size: [0.042, 0.042, 0.11]
+  center: [0.0, 0.0, 0.0165]
+  size: [0.05196, 0.017, 0.025]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0165]
+  size: [0.05196, 0.017, 0.025]
+  rpy: [0.0, 0.0, 0.785398]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0165]
+  size: [0.05196, 0.017, 0.025]
+  rpy: [0.0, 0.0, 1.570796]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0165]
+  size: [0.05196, 0.017, 0.025]
+  rpy: [0.0, 0.0, 2.356194]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0415]
+  size: [0.05796, 0.017, 0.025]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0415]
+  size: [0.05796, 0.017, 0.025]
+  rpy: [0.0, 0.0, 0.785398]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0415]
+  size: [0.05796, 0.017, 0.025]
+  rpy: [0.0, 0.0, 1.570796]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0415]
+  size: [0.05796, 0.017, 0.025]
+  rpy: [0.0, 0.0, 2.356194]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0665]
+  size: [0.06396, 0.017, 0.025]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0665]
+  size: [0.06396, 0.017, 0.025]
+  rpy: [0.0, 0.0, 0.785398]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0665]
+  size: [0.06396, 0.017, 0.025]
+  rpy: [0.0, 0.0, 1.570796]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0665]
+  size: [0.06396, 0.017, 0.025]
+  rpy: [0.0, 0.0, 2.356194]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0945]
+  size: [0.06996, 0.017, 0.031]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0945]
+  size: [0.06996, 0.017, 0.031]
+  rpy: [0.0, 0.0, 0.785398]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0945]
+  size: [0.06996, 0.017, 0.031]
+  rpy: [0.0, 0.0, 1.570796]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0945]
+  size: [0.06996, 0.017, 0.031]
+  rpy: [0.0, 0.0, 2.356194]

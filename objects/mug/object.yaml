@@ -15,4 +15,19 @@ parts:
 - name: opening
   role: functional
   center: [0.0, 0.0, 0.0555]
-  size: [0.052, 0.052, 0.099]
+  size: [0.074, 0.017, 0.099]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0555]
+  size: [0.074, 0.017, 0.099]
+  rpy: [0.0, 0.0, 0.785398]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0555]
+  size: [0.074, 0.017, 0.099]
+  rpy: [0.0, 0.0, 1.570796]
+- name: opening
+  role: functional
+  center: [0.0, 0.0, 0.0555]
+  size: [0.074, 0.017, 0.099]
+  rpy: [0.0, 0.0, 2.356194]

@@ -8,6 +8,7 @@ hand rotations → support plane → object collision (samples, then exact BVH w
 from __future__ import annotations
 
 import time
+from types import SimpleNamespace
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,7 +18,7 @@ from ..geometry import make_T
 from ..objects import ObjectModel, load_object
 from .funnel import Funnel
 from .hand import box_geometry, exact_check, hand_rotations, object_check, openings, support_check
-from .sites import Sites, facet_pair_sites, measure_pads, merge_sites, ray_pair_sites
+from .sites import Sites, facet_pair_sites, measure_pads, merge_sites, ray_pair_sites, select_sites
 
 REJECT_REASONS = ("support plane", "object collision", "not evaluated (cap)")
 
@@ -75,6 +76,21 @@ def support_plane_at_rest(obj: ObjectModel, T_world_object: np.ndarray | None = 
     return n, float(table_z - T[2, 3])
 
 
+def site_clears_support(s: dict, g: GripperSpec, plane, cfg) -> np.ndarray:
+    """Per raw site (bool (S,)): does any hand rotation (with back-off) clear the support plane?
+
+    The analytic support test of the rotation stage, run before the site cap so that the cap
+    keeps sites the hand can reach on a table (on a flat tool, the ones closing across its width).
+    """
+    if plane is None or len(s["w"]) == 0:
+        return np.ones(len(s["w"]), bool)
+    probe = SimpleNamespace(axes=s["y"], centres=s["c"], widths=s["w"])
+    R, _ = hand_rotations(probe, cfg.rotation_step_deg, -np.asarray(plane[0], float))
+    centres, half = box_geometry(g, openings(probe, g))
+    ok, _ = support_check(R, probe, centres, half, plane, cfg)
+    return ok.any(axis=1)
+
+
 def compute_grasps(obj, gripper: GripperSpec | str | None = None, *, config: PlannerConfig | None = None,
                    support: "tuple[np.ndarray, float] | str | None" = "rest", seed: int = 0) -> GraspCandidates:
     """Grasp candidates of ``obj`` (name, path or ObjectModel) for a parallel gripper.
@@ -92,16 +108,21 @@ def compute_grasps(obj, gripper: GripperSpec | str | None = None, *, config: Pla
     funnel = Funnel()
     t = time.perf_counter()
     raw_f, funnel, face_facet, paired = facet_pair_sites(obj, g, cfg, funnel)
-    raw_r, funnel = ray_pair_sites(obj, g, cfg, funnel, face_facet, paired)
+    raw_r, funnel = ray_pair_sites(obj, g, cfg, funnel, face_facet, paired, plane)
     timing["sites"] = time.perf_counter() - t
     t = time.perf_counter()
-    merged, n_raw, n_merged = merge_sites(raw_f + raw_r, cfg, seed)
-    funnel = funnel.add("site merge", "sites", n_raw, len(merged["w"]),
-                        near_duplicates=n_raw - n_merged, over_max_sites=n_merged - len(merged["w"]))
+    merged, n_raw = merge_sites(raw_f + raw_r, cfg)
+    n_merged = len(merged["w"])
+    funnel = funnel.add("site merge", "sites", n_raw, n_merged, near_duplicates=n_raw - n_merged)
+    clear = site_clears_support(merged, g, plane, cfg)
+    merged = select_sites(merged, clear, cfg.max_sites, seed)
+    funnel = funnel.add("site support", "sites", n_merged, len(merged["w"]),
+                        no_rotation_clears_the_support=int((~clear).sum()),
+                        over_max_sites=int(clear.sum()) - len(merged["w"]))
     sites, funnel = measure_pads(obj, g, cfg, merged, funnel)
     timing["pads"] = time.perf_counter() - t
     t = time.perf_counter()
-    R, angles = hand_rotations(sites, cfg.rotation_step_deg)
+    R, angles = hand_rotations(sites, cfg.rotation_step_deg, None if plane is None else -np.asarray(plane[0], float))
     S, K = R.shape[:2]
     opening = openings(sites, g)
     centres, half = box_geometry(g, opening)

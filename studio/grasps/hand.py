@@ -13,7 +13,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..config import GraspConfig, GripperSpec
-from ..geometry import frames_from_axis, rotation_about
+from ..geometry import any_perpendicular, frames_from_axis, rotation_about
 from ..objects import ObjectModel
 from .prep import fcl_object, surface_samples
 from .sites import Sites
@@ -21,13 +21,23 @@ from .sites import Sites
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
 
 
-def hand_rotations(sites: Sites, step_deg: float) -> tuple[np.ndarray, np.ndarray]:
-    """Rotations (S, K, 3, 3) of the TCP frame for K angles (K,) [rad] about each site's axis."""
+def hand_rotations(sites, step_deg: float, down: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations (S, K, 3, 3) of the TCP frame for K angles (K,) [rad] about each site's axis.
+
+    With ``down`` (3,) (into the support plane), angle 0 is the approach closest to straight down,
+    so the top-down grasp a flat tool on a table needs is always among the rotations.
+    """
     K = max(1, int(round(360.0 / step_deg)))
     angles = np.arange(K) * (2 * np.pi / K)
-    R0 = frames_from_axis(sites.axes)  # (S, 3, 3), columns x, y, z
+    y = sites.axes
+    hint = None
+    if down is not None:
+        hint = np.cross(y, np.asarray(down, float))  # x = y × z with z = down
+        weak = np.linalg.norm(hint, axis=1) < 1e-6
+        hint[weak] = any_perpendicular(y[weak]) if weak.any() else hint[weak]
+    R0 = frames_from_axis(y, hint)  # (S, 3, 3), columns x, y, z
     Ry = rotation_about([0, 1, 0], angles)  # (K, 3, 3)
-    return np.einsum("sij,kjl->skil", R0, Ry), angles
+    return np.matmul(R0[:, None], Ry[None]), angles
 
 
 def openings(sites: Sites, gripper: GripperSpec) -> np.ndarray:
@@ -55,8 +65,8 @@ def support_check(R: np.ndarray, sites: Sites, centres: np.ndarray, half: np.nda
         return np.ones((S, K), bool), np.zeros((S, K))
     n, h0 = plane
     corners = (centres[:, :, None, :] + _CORNERS[None, None] * half[None, :, None, :]).reshape(S, 24, 3)
-    n_local = np.einsum("skij,i->skj", R, n)  # n expressed in each TCP frame
-    h = np.einsum("scj,skj->skc", corners, n_local).min(axis=2) + (sites.centres @ n - h0)[:, None]
+    n_local = np.tensordot(R, np.asarray(n, float), axes=([2], [0]))  # (S, K, 3): n in each TCP frame
+    h = np.matmul(n_local, corners.transpose(0, 2, 1)).min(axis=2) + (sites.centres @ n - h0)[:, None]
     need = cfg.support_clearance - h
     dz = -n_local[..., 2]  # height gained per metre of back-off
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -86,17 +96,19 @@ def object_check(obj: ObjectModel, R: np.ndarray, sites: Sites, opening: np.ndar
     level = np.clip(np.ceil(backoff / raster.step - 1e-9).astype(int), 0, raster.L - 1)
     backoff[...] = level * raster.step  # the hand backs off by whole raster steps
     active = np.flatnonzero(mask.any(axis=1))
-    from scipy.spatial import cKDTree
-
-    pairs = cKDTree(sites.centres[active]).sparse_distance_matrix(smp.tree, raster.reach, output_type="ndarray")
-    pi, pj = pairs["i"], pairs["j"]
-    order = np.argsort(pi, kind="stable")
-    pi, pj = pi[order], pj[order]
-    q = np.empty((len(pi), 3))
-    bounds = np.searchsorted(pi, np.arange(len(active) + 1))
-    for n, s in enumerate(active):  # one small matmul per site
-        a, b = bounds[n], bounds[n + 1]
-        q[a:b] = (smp.points[pj[a:b]] - sites.centres[s]) @ R[s, 0]
+    # every sample in every active site's frame at once (chunked to bound memory); ordered by site
+    P = smp.points.astype(np.float32)
+    qs, pis = [], []
+    chunk = max(1, int(4e6 // max(len(P), 1)))
+    for a in range(0, len(active), chunk):
+        sl = active[a:a + chunk]
+        q = np.matmul(P[None] - sites.centres[sl, None].astype(np.float32), R[sl, 0].astype(np.float32))
+        near_ = np.einsum("smj,smj->sm", q, q) <= raster.reach ** 2
+        si, mi = np.nonzero(near_)
+        qs.append(q[si, mi])
+        pis.append(si + a)
+    q = np.concatenate(qs)
+    pi = np.concatenate(pis)
     imgs = raster.images(q, pi, opening[active], len(active))  # 4 x (P, n)
     inner = raster.inner @ imgs[0] + raster.f_inner @ imgs[1]  # (L*K, n)
     outer = raster.outer @ imgs[2] + raster.f_outer @ imgs[3]
@@ -161,8 +173,8 @@ class _Raster:
     def images(self, q: np.ndarray, site: np.ndarray, opening: np.ndarray, n: int) -> list[np.ndarray]:
         """Occupancy images, each (P, n) float32, of site-frame points q (L, 3) of sites ``site``
         (L,): palm inner slab, finger inner slab, palm outer slab, finger outer slab."""
-        ix = np.floor((q[:, 0] - self.lo) / self.px).astype(np.int64)
-        iz = np.floor((q[:, 2] - self.lo) / self.px).astype(np.int64)
+        ix = np.floor((q[:, 0] - np.float32(self.lo)) * np.float32(1 / self.px)).astype(np.int64)
+        iz = np.floor((q[:, 2] - np.float32(self.lo)) * np.float32(1 / self.px)).astype(np.int64)
         ok = (ix >= 0) & (ix < self.n) & (iz >= 0) & (iz < self.n)
         flat = (ix * self.n + iz) * n + site
         ay = np.abs(q[:, 1])

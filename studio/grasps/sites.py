@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+import shapely.affinity
 
 from ..config import GraspConfig, GripperSpec
 from ..geometry import any_perpendicular, unit
@@ -86,10 +87,28 @@ def pad_radius(gripper: GripperSpec) -> float:
 
 
 def _facet_polygon(obj: ObjectModel, fac: Facets, k: int, U: np.ndarray):
-    tri = obj.mesh.triangles[fac.labels == k] @ U  # (T, 3, 2)
+    """Facet k's outline projected onto the plane with basis U (3, 2) (along the pair's axis).
+
+    The outline is built once per facet in its own plane (cached on the object); each pair maps it
+    with the affine map between the two planes, which is exact for a planar facet.
+    """
+    polys = obj.cache.setdefault(("facet_polygons", id(fac)), {})
+    if k not in polys:
+        Uk = np.stack([any_perpendicular(fac.normals[k][None])[0], np.zeros(3)], axis=1)
+        Uk[:, 1] = np.cross(fac.normals[k], Uk[:, 0])
+        polys[k] = (_outline(obj.mesh.triangles[fac.labels == k] @ Uk, fac.areas[k]), Uk)
+    poly, Uk = polys[k]
+    # p = uv_k Uk^T + (c·n) n on the facet's plane, so p U = uv_k (Uk^T U) + (c·n)(n U)
+    M = Uk.T @ U
+    off = float(fac.centroids[k] @ fac.normals[k]) * (fac.normals[k] @ U)
+    return shapely.affinity.affine_transform(poly, [M[0, 0], M[1, 0], M[0, 1], M[1, 1], off[0], off[1]])
+
+
+def _outline(tri: np.ndarray, area: float):
+    """A polygon covering triangles tri (T, 3, 2) in their plane."""
     pts = shapely.MultiPoint(tri.reshape(-1, 2))
     hull = pts.convex_hull
-    if hull.area > 0 and fac.areas[k] / hull.area >= 0.85:  # convex (scan noise adds ~10 % area)
+    if hull.area > 0 and area / hull.area >= 0.85:  # convex (scan noise adds ~10 % area)
         return hull
     if len(tri) > 64:  # large non-convex facet: a concave hull of its vertices
         return shapely.concave_hull(pts, ratio=0.03).buffer(0)
@@ -132,16 +151,28 @@ def _pair_overlap(obj, fac, a, b, y, cfg: GraspConfig, r_pad: float):
 
 
 def ray_pair_sites(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, funnel: Funnel,
-                   face_facet: np.ndarray, paired_facets: np.ndarray):
+                   face_facet: np.ndarray, paired_facets: np.ndarray, plane=None):
     """Curved parts: surface samples cast along the inward normal; exits with opposite normals.
 
-    Samples on facets that already formed a facet-pair site are skipped: the paper's sites cover them.
+    With ``rays_on_paired_facets`` off, samples on facets that already formed a facet-pair site are
+    skipped. On a support plane (normal, offset), when little of the surface faces sideways (under
+    ``SIDE_SHARE_FOR_DENSE``: a flat tool lying down) that part is also sampled at a third of the
+    spacing: the hand closes parallel to a table, so a flat tool's narrow sides carry its grasps.
     """
     smp = surface_samples(obj, cfg.surface_sample_spacing, cfg.normal_smoothing_rings, seed=1)
     nrm = smoothed_normals(obj, cfg.normal_smoothing_rings)
-    covered = np.zeros(len(smp.points), bool) if cfg.rays_on_paired_facets else \
-        np.isin(face_facet[smp.faces], paired_facets) & (face_facet[smp.faces] >= 0)
-    pts, nn = smp.points[~covered], smp.normals[~covered]
+    pts, nn, faces = smp.points, smp.normals, smp.faces
+    side_share = 1.0 if plane is None else float(np.mean(np.abs(nn @ np.asarray(plane[0], float)) < 0.5))
+    if side_share < SIDE_SHARE_FOR_DENSE:
+        dense = surface_samples(obj, cfg.surface_sample_spacing / 3, cfg.normal_smoothing_rings, seed=3)
+        side = np.abs(dense.normals @ np.asarray(plane[0], float)) < 0.5
+        pts = np.vstack([pts, dense.points[side]])
+        nn = np.vstack([nn, dense.normals[side]])
+        faces = np.concatenate([faces, dense.faces[side]])
+    n_samples = len(pts)
+    covered = np.zeros(len(pts), bool) if cfg.rays_on_paired_facets else \
+        np.isin(face_facet[faces], paired_facets) & (face_facet[faces] >= 0)
+    pts, nn = pts[~covered], nn[~covered]
     origins = pts + 1e-4 * nn
     dirs = -nn
     ray, t, facing, _ = ray_hits(obj, origins, dirs, nrm)
@@ -152,19 +183,19 @@ def ray_pair_sites(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, fun
     p = pts[ray]
     y = dirs[ray]
     n_with = len(np.unique(ray))
-    funnel = funnel.add("surface samples", "samples", len(smp.points), n_with,
+    funnel = funnel.add("surface samples", "samples", n_samples, n_with,
                         on_facets_paired_already=int(covered.sum()),
                         no_opposite_exit_within_opening=len(pts) - n_with)
     return [_raw(p + 0.5 * t[:, None] * y, y, t, -np.ones((len(t), 2)), 1)], funnel
 
 
-def merge_sites(raw: list[dict], cfg: GraspConfig, seed: int = 0) -> tuple[dict, int, int]:
-    """Merge near-duplicate sites (same place within ``site_merge_distance``, same axis), then cap.
+def merge_sites(raw: list[dict], cfg: GraspConfig) -> tuple[dict, int]:
+    """Merge near-duplicate sites (same place within ``site_merge_distance``, same axis).
 
-    Returns (sites, count before merging, count after merging but before the cap).
+    Returns (sites with facet sites first, then ray sites; count before merging).
     """
     if not raw:
-        return _raw(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)), 0), 0, 0
+        return _raw(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)), 0), 0
     s = {k: np.concatenate([r[k] for r in raw]) for k in raw[0]}
     n0 = len(s["w"])
     # canonical axis sign: the largest |component| positive (swap the contact order with it)
@@ -176,42 +207,51 @@ def merge_sites(raw: list[dict], cfg: GraspConfig, seed: int = 0) -> tuple[dict,
     first = np.sort(first)
     # facet sites first (the paper's sites), then ray sites
     first = first[np.argsort(s["s"][first], kind="stable")]
-    n1 = len(first)
-    if n1 > cfg.max_sites:
-        rng = np.random.default_rng(seed)
-        n_fac = int(np.sum(s["s"][first] == 0))
-        keep_fac = first[:min(n_fac, cfg.max_sites)]
-        rest = first[n_fac:]
-        room = cfg.max_sites - len(keep_fac)
-        first = np.concatenate([keep_fac, np.sort(rng.choice(rest, size=room, replace=False))]) if room > 0 else keep_fac
-    return {k: v[first] for k, v in s.items()}, n0, n1
+    return {k: v[first] for k, v in s.items()}, n0
 
 
-def measure_pads(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, s: dict,
-                 funnel: Funnel) -> tuple[Sites, Funnel]:
-    """Re-measure each site's contacts by casting along the closing axis over the pad's disc.
+def select_sites(s: dict, keep: np.ndarray, max_sites: int, seed: int = 0) -> dict:
+    """The sites in ``keep`` (bool per site), capped at ``max_sites``: facet sites first, then a
+    seeded random choice of ray sites (order preserved)."""
+    idx = np.flatnonzero(keep)
+    if len(idx) > max_sites:
+        fac = idx[s["s"][idx] == 0][:max_sites]
+        rest = idx[s["s"][idx] != 0]
+        room = max_sites - len(fac)
+        pick = np.sort(np.random.default_rng(seed).choice(rest, size=room, replace=False)) if room > 0 else rest[:0]
+        idx = np.sort(np.concatenate([fac, pick]))
+        idx = idx[np.argsort(s["s"][idx], kind="stable")]
+    return {k: v[idx] for k, v in s.items()}
 
-    Rejects sites over holes, edges and stray fragments; measures the supported pad area, the true
-    width and the contact normals.
-    """
-    nrm = smoothed_normals(obj, cfg.normal_smoothing_rings)
-    S = len(s["w"])
-    r = pad_radius(gripper)
+
+PAD_FACING_DEG = 45.0
+SIDE_SHARE_FOR_DENSE = 0.35
+
+
+def _pad_disc(r: float) -> np.ndarray:
+    """37 points (G, 2) on three rings over a pad's disc of radius r."""
     disc = [np.zeros((1, 2))]
-    for ring, n_ring in ((1, 6), (2, 12), (3, 18)):  # 37 points on three rings over the pad's disc
+    for ring, n_ring in ((1, 6), (2, 12), (3, 18)):
         a = np.arange(n_ring) * 2 * np.pi / n_ring + ring * 0.3
         disc.append(np.column_stack([np.cos(a), np.sin(a)]) * r * ring / 3)
-    disc = np.vstack(disc)
-    G = len(disc)
-    y = s["y"]
+    return np.vstack(disc)
+
+
+def _cast_pads(obj, gripper, cfg, nrm, disc, c, y, w):
+    """Cast the pad disc of each site (c (S, 3), axis y (S, 3), width w (S,)) both ways along y.
+
+    Returns a dict of per-site arrays: support (S, G), t1/t2 (S, G) outermost hit distances,
+    valid1/valid2 (S, G), faces f1/f2 (S,) of the centre rays, offsets (S, G, 3), origins (S, G, 3).
+    """
+    S, G = len(c), len(disc)
     u = any_perpendicular(y)
     v = np.cross(y, u)
     offs = disc[None, :, 0, None] * u[:, None] + disc[None, :, 1, None] * v[:, None]  # (S, G, 3)
-    o = (s["c"][:, None] + offs).reshape(-1, 3)
+    o = (c[:, None] + offs).reshape(-1, 3)
     yy = np.repeat(y, G, axis=0)
     origins = np.vstack([o, o])
     dirs = np.vstack([-yy, yy])
-    reach = np.tile(np.repeat(s["w"] / 2 + gripper.clearance + cfg.contact_tol, G), 2)
+    reach = np.tile(np.repeat(w / 2 + gripper.clearance + cfg.contact_tol, G), 2)
     ray, t, facing, tri = ray_hits(obj, origins, dirs, nrm)
     inr = (t > -1e-6) & (t <= reach[ray])
     ray, t, facing, tri = ray[inr], t[inr], facing[inr], tri[inr]
@@ -223,21 +263,64 @@ def measure_pads(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, s: di
     best_face[ray[outer]] = tri[outer]
     best_facing = np.full(R, -1.0)
     best_facing[ray[outer]] = facing[outer]
-    cos_tol = np.cos(np.radians(cfg.antipodal_tol_deg))
-    valid = (best_face >= 0) & (best_facing > cos_tol)
+    # a pad rests on bumps: a ray supports it where the surface faces it within PAD_FACING_DEG;
+    # the antipodal test uses the patch's mean normal (measure_pads)
+    valid = (best_face >= 0) & (best_facing > np.cos(np.radians(PAD_FACING_DEG)))
     t1, t2 = tmax[:R // 2].reshape(S, G), tmax[R // 2:].reshape(S, G)
     v1, v2 = valid[:R // 2].reshape(S, G), valid[R // 2:].reshape(S, G)
     centre_ok = v1[:, 0] & v2[:, 0]
     with np.errstate(invalid="ignore"):
         flat = (np.abs(t1 - t1[:, [0]]) <= cfg.contact_tol) & (np.abs(t2 - t2[:, [0]]) <= cfg.contact_tol)
     support = v1 & v2 & flat & centre_ok[:, None]
+    fn = nrm[np.maximum(best_face, 0)]
+    n1 = unit(np.einsum("sg,sgj->sj", support, fn[:R // 2].reshape(S, G, 3)))
+    n2 = unit(np.einsum("sg,sgj->sj", support, fn[R // 2:].reshape(S, G, 3)))
+    return {"support": support, "t1": t1, "t2": t2, "centre_ok": centre_ok, "n1": n1, "n2": n2,
+            "offs": offs, "origins": o.reshape(S, G, 3)}
+
+
+def measure_pads(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, s: dict,
+                 funnel: Funnel) -> tuple[Sites, Funnel]:
+    """Re-measure each site's contacts by casting along the closing axis over the pad's disc.
+
+    Rejects sites over holes, edges and stray fragments; measures the supported pad area, the true
+    width and the contact normals. A site whose supported rays are off-centre (a ray site near the
+    edge of a thin blade or rim) is moved to their centroid and measured again; the better of the
+    two placements is kept.
+    """
+    nrm = smoothed_normals(obj, cfg.normal_smoothing_rings)
+    S = len(s["w"])
+    r = pad_radius(gripper)
+    disc = _pad_disc(r)
+    y = s["y"]
+    m = _cast_pads(obj, gripper, cfg, nrm, disc, s["c"], y, s["w"])
+    frac = m["support"].mean(axis=1)
+    # second placement: centred on the supported part of the disc, axis along the mean of the two
+    # contact normals (a ray site's axis is one noisy sample normal)
+    cnt = m["support"].sum(axis=1)
+    shift = np.einsum("sg,sgj->sj", m["support"], m["offs"]) / np.maximum(cnt, 1)[:, None]
+    y2 = unit(m["n2"] - m["n1"])
+    y2 = np.where((np.einsum("ij,ij->i", y2, y) > np.cos(np.radians(cfg.antipodal_tol_deg)))[:, None], y2, y)
+    turn = np.einsum("ij,ij->i", y2, y) < np.cos(np.radians(2.0))
+    off_centre = np.linalg.norm(shift, axis=1) > 0.1 * r
+    k = np.flatnonzero(m["centre_ok"] & (frac < 0.95) & (turn | off_centre))
+    if len(k):
+        oc = m["origins"][k, 0] + shift[k]
+        c2 = oc + 0.5 * (m["t2"][k, 0] - m["t1"][k, 0])[:, None] * y[k]
+        m2 = _cast_pads(obj, gripper, cfg, nrm, disc, c2, y2[k], s["w"][k])
+        better = m2["support"].mean(axis=1) > frac[k]
+        kb = k[better]
+        for key in m:
+            m[key][kb] = m2[key][better]
+        y = y.copy()
+        y[kb] = y2[kb]
+    support, t1, t2 = m["support"], m["t1"], m["t2"]
+    centre_ok = m["centre_ok"]
     overlap = support.mean(axis=1) * np.pi * r * r
-    big = overlap >= cfg.min_overlap_area
+    big = overlap >= cfg.min_pad_area
     width = np.where(support, t1, -np.inf).max(1) + np.where(support, t2, -np.inf).max(1)
     width_ok = (width >= gripper.min_opening) & (width <= gripper.max_opening)
-    f1 = best_face[:R // 2].reshape(S, G)[:, 0]
-    f2 = best_face[R // 2:].reshape(S, G)[:, 0]
-    n1, n2 = nrm[np.maximum(f1, 0)], nrm[np.maximum(f2, 0)]
+    n1, n2 = m["n1"], m["n2"]
     par = np.arccos(np.clip(-np.einsum("ij,ij->i", n1, n2), -1, 1))
     par_ok = par <= np.radians(cfg.antipodal_tol_deg)
     ok = centre_ok & big & width_ok & par_ok
@@ -247,7 +330,7 @@ def measure_pads(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, s: di
                         width_outside_opening=int((centre_ok & big & ~width_ok).sum()),
                         normals_not_opposite=int((centre_ok & big & width_ok & ~par_ok).sum()))
     k = np.flatnonzero(ok)
-    oc = o.reshape(S, G, 3)[k, 0]
+    oc = m["origins"][k, 0]
     c1 = oc - t1[k, 0, None] * y[k]
     c2 = oc + t2[k, 0, None] * y[k]
     sites = Sites(centres=0.5 * (c1 + c2), axes=y[k], widths=width[k], facet_ids=s["f"][k],
