@@ -10,8 +10,12 @@ building the per-object caches (normals, samples, BVH), 'median' is the median o
 
 from __future__ import annotations
 
-import argparse
 import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # one core, as the target says
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
 import platform
 import statistics
 import time
@@ -64,7 +68,7 @@ def main() -> None:
     scans = [r for r in rows if r[1] == "scan 20k"]
     console.print(f"scan 20k: median of medians {statistics.median(r[7] for r in scans):.3f} s, "
                   f"max {max(r[7] for r in scans):.3f} s; objects with < 50 candidates: "
-                  + ", ".join(f"{r[0]} ({r[1]}, {r[2]}: {r[4]})" for r in rows if r[4] < 50))
+                  + (", ".join(f"{r[0]} ({r[1]}, {r[2]}: {r[4]})" for r in rows if r[4] < 50) or "none"))
 
 
 if __name__ == "__main__":
