@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
+FULL   := $(VENV)/.installed-full-stamp
 
 .PHONY: install run test bench objects clean
 
@@ -12,16 +13,22 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
+# the test suite and the benchmarks also need the URDF robots (pip extra "robots")
+$(FULL): $(STAMP)
+	$(BIN)/python -m pip install -q -e '.[test,robots]'
+	touch $(FULL)
+
 install: $(STAMP)
 
 run: $(STAMP)
 	$(BIN)/hstudio grasps mug
 
-test: $(STAMP)
+test: $(FULL)
 	$(BIN)/python -m pytest -q -n 2
 
-bench: $(STAMP)
+bench: $(FULL)
 	$(BIN)/python bench/grasps.py
+	$(BIN)/python bench/ik.py
 
 objects: $(STAMP)
 	$(BIN)/python objects/generate.py

@@ -22,6 +22,7 @@ import time
 from dataclasses import replace
 
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import track
 from rich.table import Table
 
@@ -60,7 +61,7 @@ def main() -> None:
     t = Table(title=f"bench/grasps.py — {platform.node()} ({os.cpu_count()} cores), one process, "
                     f"{time.strftime('%Y-%m-%d')}")
     for col in ("object", "mesh", "support", "faces", "candidates", "feasible", "cold [s]", "median [s]"):
-        t.add_column(col, justify="left" if col in ("object", "mesh", "support") else "right")
+        t.add_column(escape(col), justify="left" if col in ("object", "mesh", "support") else "right")
     for name, label, where, faces, n, feas, cold, med in rows:
         style = "red" if (label == "scan 20k" and med > 0.3) or n < 50 else None
         t.add_row(name, label, where, str(faces), str(n), str(feas), f"{cold:.3f}", f"{med:.3f}", style=style)

@@ -8,6 +8,21 @@ from .objects import ObjectModel, Part, list_objects, load_object
 
 __version__ = "0.1.0"
 
+_LAZY = {"load_robot": ("studio.robots", "load_robot"), "robot_names": ("studio.robots", "robot_names"),
+         "Robot": ("studio.robots", "Robot"), "IKResult": ("studio.robots", "IKResult"),
+         "load_scene": ("studio.scene", "load_scene"), "scene_names": ("studio.scene", "scene_names"),
+         "can_reach": ("studio.reach", "can_reach"), "reachability_map": ("studio.reach", "reachability_map")}
+
+
+def __getattr__(name):  # robots and scenes import pinocchio: load them on first use
+    if name in _LAZY:
+        import importlib
+
+        mod, attr = _LAZY[name]
+        return getattr(importlib.import_module(mod), attr)
+    raise AttributeError(f"module 'studio' has no attribute {name!r}")
+
 __all__ = ["GripperSpec", "PlannerConfig", "load_gripper", "load_planner_config", "AnnotationError",
            "ConfigError", "MeshError", "PathEscapeError", "StudioError", "UnknownNameError",
-           "GraspCandidates", "compute_grasps", "ObjectModel", "Part", "list_objects", "load_object"]
+           "GraspCandidates", "compute_grasps", "ObjectModel", "Part", "list_objects", "load_object",
+           *_LAZY]

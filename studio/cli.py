@@ -7,6 +7,7 @@ from typing import Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from .errors import StudioError
@@ -28,7 +29,7 @@ def objects() -> None:
 
     t = Table(title="object library")
     for col in ("name", "faces", "mass [kg]", "extents [m]", "parts"):
-        t.add_column(col)
+        t.add_column(escape(col))
     for name in list_objects():
         o = load_object(name)
         t.add_row(name, str(len(o.mesh.faces)), f"{o.mass:.2f}", " × ".join(f"{e:.3f}" for e in o.mesh.extents),
@@ -68,7 +69,7 @@ def grasps(
     t = Table(title=f"{o.name}: {len(cands)} collision-free candidates, {n_feas} GC5-feasible "
                     f"({g.name}, {cands.timing['total'] * 1000:.0f} ms)")
     for col in ("#", "site", "w (mm)", "total", "shape", "coll", "func", "safety", "manners", "reason"):
-        t.add_column(col, justify="right" if col != "reason" else "left", overflow="fold")
+        t.add_column(escape(col), justify="right" if col != "reason" else "left", overflow="fold")
     rows = scored.order if show_infeasible else scored.order[:n_feas]
     for rank, i in enumerate(rows[:top], start=1):
         style = None if scored.feasible[i] else "dim"
@@ -81,7 +82,7 @@ def grasps(
                       + (", ".join(sorted(set(scored.reasons))) if len(cands) else cands.funnel.summary()))
     f = Table(title="funnel")
     for col in ("stage", "entered", "survived", "died because"):
-        f.add_column(col)
+        f.add_column(escape(col))
     for s in cands.funnel.stages:
         f.add_row(s.name, f"{s.entered} {s.unit}", str(s.survived),
                   ", ".join(f"{v} {k}" for k, v in s.died.items()))
@@ -89,6 +90,113 @@ def grasps(
     if json_out:
         write_json(json_out, grasps_document(o, scored))
         console.print(f"wrote {json_out}")
+
+
+@app.command()
+def robots() -> None:
+    """List the robots: arms, DoF, TCP frames and grippers."""
+    from .robots import load_robot, robot_names
+
+    t = Table(title="robots (robots/<name>/robot.yaml)")
+    for col in ("robot", "kind", "arm", "DoF", "TCP frame", "gripper", "TCP at home [m]", "note"):
+        t.add_column(escape(col))
+    for name in robot_names():
+        try:
+            r = load_robot(name)
+        except StudioError as exc:  # e.g. the URDF package is not installed
+            t.add_row(name, "", "", "", "", "", "", f"[yellow]{exc}[/]")
+            continue
+        for arm in r.arms:
+            a = r.arm_info(arm)
+            p = r.fk(arm, a.home)[:3, 3]
+            t.add_row(name, r.spec.kind, arm, str(a.dof), a.tcp_frame, a.gripper.name,
+                      " ".join(f"{v:+.3f}" for v in p), r.spec.description[:40])
+    console.print(t)
+
+
+@app.command()
+def scenes() -> None:
+    """List the scenes: robot, table, objects and the human receiver."""
+    from .scene import load_scene, scene_names
+
+    t = Table(title="scenes (configs/scenes/*.yaml)")
+    for col in ("scene", "robot", "objects", "human", "handover region centre [m]"):
+        t.add_column(escape(col), overflow="fold")
+    for name in scene_names():
+        try:
+            sc = load_scene(name)
+        except StudioError as exc:
+            t.add_row(name, "", "", "", f"[red]{exc}[/]")
+            continue
+        h = sc.human
+        t.add_row(name, sc.robot.name, ", ".join(o.name for o in sc.objects),
+                  f"{h.height:.2f} m, {h.handedness}-handed at ({h.position[0]:.2f}, {h.position[1]:.2f})",
+                  " ".join(f"{v:+.3f}" for v in h.region.center))
+    console.print(t)
+
+
+@app.command()
+def ik(
+    robot: str = typer.Argument(..., help="robot name or robot.yaml"),
+    arm: str = typer.Argument(..., help="arm name (see hstudio robots)"),
+    x: float = typer.Argument(...), y: float = typer.Argument(...), z: float = typer.Argument(...),
+    qw: float = typer.Argument(...), qx: float = typer.Argument(...), qy: float = typer.Argument(...),
+    qz: float = typer.Argument(...),
+    timeout: float = typer.Option(0.05, help="time budget [s]"),
+) -> None:
+    """Solve IK for the TCP of ARM at position x y z [m] and orientation quaternion qw qx qy qz (world)."""
+    import numpy as np
+
+    from .geometry import make_T, matrix_from_quat_wxyz
+    from .robots import load_robot
+
+    try:
+        r = load_robot(robot)
+        q = np.array([qw, qx, qy, qz], float)
+        if not np.isfinite(q).all() or np.linalg.norm(q) < 1e-9:
+            raise StudioError("the quaternion qw qx qy qz must be finite and non-zero")
+        T = make_T(matrix_from_quat_wxyz(q / np.linalg.norm(q)), np.array([x, y, z]))
+        res = r.ik(arm, T, timeout=timeout)
+    except StudioError as exc:
+        _fail(exc)
+    a = r.arm_info(arm)
+    state = "[green]solved[/]" if res.success else "[red]not solved[/]"
+    if np.isfinite(res.rot_err):
+        console.print(f"{state} in {res.time * 1e3:.2f} ms, {res.iterations} iterations, {res.restarts} restarts; "
+                      f"position error {res.pos_err * 1e3:.4f} mm, rotation error {np.degrees(res.rot_err):.4f}°")
+    else:
+        console.print(f"{state}: {res.reason}")
+        raise typer.Exit(1)
+    t = Table(title=f"{r.name} {arm}")
+    for col in ("joint", "q [rad]", "q [deg]", "lower", "upper"):
+        t.add_column(escape(col), justify="right", min_width=9, no_wrap=True)
+    for n, v, lo, hi in zip(a.joints, res.q, a.lower, a.upper):
+        t.add_row(n, f"{v:+.5f}", f"{np.degrees(v):+.2f}", f"{lo:+.3f}", f"{hi:+.3f}")
+    console.print(t)
+    if not res.success:
+        console.print(f"[yellow]why:[/] {res.reason}")
+        raise typer.Exit(1)
+
+
+bench_app = typer.Typer(help="Benchmarks (figures printed, nothing asserted).", no_args_is_help=True)
+app.add_typer(bench_app, name="bench")
+
+
+@bench_app.command("ik")
+def bench_ik(n: int = typer.Option(10_000, help="targets per arm"),
+             arms: Optional[str] = typer.Option(None, help="robot:arm,... (default: humanoid both arms, panda, baxter left)")) -> None:
+    """The IK benchmark (TRAC-IK protocol), as bench/ik.py."""
+    import runpy
+
+    script = Path(__file__).resolve().parent.parent / "bench" / "ik.py"
+    argv = ["--n", str(n)] + (["--arms", arms] if arms else [])
+    if script.is_file():
+        import sys
+
+        sys.argv = [str(script), *argv]
+        runpy.run_path(str(script), run_name="__main__")
+    else:
+        _fail(StudioError(f"bench/ik.py not found next to the package ({script})"))
 
 
 @app.command()

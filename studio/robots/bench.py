@@ -1,0 +1,55 @@
+"""The IK benchmark (TRAC-IK protocol), shared by ``bench/ik.py`` and ``hstudio bench ik``.
+
+For each arm: ``n`` random configurations drawn uniformly within the joint limits, their FK poses
+as targets, IK seeded midway between the limits, tolerance 1e-5 (m and rad), a 5 ms budget; times
+include the failures. Prints nothing: returns the figures.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import load_robot
+
+
+@dataclass(frozen=True)
+class IKBench:
+    robot: str
+    arm: str
+    dof: int
+    n: int
+    success: float  # share solved
+    mean_ms: float
+    median_ms: float
+    p99_ms: float
+    setup_s: float  # building the arm's IK model and seed table
+
+
+def ik_benchmark(robot_name: str, arm: str, n: int = 10_000, seed: int = 0, timeout: float = 0.005,
+                 tol: float = 1e-5, advance=None) -> IKBench:
+    robot = load_robot(robot_name)
+    lo, hi = robot.joint_limits(arm)
+    rng = np.random.default_rng(seed)
+    qs = lo + rng.random((n, len(lo))) * (hi - lo)
+    targets = [robot.fk(arm, q) for q in qs]
+    mid = (lo + hi) / 2
+    t = time.perf_counter()
+    robot.ik(arm, targets[0], q_seed=mid, timeout=timeout, tol=tol)  # builds the seed table
+    setup = time.perf_counter() - t
+    times = np.empty(n)
+    ok = 0
+    for k, T in enumerate(targets):
+        t = time.perf_counter()
+        r = robot.ik(arm, T, q_seed=mid, timeout=timeout, tol=tol)
+        times[k] = time.perf_counter() - t
+        ok += r.success
+        if advance is not None:
+            advance()
+    return IKBench(robot_name, arm, len(lo), n, ok / n, float(times.mean() * 1e3), float(np.median(times) * 1e3),
+                   float(np.percentile(times, 99) * 1e3), setup)
+
+
+DEFAULT_ARMS = (("humanoid", "left"), ("humanoid", "right"), ("panda", "arm"), ("baxter", "left"))

@@ -1,0 +1,126 @@
+"""Self-collision and robot–world checks on pinocchio's GeometryModel (coal underneath).
+
+One ``GeometryModel`` holds the robot's shapes (capsules, boxes, convex hulls of URDF meshes, the
+grippers' boxes) and the world's (table, obstacles, objects). Pairs are chosen once:
+- self pairs: shapes on different, non-adjacent joints of different groups or of one arm; pairs in
+  ``allow_contact`` and pairs already touching at home are left out (``home_contacts`` lists them);
+- world pairs: every arm shape (and attached objects) against every world shape.
+``pin.computeCollisions`` then loops over the pairs in C++.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pinocchio as pin
+
+
+def _se3(T):
+    T = np.asarray(T, float)
+    return pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
+
+
+class CollisionChecker:
+    """Collision queries for a robot in a world. ``world``: [(name, coal geometry, T_world (4, 4))]."""
+
+    def __init__(self, robot, world: list, check_home: bool = True):
+        self.robot = robot
+        model = robot.model
+        gm = pin.GeometryModel()
+        self.groups = []
+        self.names = []
+        for name, joint, placement, geo, group in robot.shapes:
+            gm.addGeometryObject(pin.GeometryObject(name, int(joint), placement, geo))
+            self.groups.append(group)
+            self.names.append(name)
+        self.n_robot = len(self.names)
+        root_T_world = np.linalg.inv(robot.base)
+        self.world_index = {}
+        for name, geo, T in world:
+            gid = gm.addGeometryObject(pin.GeometryObject(f"world/{name}", 0, _se3(root_T_world @ T), geo))
+            self.world_index[name] = gid
+            self.groups.append("world")
+            self.names.append(f"world/{name}")
+        self.gm = gm
+        allow = [tuple(p) for p in robot.spec.allow_contact]
+
+        def allowed(a, b):
+            return any((a.startswith(x) and b.startswith(y)) or (a.startswith(y) and b.startswith(x))
+                       for x, y in allow)
+
+        parents = model.parents
+        joints = [g.parentJoint for g in gm.geometryObjects]
+
+        def adjacent(i, j):
+            a, b = joints[i], joints[j]
+            return a == b or parents[a] == b or parents[b] == a
+
+        pairs = []
+        for i in range(self.n_robot):
+            for j in range(i + 1, self.n_robot):
+                gi, gj = self.groups[i], self.groups[j]
+                if gi == "body" and gj == "body":
+                    continue
+                if adjacent(i, j) or allowed(self.names[i], self.names[j]):
+                    continue
+                pairs.append((i, j))
+        self.home_contacts: list[tuple[str, str]] = []
+        if check_home and pairs:
+            touching = self._colliding(robot.home(), pairs)
+            self.home_contacts = [(self.names[i], self.names[j]) for i, j in touching]
+            pairs = [p for p in pairs if p not in set(touching)]
+        self.self_pairs = list(pairs)
+        for i in range(self.n_robot):
+            if self.groups[i] == "body":
+                continue
+            for j in range(self.n_robot, len(self.names)):
+                pairs.append((i, j))
+        self._set_pairs(pairs)
+        self._local = threading.local()
+
+    def _set_pairs(self, pairs):
+        self.gm.removeAllCollisionPairs()
+        for i, j in pairs:
+            self.gm.addCollisionPair(pin.CollisionPair(i, j))
+        self.pairs = list(pairs)
+        self._gd_version = getattr(self, "_gd_version", 0) + 1
+
+    def _geom_data(self):
+        loc = getattr(self, "_local", None)
+        if loc is None:
+            return pin.GeometryData(self.gm)
+        if getattr(loc, "version", None) != self._gd_version:
+            loc.gd = pin.GeometryData(self.gm)
+            loc.data = self.robot.model.createData()
+            loc.version = self._gd_version
+        return loc.gd
+
+    def _colliding(self, q, pairs) -> list[tuple[int, int]]:
+        gm = self.gm
+        gm.removeAllCollisionPairs()
+        for i, j in pairs:
+            gm.addCollisionPair(pin.CollisionPair(i, j))
+        gd = pin.GeometryData(gm)
+        d = self.robot.model.createData()
+        pin.computeCollisions(self.robot.model, d, gm, gd, np.asarray(q, float), False)
+        return [pairs[k] for k, r in enumerate(gd.collisionResults) if r.isCollision()]
+
+    def in_collision(self, q_full) -> bool:
+        """Any self or world collision at the full configuration (nq,)."""
+        gd = self._geom_data()
+        return bool(pin.computeCollisions(self.robot.model, self._local.data, self.gm, gd,
+                                          np.asarray(q_full, float), True))
+
+    def colliding_pairs(self, q_full) -> list[tuple[str, str]]:
+        """Names of every colliding pair at the full configuration."""
+        gd = self._geom_data()
+        pin.computeCollisions(self.robot.model, self._local.data, self.gm, gd, np.asarray(q_full, float), False)
+        return [(self.names[p.first], self.names[p.second])
+                for p, r in zip(self.gm.collisionPairs, gd.collisionResults) if r.isCollision()]
+
+    def set_world_pose(self, name: str, T_world) -> None:
+        """Move a world shape (e.g. an object being carried is detached and placed elsewhere)."""
+        gid = self.world_index[name]
+        self.gm.geometryObjects[gid].placement = _se3(np.linalg.inv(self.robot.base) @ np.asarray(T_world, float))
+        self._gd_version += 1

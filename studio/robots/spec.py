@@ -1,0 +1,149 @@
+"""The ``robots/<name>/robot.yaml`` format (documented in ``docs/robots.md``), validated by pydantic.
+
+Two kinds: ``dh`` (arms given by DH tables on a fixed torso; nothing beyond the default install) and
+``urdf`` (a URDF from a package folder, with per-arm base and tip links). Angles in radians,
+lengths in metres, poses as ``{xyz, rpy}`` with rpy extrinsic x-y-z (as in URDF).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ..errors import ConfigError, format_pydantic_error
+from ..geometry import make_T, rpy_to_matrix
+
+F = Annotated[float, Field(allow_inf_nan=False)]
+Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Vec3 = tuple[F, F, F]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class PoseSpec(_Strict):
+    xyz: Vec3 = (0.0, 0.0, 0.0)
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+
+    def matrix(self) -> np.ndarray:
+        return make_T(rpy_to_matrix(self.rpy), np.asarray(self.xyz, float))
+
+
+class ShapeSpec(_Strict):
+    """A collision primitive in a link's (DH: a joint's) frame."""
+
+    shape: Literal["box", "capsule", "sphere", "cylinder"]
+    size: tuple[Pos, Pos, Pos] | None = None  # box full extents
+    radius: Pos | None = None  # capsule, sphere, cylinder
+    length: Pos | None = None  # capsule / cylinder along its local z (between the cap centres)
+    pose: PoseSpec = PoseSpec()
+
+    @model_validator(mode="after")
+    def _check(self):
+        need = {"box": ("size",), "capsule": ("radius", "length"), "sphere": ("radius",),
+                "cylinder": ("radius", "length")}[self.shape]
+        missing = [k for k in need if getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"a {self.shape} needs {', '.join(need)}; missing: {', '.join(missing)}")
+        return self
+
+
+class DHRow(_Strict):
+    """One revolute joint. Standard DH: T = Rz(q + theta) Tz(d) Tx(a) Rx(alpha).
+    Modified (Craig): T = Rx(alpha) Tx(a) Rz(q + theta) Tz(d)."""
+
+    a: F = 0.0
+    alpha: F = 0.0
+    d: F = 0.0
+    theta: F = 0.0  # offset added to q
+    lower: F
+    upper: F
+    velocity: Pos = 2.0  # rad/s
+    acceleration: Pos = 8.0  # rad/s^2
+    radius: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0  # capsule over the link (0: none)
+
+    @model_validator(mode="after")
+    def _limits(self):
+        if not self.lower < self.upper:
+            raise ValueError(f"lower {self.lower} must be < upper {self.upper}")
+        return self
+
+
+class ArmSpec(_Strict):
+    gripper: str = "parallel_85"
+    tcp: PoseSpec = PoseSpec()  # tool frame relative to the DH flange / the URDF tip link
+    home: list[F] | None = None  # joint values; default: mid-limits
+    # dh
+    mount: PoseSpec | None = None  # first joint's frame in the torso frame
+    convention: Literal["standard", "modified"] = "standard"
+    dh: list[DHRow] | None = None
+    flange: PoseSpec = PoseSpec()  # after the last DH row (modified DH's closing row)
+    hand: list[ShapeSpec] = []  # extra collision shapes on the last joint (wrist, gripper body)
+    # urdf
+    base: str | None = None  # URDF link the chain starts from
+    tip: str | None = None  # URDF link the chain ends at (the TCP is tcp relative to it)
+    acceleration: Pos = 8.0  # rad/s^2, URDF has none
+    collision_links: list[str] | None = None  # default: the links of the chain below the base
+
+
+class URDFSource(_Strict):
+    package: str | None = None  # an installed package (pip: example-robot-data) or None
+    path: str  # URDF path inside the package (or relative to robot.yaml when package is None)
+    package_root: str | None = None  # folder inside the package that every mesh must stay in
+
+
+class RobotSpec(_Strict):
+    name: str = Field(min_length=1)
+    description: str = ""
+    kind: Literal["dh", "urdf"]
+    base: PoseSpec = PoseSpec()  # default pose of the robot's root in the world (scenes override)
+    arms: dict[str, ArmSpec] = Field(min_length=1)
+    # dh: fixed body parts (torso, head, base) in the root frame
+    body: dict[str, list[ShapeSpec]] = {}
+    # urdf
+    urdf: URDFSource | None = None
+    lock: dict[str, F] = {}  # joints outside the arms, held at these values (default 0, clipped)
+    body_links: list[str] = []  # fixed links that collide with the arms (torso, pedestal, head)
+    shapes: dict[str, list[ShapeSpec]] = {}  # replace a link's URDF collision by these shapes
+    allow_contact: list[tuple[str, str]] = []  # link/part pairs never checked against each other
+
+    @model_validator(mode="after")
+    def _kind(self):
+        for name, arm in self.arms.items():
+            if self.kind == "dh":
+                if not arm.dh or arm.mount is None:
+                    raise ValueError(f"arm {name!r}: a dh robot's arm needs 'mount' and 'dh' rows")
+                n = len(arm.dh)
+            else:
+                if not arm.base or not arm.tip:
+                    raise ValueError(f"arm {name!r}: a urdf robot's arm needs 'base' and 'tip' links")
+                n = None
+            if arm.home is not None and n is not None and len(arm.home) != n:
+                raise ValueError(f"arm {name!r}: home has {len(arm.home)} values for {n} joints")
+        if self.kind == "urdf" and self.urdf is None:
+            raise ValueError("a urdf robot needs 'urdf: {package, path}'")
+        return self
+
+
+def read_robot_spec(path: Path) -> RobotSpec:
+    """Parse and validate a robot.yaml; errors say which key is wrong and what is valid."""
+    try:
+        raw = yaml.safe_load(Path(path).read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"robot file not found: {path}") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{path}: not valid YAML: {e}") from None
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    try:
+        return RobotSpec.model_validate(raw)
+    except ValidationError as e:
+        msg = format_pydantic_error(str(path), e)
+        if "unknown key" in msg:
+            msg += f" (valid keys: {', '.join(RobotSpec.model_fields)}; arm keys: {', '.join(ArmSpec.model_fields)})"
+        raise ConfigError(msg) from None

@@ -1,0 +1,366 @@
+"""Scenes (``configs/scenes/*.yaml``, format in ``docs/scenes.md``): the table, obstacles, objects at
+rest, the robot at its base pose and the human receiver.
+
+From the human's position, facing, height and handedness follow the receiving hand, the shoulders
+and a comfortable handover region: in front of the chest, around elbow height, within the person's
+reach (anthropometric ratios of body height). ``Scene.handover_region`` is that box; what the robot
+can reach of it is for ``studio.reach``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from .errors import ConfigError, StudioError, UnknownNameError, format_pydantic_error
+from .geometry import make_T, rpy_to_matrix, transform_points, unit
+from .objects import ObjectModel, list_objects, load_object
+from .paths import configs_dir, inside
+
+F = Annotated[float, Field(allow_inf_nan=False)]
+Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Vec3 = tuple[F, F, F]
+
+# anthropometric ratios of body height H (Drillis & Contini; Winter, Biomechanics of Human Movement)
+SHOULDER_HEIGHT = 0.818
+ELBOW_HEIGHT = 0.630
+CHEST_HEIGHT = 0.720
+SHOULDER_HALF_WIDTH = 0.129
+ARM_REACH = 0.40  # shoulder to the centre of the grip, arm outstretched
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class PoseSpec(_Strict):
+    xyz: Vec3 = (0.0, 0.0, 0.0)
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+
+
+class RobotPlacement(_Strict):
+    name: str = "humanoid"
+    base: PoseSpec = PoseSpec()
+
+
+class TableSpec(_Strict):
+    center: tuple[F, F] = (0.55, 0.0)  # [m] of the top, on the floor plane
+    size: tuple[Pos, Pos] = (0.5, 1.2)  # [m] top extents along its x and y
+    height: Pos = 0.72  # [m] top above the floor
+    yaw: F = 0.0  # [rad]
+
+
+class ObstacleSpec(_Strict):
+    name: str = Field(min_length=1)
+    box: tuple[Pos, Pos, Pos] | None = None  # full extents
+    mesh: str | None = None  # path relative to the scene file (never outside its folder)
+    pose: PoseSpec = PoseSpec()
+
+
+class SceneObjectSpec(_Strict):
+    name: str | None = None  # instance name; default the object's name
+    object: str = Field(min_length=1)  # library name, or a path to an object.yaml / mesh
+    xy: tuple[F, F] | None = None  # on the table top: x, y; z follows from resting on it
+    yaw: F = 0.0
+    pose: PoseSpec | None = None  # or a full pose (the mesh frame in the world)
+
+
+class HumanSpec(_Strict):
+    position: tuple[F, F] = (1.0, 0.0)  # [m] on the floor
+    facing: F = 180.0  # [deg] yaw the person faces (180: towards -x)
+    height: Annotated[float, Field(ge=1.0, le=2.2, allow_inf_nan=False)] = 1.75  # [m]
+    handedness: Literal["right", "left"] = "right"
+
+
+class SceneSpec(_Strict):
+    name: str = Field(min_length=1)
+    description: str = ""
+    robot: RobotPlacement = RobotPlacement()
+    table: TableSpec | None = TableSpec()
+    obstacles: list[ObstacleSpec] = []
+    objects: list[SceneObjectSpec] = []
+    human: HumanSpec = HumanSpec()
+
+
+@dataclass(frozen=True)
+class Box:
+    """An oriented box: centre (3,), rotation R (3, 3), full size (3,), in the world."""
+
+    name: str
+    center: np.ndarray
+    R: np.ndarray
+    size: np.ndarray
+
+    @property
+    def T(self) -> np.ndarray:
+        return make_T(self.R, self.center)
+
+
+@dataclass(frozen=True)
+class Human:
+    """The receiver. position (3,) feet on the floor; facing (3,) unit, horizontal; height [m];
+    handedness; derived: shoulders (2, 3) [right, left], chest (3,), elbow_height [m], hand (3,)
+    the receiving hand's comfortable position, reach [m] shoulder to grip; region: the handover box."""
+
+    position: np.ndarray
+    facing: np.ndarray
+    height: float
+    handedness: str
+    shoulders: np.ndarray
+    chest: np.ndarray
+    elbow_height: float
+    hand: np.ndarray
+    reach: float
+    region: Box
+
+    @property
+    def receiving_shoulder(self) -> np.ndarray:
+        return self.shoulders[0 if self.handedness == "right" else 1]
+
+    def within_reach(self, points: np.ndarray) -> np.ndarray:
+        """(N,) whether points (N, 3) are within the receiving arm's reach and in front of the body."""
+        p = np.atleast_2d(points)
+        d = np.linalg.norm(p - self.receiving_shoulder, axis=1)
+        ahead = (p - self.position) @ self.facing
+        return (d <= self.reach) & (ahead > 0.1)
+
+
+def make_human(spec: HumanSpec) -> Human:
+    H = spec.height
+    yaw = np.radians(spec.facing)
+    f = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    left = np.array([-f[1], f[0], 0.0])
+    base = np.array([spec.position[0], spec.position[1], 0.0])
+    up = np.array([0, 0, 1.0])
+    sh_r = base + SHOULDER_HEIGHT * H * up - SHOULDER_HALF_WIDTH * H * left
+    sh_l = base + SHOULDER_HEIGHT * H * up + SHOULDER_HALF_WIDTH * H * left
+    side = -1.0 if spec.handedness == "right" else 1.0
+    elbow = ELBOW_HEIGHT * H
+    chest = base + CHEST_HEIGHT * H * up
+    # the receiving hand, forearm forward at elbow height: ~0.35 m ahead, a little to its side
+    hand = base + 0.20 * H * f + 0.05 * H * side * left + elbow * up
+    # the handover region: in front of the chest (0.2-0.45 H... clipped by reach), around elbow height,
+    # between the body's midline and the receiving side
+    centre = base + 0.22 * H * f + 0.04 * H * side * left + (elbow + 0.02 * H) * up
+    R = np.column_stack([f, left, up])
+    size = np.array([0.14 * H, 0.20 * H, 0.14 * H])
+    return Human(base, f, H, spec.handedness, np.array([sh_r, sh_l]), chest, elbow, hand,
+                 ARM_REACH * H, Box("handover_region", centre, R, size))
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """An object instance: its model and the pose of its mesh frame in the world (4, 4)."""
+
+    name: str
+    model: ObjectModel
+    T_world_object: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A loaded scene. ``robot`` is placed at its base pose; ``table`` and ``obstacles`` are Boxes
+    (mesh obstacles: ``mesh_obstacles`` name → (trimesh, T_world (4, 4)))."""
+
+    name: str
+    description: str
+    robot: object
+    table: Box | None
+    obstacles: tuple
+    mesh_obstacles: dict
+    objects: tuple
+    human: Human
+    source: Path | None = None
+    cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def handover_region(self) -> Box:
+        return self.human.region
+
+    def object(self, name: str) -> SceneObject:
+        for o in self.objects:
+            if o.name == name:
+                return o
+        raise UnknownNameError("scene object", name, [o.name for o in self.objects])
+
+    def world_shapes(self, exclude: tuple[str, ...] = ()) -> list:
+        """[(name, coal geometry, T_world (4, 4))] of the table, obstacles and objects."""
+        import coal
+
+        out = []
+        if self.table is not None and "table" not in exclude:
+            out.append(("table", coal.Box(*self.table.size), self.table.T))
+        for b in self.obstacles:
+            if b.name not in exclude:
+                out.append((b.name, coal.Box(*b.size), b.T))
+        for name, (mesh, T) in self.mesh_obstacles.items():
+            if name not in exclude:
+                out.append((name, _coal_bvh(mesh), T))
+        for o in self.objects:
+            if o.name not in exclude:
+                geo = o.model.cache.get("coal_bvh")
+                if geo is None:
+                    geo = o.model.cache["coal_bvh"] = _coal_bvh(o.model.mesh)
+                out.append((o.name, geo, o.T_world_object))
+        return out
+
+    def checker(self):
+        """Robot self- and robot–world collision checks for this scene (built once)."""
+        from .robots.collision import CollisionChecker
+
+        if "checker" not in self.cache:
+            self.cache["checker"] = CollisionChecker(self.robot, self.world_shapes())
+        return self.cache["checker"]
+
+    def describe(self) -> dict:
+        h = self.human
+        return {"name": self.name, "description": self.description, "robot": self.robot.name,
+                "robot_base": self.robot.base.round(4).tolist(),
+                "table": None if self.table is None else {"center": self.table.center.round(4).tolist(),
+                                                          "size": self.table.size.round(4).tolist()},
+                "obstacles": [b.name for b in self.obstacles] + list(self.mesh_obstacles),
+                "objects": [{"name": o.name, "object": o.model.name,
+                             "position": o.T_world_object[:3, 3].round(4).tolist()} for o in self.objects],
+                "human": {"position": h.position.round(4).tolist(), "facing": h.facing.round(4).tolist(),
+                          "height": h.height, "handedness": h.handedness, "hand": h.hand.round(4).tolist(),
+                          "handover_region": {"center": h.region.center.round(4).tolist(),
+                                              "size": h.region.size.round(4).tolist()}}}
+
+
+def _coal_bvh(mesh):
+    import coal
+
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(mesh.faces), len(mesh.vertices))
+    V = coal.StdVec_Vec3s()
+    for v in np.asarray(mesh.vertices, float):
+        V.append(v)
+    T = coal.StdVec_Triangle()
+    for a, b, c in np.asarray(mesh.faces, int):
+        T.append(coal.Triangle(int(a), int(b), int(c)))
+    bvh.addSubModel(V, T)
+    bvh.endModel()
+    return bvh
+
+
+def scenes_dir() -> Path:
+    return configs_dir() / "scenes"
+
+
+def scene_names() -> list[str]:
+    return sorted(p.stem for p in scenes_dir().glob("*.yaml"))
+
+
+def _T(p: PoseSpec) -> np.ndarray:
+    return make_T(rpy_to_matrix(p.rpy), np.asarray(p.xyz, float))
+
+
+def load_scene(name_or_path="default") -> Scene:
+    """A scene by name (``configs/scenes/<name>.yaml``) or path. Raises ``StudioError`` subclasses
+    for unknown keys, unknown robots or objects, and objects placed inside the table."""
+    s = str(name_or_path)
+    p = Path(s)
+    if p.suffix in (".yaml", ".yml"):
+        path = p
+    elif s in scene_names():
+        path = scenes_dir() / f"{s}.yaml"
+    else:
+        raise UnknownNameError("scene", s, scene_names())
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"scene file not found: {path}") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{path}: not valid YAML: {e}") from None
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    try:
+        spec = SceneSpec.model_validate(raw)
+    except ValidationError as e:
+        msg = format_pydantic_error(str(path), e)
+        if "unknown key" in msg:
+            msg += (f" (valid keys: {', '.join(SceneSpec.model_fields)}; objects: "
+                    f"{', '.join(SceneObjectSpec.model_fields)}; human: {', '.join(HumanSpec.model_fields)})")
+        raise ConfigError(msg) from None
+    return build_scene(spec, path.parent, path)
+
+
+def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Scene:
+    from .robots import load_robot, robot_names
+
+    if spec.robot.name not in robot_names() and not Path(spec.robot.name).suffix:
+        raise UnknownNameError("robot", spec.robot.name, robot_names())
+    robot = load_robot(spec.robot.name).with_base(_T(spec.robot.base))
+    table = None
+    if spec.table is not None:
+        t = spec.table
+        R = rpy_to_matrix((0, 0, t.yaw))
+        table = Box("table", np.array([t.center[0], t.center[1], t.height / 2]), R,
+                    np.array([t.size[0], t.size[1], t.height]))
+    obstacles, meshes = [], {}
+    names = {"table"}
+    for ob in spec.obstacles:
+        if ob.name in names:
+            raise ConfigError(f"scene {spec.name}: duplicate name {ob.name!r}")
+        names.add(ob.name)
+        T = _T(ob.pose)
+        if (ob.box is None) == (ob.mesh is None):
+            raise ConfigError(f"scene {spec.name}: obstacle {ob.name!r} needs exactly one of 'box' or 'mesh'")
+        if ob.box is not None:
+            obstacles.append(Box(ob.name, T[:3, 3], T[:3, :3], np.asarray(ob.box, float)))
+        else:
+            from .meshio import read_mesh_file
+
+            mp = folder / ob.mesh
+            if not inside(mp, folder):
+                from .errors import PathEscapeError
+
+                raise PathEscapeError(f"scene {spec.name}: obstacle mesh {ob.mesh!r} is outside the scene's folder")
+            mesh, _ = read_mesh_file(mp, folder)
+            meshes[ob.name] = (mesh, T)
+    objects = []
+    for os_ in spec.objects:
+        obj = load_object(os_.object)
+        name = os_.name or obj.name
+        if name in names:
+            raise ConfigError(f"scene {spec.name}: duplicate name {name!r} (give objects distinct 'name's)")
+        names.add(name)
+        if (os_.xy is None) == (os_.pose is None):
+            raise ConfigError(f"scene {spec.name}: object {name!r} needs exactly one of 'xy' (resting on the "
+                              "table) or 'pose'")
+        if os_.xy is not None:
+            if table is None:
+                raise ConfigError(f"scene {spec.name}: object {name!r} is placed by 'xy' on the table, "
+                                  "but the scene has no table; give a 'pose'")
+            R = rpy_to_matrix((0, 0, os_.yaw))
+            zmin = float((obj.mesh.vertices @ R.T)[:, 2].min())
+            T = make_T(R, np.array([os_.xy[0], os_.xy[1], table.size[2] - zmin]))
+        else:
+            T = _T(os_.pose)
+        _check_placement(spec.name, name, obj, T, table)
+        objects.append(SceneObject(name, obj, T))
+    human = make_human(spec.human)
+    return Scene(spec.name, spec.description, robot, table, tuple(obstacles), meshes, tuple(objects), human, source)
+
+
+def _check_placement(scene: str, name: str, obj: ObjectModel, T: np.ndarray, table: Box | None) -> None:
+    v = transform_points(T, obj.mesh.vertices)
+    if v[:, 2].min() < -1e-3:
+        raise StudioError(f"scene {scene}: object {name!r} reaches {-v[:, 2].min() * 1e3:.0f} mm below the floor")
+    if table is None:
+        return
+    local = (v - table.center) @ table.R
+    half = table.size / 2
+    inside_xy = (np.abs(local[:, 0]) <= half[0]) & (np.abs(local[:, 1]) <= half[1])
+    depth = half[2] - local[:, 2]  # below the top
+    pen = np.where(inside_xy & (depth > 0) & (local[:, 2] >= -half[2]), depth, 0.0).max()
+    if pen > 1e-3:
+        top = table.center[2] + half[2]
+        raise StudioError(f"scene {scene}: object {name!r} is {pen * 1e3:.0f} mm inside the table; its lowest "
+                          f"point must be at or above the top (z = {top:.3f} m), e.g. place it with 'xy' "
+                          "to rest it on the table")

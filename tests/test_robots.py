@@ -1,0 +1,186 @@
+"""Robots: DH and URDF models, Jacobians, IK, collision, and bad robot files."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from studio.errors import ConfigError, PathEscapeError, StudioError, UnknownNameError
+from studio.geometry import make_T, rpy_to_matrix
+from studio.robots import load_robot
+from studio.robots.dh import dh_chain
+from studio.robots.model import build_dh
+from studio.robots.spec import RobotSpec
+
+
+def _random_q(robot, arm, n, seed=0):
+    lo, hi = robot.joint_limits(arm)
+    return lo + np.random.default_rng(seed).random((n, len(lo))) * (hi - lo)
+
+
+@pytest.mark.parametrize("arm", ["left", "right"])
+def test_dh_fk_equals_the_direct_product_of_dh_matrices(arm):
+    r = load_robot("humanoid")
+    spec = r.spec.arms[arm]
+    for q in _random_q(r, arm, 200):
+        np.testing.assert_allclose(r.fk(arm, q), r.base @ dh_chain(spec, q), atol=1e-12, rtol=0)
+
+
+PANDA_MDH = [  # Franka's published modified-DH table: a_{i-1}, d_i, alpha_{i-1}
+    (0.0, 0.333, 0.0), (0.0, 0.0, -np.pi / 2), (0.0, 0.316, np.pi / 2), (0.0825, 0.0, np.pi / 2),
+    (-0.0825, 0.384, -np.pi / 2), (0.0, 0.0, np.pi / 2), (0.088, 0.0, np.pi / 2)]
+
+
+def test_pandas_published_modified_dh_table_agrees_with_its_urdf(tmp_path):
+    urdf = load_robot("panda")
+    lo, hi = urdf.joint_limits("arm")
+    tcp = urdf.spec.arms["arm"].tcp
+    spec = RobotSpec.model_validate({
+        "name": "panda_dh", "kind": "dh",
+        "arms": {"arm": {"gripper": "parallel_panda", "convention": "modified",
+                         "mount": {"xyz": [0, 0, 0]}, "flange": {"xyz": [0, 0, 0.107]},
+                         "tcp": tcp.model_dump(),
+                         "dh": [{"a": a, "d": d, "alpha": al, "lower": float(l), "upper": float(u)}
+                                for (a, d, al), l, u in zip(PANDA_MDH, lo, hi)]}}})
+    dh = build_dh(spec, tmp_path)
+    for q in _random_q(urdf, "arm", 200, seed=1):
+        np.testing.assert_allclose(dh.fk("arm", q), urdf.fk("arm", q), atol=1e-9, rtol=0)
+
+
+@pytest.mark.parametrize("name,arm", [("humanoid", "left"), ("panda", "arm"), ("baxter", "right")])
+def test_jacobian_matches_finite_differences(name, arm):
+    r = load_robot(name)
+    h = 1e-7
+    for q in _random_q(r, arm, 10, seed=2):
+        J = r.jacobian(arm, q)
+        T0 = r.fk(arm, q)
+        num = np.zeros_like(J)
+        for k in range(len(q)):
+            dq = np.zeros(len(q))
+            dq[k] = h
+            T1 = r.fk(arm, q + dq)
+            num[:3, k] = (T1[:3, 3] - T0[:3, 3]) / h
+            W = (T1[:3, :3] @ T0[:3, :3].T - np.eye(3)) / h  # ≈ [ω]×
+            num[3:, k] = [W[2, 1], W[0, 2], W[1, 0]]
+        np.testing.assert_allclose(J, num, atol=2e-6)
+
+
+@pytest.mark.parametrize("name,arm", [("humanoid", "left"), ("humanoid", "right"), ("panda", "arm"),
+                                      ("baxter", "left")])
+def test_ik_round_trips_on_random_reachable_poses(name, arm):
+    r = load_robot(name)
+    lo, hi = r.joint_limits(arm)
+    qs = _random_q(r, arm, 150, seed=3)
+    solved = 0
+    for q in qs:
+        T = r.fk(arm, q)
+        res = r.ik(arm, T, q_seed=(lo + hi) / 2, timeout=0.02)
+        if res.success:
+            solved += 1
+            T2 = r.fk(arm, res.q)
+            assert np.linalg.norm(T2[:3, 3] - T[:3, 3]) <= 1.5e-5
+            assert np.all(res.q >= lo - 1e-12) and np.all(res.q <= hi + 1e-12)
+    assert solved >= 148  # the benchmark measures the rate; here: it essentially always converges
+
+
+def test_ik_warm_start_converges_in_few_iterations():
+    r = load_robot("humanoid")
+    q = r.home("left")
+    T = r.fk("left", q)
+    T[:3, 3] += [0.01, 0.0, 0.005]
+    res = r.ik("left", T, q_seed=q)
+    assert res.success and res.restarts == 0 and res.iterations <= 6
+    assert np.abs(res.q - q).max() < 0.1  # no joint jump
+
+
+def test_unreachable_poses_fail_within_the_budget_without_raising():
+    r = load_robot("humanoid")
+    far = make_T(np.eye(3), [2.0, 0.0, 1.0])
+    res = r.ik("left", far, timeout=0.005)
+    assert not res.success and "out of reach" in res.reason
+    # within the reach sphere, but at the shoulder's centre: the folded arm stays >= 11 mm away
+    c, _ = r.reach_sphere("left")
+    back = make_T(rpy_to_matrix((0, np.pi / 2, 0)), c)
+    t = time.perf_counter()
+    res = r.ik("left", back, timeout=0.005)
+    elapsed = time.perf_counter() - t
+    assert not res.success and res.reason and res.q.shape == (7,)
+    assert elapsed < 0.005 + 0.05  # returns once the budget is spent (generous slack for a busy CI)
+
+
+def test_bad_ik_inputs_are_clear_errors():
+    r = load_robot("humanoid")
+    with pytest.raises(ConfigError, match="rotation"):
+        r.ik("left", np.diag([2.0, 1, 1, 1]))
+    with pytest.raises(UnknownNameError, match="valid: left, right"):
+        r.ik("arm", np.eye(4))
+    with pytest.raises(ConfigError, match="has 7 joints"):
+        r.fk("left", np.zeros(6))
+
+
+def test_self_collision_in_a_folded_arm_and_not_at_home():
+    r = load_robot("humanoid")
+    assert r.self_collisions(r.home()) == []
+    assert r.collision().home_contacts == []  # no pair had to be dropped
+    folded = r.full_q(left=[1.57, -0.4, 0.0, -2.4, 0.0, 0.0, 0.0])  # forearm folded into the chest
+    pairs = r.self_collisions(folded)
+    assert any("torso" in a or "torso" in b for a, b in pairs), pairs
+    assert r.collision().in_collision(folded) and not r.collision().in_collision(r.home())
+
+
+@pytest.mark.parametrize("name", ["panda", "baxter"])
+def test_urdf_robots_are_collision_free_at_home(name):
+    r = load_robot(name)
+    assert r.self_collisions(r.home()) == []
+
+
+def _write_urdf_robot(folder, mesh_uri):
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "arm.urdf").write_text(f"""<robot name="toy">
+  <link name="base"/>
+  <link name="l1"><collision><geometry><mesh filename="{mesh_uri}"/></geometry></collision></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>""")
+    doc = {"name": "toy", "kind": "urdf", "urdf": {"path": "arm.urdf"},
+           "arms": {"arm": {"base": "base", "tip": "l1", "collision_links": ["l1"]}}}
+    (folder / "robot.yaml").write_text(yaml.safe_dump(doc))
+    return folder / "robot.yaml"
+
+
+@pytest.mark.parametrize("uri", ["../secret.stl", "file:///etc/passwd", "package://toy/../../secret.stl"])
+def test_urdf_mesh_paths_may_not_escape_the_robot_folder(tmp_path, uri):
+    import trimesh
+
+    trimesh.creation.box([0.1, 0.1, 0.1]).export(tmp_path / "secret.stl")
+    path = _write_urdf_robot(tmp_path / "toy", uri)
+    with pytest.raises(PathEscapeError, match="outside the robot's package folder"):
+        load_robot(path)
+
+
+def test_urdf_mesh_inside_the_folder_becomes_a_convex_hull(tmp_path):
+    import trimesh
+
+    folder = tmp_path / "toy"
+    folder.mkdir()
+    trimesh.creation.box([0.1, 0.1, 0.1]).export(folder / "l1.stl")
+    r = load_robot(_write_urdf_robot(folder, "l1.stl"))
+    assert r.arms == ("arm",) and any(name.startswith("l1/") for name, *_ in r.shapes)
+
+
+def test_bad_robot_files_say_what_is_valid(tmp_path):
+    p = tmp_path / "robot.yaml"
+    p.write_text(yaml.safe_dump({"name": "x", "kind": "dh", "arms": {"a": {"mount": {}, "dh": [], "wings": 2}}}))
+    with pytest.raises(ConfigError, match="unknown key.*valid keys"):
+        load_robot(p)
+    p.write_text(yaml.safe_dump({"name": "x", "kind": "dh", "arms": {"a": {"mount": {}, "dh": [
+        {"lower": 1.0, "upper": -1.0}]}}}))
+    with pytest.raises(ConfigError, match="must be < upper"):
+        load_robot(p)
+    with pytest.raises(UnknownNameError, match="humanoid"):
+        load_robot("r2d2")
+    with pytest.raises(StudioError):
+        load_robot(tmp_path / "missing.yaml")
