@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from math import sqrt
 
 import numpy as np
 import pinocchio as pin
@@ -109,8 +110,10 @@ class DLSSolver:
                 M = pin.updateFramePlacement(m, data, fid)
                 dM = M.actInv(target)
                 e = pin.log6(dM).vector
-                pe = float(np.linalg.norm(target.translation - M.translation))
-                re = float(np.linalg.norm(e[3:]))
+                dp = target.translation - M.translation
+                pe = sqrt(dp @ dp)
+                w = e[3:]
+                re = sqrt(w @ w)
                 iters += 1
                 err = pe + ROT_WEIGHT * re
                 if err < best_err:

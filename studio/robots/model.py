@@ -24,6 +24,9 @@ from .ik import DLSSolver, IKResult
 from .spec import RobotSpec, ShapeSpec, read_robot_spec
 
 
+_EYE3 = np.eye(3)
+
+
 def robots_dir() -> Path:
     return data_root() / "robots"
 
@@ -64,6 +67,7 @@ class Robot:
         self.arms = tuple(arms)
         self.shapes = shapes  # [(name, parent joint id, SE3 placement, coal geometry, group)]
         self.base = spec.base.matrix() if base is None else np.asarray(base, float)
+        self._base_inv = np.linalg.inv(self.base)
         self.meta = meta or {}
         self._local = threading.local()
         self._solvers: dict[str, tuple] = {}
@@ -194,17 +198,18 @@ class Robot:
         if T.shape != (4, 4) or not np.isfinite(T).all():
             raise ConfigError("T_world_tcp must be a finite 4x4 matrix")
         Rm = T[:3, :3]
-        if abs(np.linalg.det(Rm) - 1) > 1e-6 or np.abs(Rm.T @ Rm - np.eye(3)).max() > 1e-6:
-            raise ConfigError("T_world_tcp's rotation part is not a rotation matrix")
+        if np.abs(Rm.T @ Rm - _EYE3).max() > 1e-6 or np.cross(Rm[:, 0], Rm[:, 1]) @ Rm[:, 2] < 0:
+            raise ConfigError("T_world_tcp's rotation part is not a rotation matrix (orthonormal, det +1)")
         m, fid, solver = self._solver(arm)
         c, r = self.reach_sphere(arm)
-        dist = float(np.linalg.norm(T[:3, 3] - c))
+        dc = T[:3, 3] - c
+        dist = float(np.sqrt(dc @ dc))
         if dist > r:
             q0 = self.home(arm) if q_seed is None else self._check_q(arm, q_seed)
             return IKResult(q0, False, dist - r, np.inf, 0, 0,
                             f"out of reach: the target is {dist:.3f} m from the arm's first joint, "
                             f"its reach is {r:.3f} m")
-        T_root = np.linalg.solve(self.base, T)
+        T_root = self._base_inv @ T
         target = pin.SE3(T_root[:3, :3], T_root[:3, 3])
         seed = None if q_seed is None else self._check_q(arm, q_seed)
         key = f"ik_{arm}"
