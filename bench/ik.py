@@ -28,6 +28,16 @@ from rich.table import Table  # noqa: E402
 from studio.robots.bench import DEFAULT_ARMS, ik_benchmark  # noqa: E402
 
 
+def machine_speed() -> float:
+    """Seconds for 3 million Python integer additions: this VM's speed varies by 2x over a day, so
+    figures are only comparable next to this number."""
+    t = time.perf_counter()
+    s = 0
+    for i in range(3_000_000):
+        s += i
+    return time.perf_counter() - t
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=10_000)
@@ -35,6 +45,8 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     arms = [tuple(x.split(":")) for x in args.arms.split(",")]
     console = Console(width=110)
+    speed = machine_speed()
+    console.print(f"machine speed: {speed:.3f} s for 3M Python additions (lower is faster)")
     rows = []
     with Progress(console=console) as progress:
         for robot, arm in arms:

@@ -34,23 +34,45 @@ class ReachResult:
 
 
 def can_reach(scene, arm: str, T_world_tcp, q_seed=None, q_others=None, timeout: float = 0.005,
-              checker=None) -> ReachResult:
+              checker=None, attempts: int = 4) -> ReachResult:
     """Whether ``arm`` of ``scene.robot`` reaches T_world_tcp (4, 4) collision-free.
 
+    IK from ``q_seed`` (default: the arm's home) first; when that solution collides, up to
+    ``attempts`` - 1 more IK solutions from other seeds (the arm's seed table nearest the pose).
     ``q_others``: full configuration (nq,) for the other arms (default: home).
     """
+    import pinocchio as pin
+
     robot = scene.robot
-    res = robot.ik(arm, T_world_tcp, q_seed=q_seed, timeout=timeout)
-    if not res.success:
-        return ReachResult("no IK solution", res.q, res.reason)
-    q_full = robot.home() if q_others is None else np.array(q_others, float)
-    q_full[robot.arm_info(arm).idx] = res.q
+    T = np.asarray(T_world_tcp, float)
     ck = checker if checker is not None else scene.checker()
-    if ck.in_collision(q_full):
-        pairs = tuple(ck.colliding_pairs(q_full))
-        shown = ", ".join(f"{a} ~ {b}" for a, b in pairs[:3])
-        return ReachResult("in collision", res.q, f"in collision: {shown}", pairs)
-    return ReachResult("reachable", res.q)
+    q_full = robot.home() if q_others is None else np.array(q_others, float)
+    idx = robot.arm_info(arm).idx
+    seeds = [robot.home(arm) if q_seed is None else np.asarray(q_seed, float)]
+    first = None
+    k = 0
+    while k < len(seeds) and k < attempts:
+        res = robot.ik(arm, T, q_seed=seeds[k], timeout=timeout)
+        k += 1
+        if not res.success:
+            if first is None:
+                first = ReachResult("no IK solution", res.q, res.reason)
+            if "out of reach" in res.reason:
+                break
+        else:
+            q_full[idx] = res.q
+            if not ck.in_collision(q_full):
+                return ReachResult("reachable", res.q)
+            if first is None or first.status == "no IK solution":
+                pairs = tuple(ck.colliding_pairs(q_full))
+                shown = ", ".join(f"{a} ~ {b}" for a, b in pairs[:3])
+                first = ReachResult("in collision", res.q, f"in collision: {shown}", pairs)
+        if k == 1 and attempts > 1:  # more seeds: the table's poses nearest the target
+            _, _, solver = robot._solver(arm)
+            T_root = np.linalg.solve(robot.base, T)
+            near, _ = solver.table.nearest(pin.SE3(T_root[:3, :3], T_root[:3, 3]), attempts - 1)
+            seeds.extend(near)
+    return first
 
 
 def tcp_orientations(kind: str = "handover") -> np.ndarray:

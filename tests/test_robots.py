@@ -91,7 +91,7 @@ def test_ik_warm_start_converges_in_few_iterations():
     q = r.home("left")
     T = r.fk("left", q)
     T[:3, 3] += [0.01, 0.0, 0.005]
-    res = r.ik("left", T, q_seed=q)
+    res = r.ik("left", T, q_seed=q, timeout=0.5)  # about iterations, not time: no deadline on a busy CI
     assert res.success and res.restarts == 0 and res.iterations <= 6
     assert np.abs(res.q - q).max() < 0.1  # no joint jump
 

@@ -27,6 +27,11 @@ from .spec import RobotSpec, ShapeSpec, read_robot_spec
 _EYE3 = np.eye(3)
 
 
+def _det3(R: np.ndarray) -> float:
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
 def robots_dir() -> Path:
     return data_root() / "robots"
 
@@ -198,7 +203,7 @@ class Robot:
         if T.shape != (4, 4) or not np.isfinite(T).all():
             raise ConfigError("T_world_tcp must be a finite 4x4 matrix")
         Rm = T[:3, :3]
-        if np.abs(Rm.T @ Rm - _EYE3).max() > 1e-6 or np.cross(Rm[:, 0], Rm[:, 1]) @ Rm[:, 2] < 0:
+        if np.abs(Rm.T @ Rm - _EYE3).max() > 1e-6 or _det3(Rm) < 0:
             raise ConfigError("T_world_tcp's rotation part is not a rotation matrix (orthonormal, det +1)")
         m, fid, solver = self._solver(arm)
         c, r = self.reach_sphere(arm)
