@@ -11,7 +11,9 @@ __version__ = "0.1.0"
 _LAZY = {"load_robot": ("studio.robots", "load_robot"), "robot_names": ("studio.robots", "robot_names"),
          "Robot": ("studio.robots", "Robot"), "IKResult": ("studio.robots", "IKResult"),
          "load_scene": ("studio.scene", "load_scene"), "scene_names": ("studio.scene", "scene_names"),
-         "can_reach": ("studio.reach", "can_reach"), "reachability_map": ("studio.reach", "reachability_map")}
+         "can_reach": ("studio.reach", "can_reach"), "reachability_map": ("studio.reach", "reachability_map"),
+         "plan_handover": ("studio.planner", "plan_handover"), "HandoverPlan": ("studio.planner", "HandoverPlan"),
+         "load_plan": ("studio.planner.plan_json", "load_plan"), "write_plan": ("studio.planner.plan_json", "write_plan")}
 
 
 def __getattr__(name):  # robots and scenes import pinocchio: load them on first use

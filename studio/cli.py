@@ -200,6 +200,79 @@ def bench_ik(n: int = typer.Option(10_000, help="targets per arm"),
 
 
 @app.command()
+def plan(
+    obj: str = typer.Argument("mug", help="scene object name, library name, object.yaml or mesh file"),
+    robot: Optional[str] = typer.Option(None, help="robot name (default: the scene's)"),
+    scene: str = typer.Option("default", help="scene name or YAML"),
+    mode: str = typer.Option("auto", help="auto | direct | h2g2"),
+    seed: int = typer.Option(0, help="random seed (plans are deterministic per seed)"),
+    out: Optional[Path] = typer.Option(None, "-o", "--out", help="write the plan JSON here"),
+) -> None:
+    """Plan the handover of OBJECT: grasp(s), presentation, the six-segment (or H2G2) motion."""
+    from .planner import plan_handover
+    from .planner.plan_json import write_plan
+
+    try:
+        with console.status(f"planning the handover of {obj} ({mode})…"):
+            p = plan_handover(obj, robot, scene, mode=mode, seed=seed)
+    except StudioError as exc:
+        _fail(exc)
+    colour = "green" if p.ok else "red"
+    console.print(f"[bold]{p.object_name}[/] by {p.robot_name}: mode [bold]{p.mode}[/], status [{colour}]{p.status}[/]"
+                  + (f" — {p.reason}" if p.reason else ""))
+    console.print(f"rule: {p.mode_rule}")
+    if p.grasps:
+        t = Table(title="grasps used")
+        for col in ("arm", "role", "w (mm)", "total", "shape", "coll", "func", "safety", "manners"):
+            t.add_column(escape(col), justify="left" if col in ("arm", "role") else "right")
+        for g in p.grasps:
+            sc = g.scores
+            t.add_row(g.arm, g.role, f"{g.width * 1000:.1f}", f"{sc['total']:.3f}", f"{sc['shape']:.2f}",
+                      f"{sc['collision']:.2f}", f"{sc['functionality']:.2f}", f"{sc['safety']:.2f}", f"{sc['manners']:.2f}")
+        console.print(t)
+    if p.segments:
+        t = Table(title=f"segments ({p.duration:.2f} s)")
+        for col in ("#", "segment", "arm", "planner", "samples", "start [s]", "duration [s]"):
+            t.add_column(escape(col), justify="left" if col in ("segment", "arm", "planner") else "right")
+        for k, s in enumerate(p.segments):
+            t.add_row(str(k), s.kind, s.arm, s.planner, str(len(s.t)), f"{s.t[0]:.2f}", f"{s.t[-1] - s.t[0]:.2f}")
+        console.print(t)
+    f = Table(title="funnel")
+    for col in ("stage", "counts", "died because"):
+        f.add_column(col, overflow="fold")
+    for st in p.funnel:
+        f.add_row(st["stage"], ", ".join(f"{k} {v}" for k, v in st.get("counts", {}).items()),
+                  ", ".join(f"{v} {k}" for k, v in st.get("died", {}).items()))
+    console.print(f)
+    console.print("timing: " + ", ".join(f"{k} {v:.3f} s" for k, v in p.timing.items()))
+    if out:
+        write_plan(out, p)
+        console.print(f"wrote {out}")
+    if not p.ok:
+        raise typer.Exit(1)
+
+
+@app.command()
+def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstudio plan or the API")) -> None:
+    """Check a plan JSON against the schema and replay FK along every segment."""
+    from .planner.plan_json import load_plan, validate_plan
+
+    try:
+        doc = load_plan(path)
+        problems = validate_plan(doc)
+    except StudioError as exc:
+        _fail(exc)
+    if problems:
+        console.print(f"[red]{len(problems)} problem(s)[/] in {path}:")
+        for pr in problems:
+            console.print(f"  - {pr}")
+        raise typer.Exit(1)
+    n = sum(len(s.t) for s in doc.segments)
+    console.print(f"[green]ok[/]: schema {doc.schema_version}, status {doc.status}, {len(doc.segments)} segments, "
+                  f"{n} samples replayed through FK")
+
+
+@app.command()
 def version() -> None:
     """Print the version."""
     from . import __version__

@@ -144,11 +144,11 @@ def make_human(spec: HumanSpec) -> Human:
     chest = base + CHEST_HEIGHT * H * up
     # the receiving hand, forearm forward at elbow height: ~0.35 m ahead, a little to its side
     hand = base + 0.20 * H * f + 0.05 * H * side * left + elbow * up
-    # the handover region: in front of the chest (0.2-0.45 H... clipped by reach), around elbow height,
-    # between the body's midline and the receiving side
-    centre = base + 0.22 * H * f + 0.04 * H * side * left + (elbow + 0.02 * H) * up
+    # the handover region: in front of the chest beyond the resting hand (the person reaches out a
+    # little and takes the part nearest them), around elbow height, towards the receiving side
+    centre = base + 0.27 * H * f + 0.04 * H * side * left + (elbow + 0.02 * H) * up
     R = np.column_stack([f, left, up])
-    size = np.array([0.14 * H, 0.20 * H, 0.14 * H])
+    size = np.array([0.10 * H, 0.20 * H, 0.14 * H])
     return Human(base, f, H, spec.handedness, np.array([sh_r, sh_l]), chest, elbow, hand,
                  ARM_REACH * H, Box("handover_region", centre, R, size))
 

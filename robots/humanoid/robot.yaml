@@ -15,7 +15,7 @@ body:
       xyz: [-0.02, 0, 0.4]
   torso:
   - shape: box
-    size: [0.24, 0.3, 0.45]
+    size: [0.24, 0.24, 0.45]
     pose:
       xyz: [0, 0, 1.025]
   head:
@@ -28,7 +28,7 @@ arms:
     gripper: parallel_85
     home: [0.0, -0.4, 0.0, -2.0, 0.0, -0.1, 0.0]   # hands in front of the waist, fingers forward
     mount:
-      xyz: [0.0, 0.22, 1.2]
+      xyz: [0.0, 0.24, 1.2]
       rpy: [3.1415926536, 0.0, 0.0]
     convention: standard
     dh:
@@ -59,7 +59,7 @@ arms:
     gripper: parallel_85
     home: [0.0, -0.4, 0.0, -2.0, 0.0, -0.1, 0.0]
     mount:
-      xyz: [0.0, -0.22, 1.2]
+      xyz: [0.0, -0.24, 1.2]
       rpy: [3.1415926536, 0.0, 0.0]
     convention: standard
     dh:

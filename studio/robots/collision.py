@@ -22,9 +22,15 @@ def _se3(T):
 
 
 class CollisionChecker:
-    """Collision queries for a robot in a world. ``world``: [(name, coal geometry, T_world (4, 4))]."""
+    """Collision queries for a robot in a world. ``world``: [(name, coal geometry, T_world (4, 4))].
 
-    def __init__(self, robot, world: list, check_home: bool = True):
+    ``attached``: (arm, name, coal geometry, T_tcp_object (4, 4), ignore_world names) — an object
+    held by ``arm``: it moves with the TCP and is checked against the world (except the ignored
+    names), the body and the other arms. ``self_pairs_from``: a checker of the same robot whose
+    self pairs are reused (skips the pair selection and the home test).
+    """
+
+    def __init__(self, robot, world: list, check_home: bool = True, attached=None, self_pairs_from=None):
         self.robot = robot
         model = robot.model
         gm = pin.GeometryModel()
@@ -42,7 +48,23 @@ class CollisionChecker:
             self.world_index[name] = gid
             self.groups.append("world")
             self.names.append(f"world/{name}")
+        self.attached_id = None
+        if attached is not None:
+            arm, name, geo, T_tcp_obj, self.attached_ignore = attached[:5]
+            self.attached_both = bool(attached[5]) if len(attached) > 5 else False
+            self.attached_arm = arm
+            f = model.frames[model.getFrameId(robot.arm_info(arm).tcp_frame)]
+            self._tcp_placement = f.placement
+            self.attached_id = gm.addGeometryObject(pin.GeometryObject(
+                f"attached/{name}", int(f.parentJoint), f.placement * _se3(T_tcp_obj), geo))
+            self.groups.append("attached")
+            self.names.append(f"attached/{name}")
         self.gm = gm
+        if self_pairs_from is not None:
+            self.home_contacts = list(self_pairs_from.home_contacts)
+            self.self_pairs = list(self_pairs_from.self_pairs)
+            self._finish_pairs(list(self.self_pairs))
+            return
         allow = [tuple(p) for p in robot.spec.allow_contact]
 
         def allowed(a, b):
@@ -71,13 +93,42 @@ class CollisionChecker:
             self.home_contacts = [(self.names[i], self.names[j]) for i, j in touching]
             pairs = [p for p in pairs if p not in set(touching)]
         self.self_pairs = list(pairs)
+        self._finish_pairs(pairs)
+
+    def _finish_pairs(self, pairs):
+        n_world_end = len(self.names) - (1 if self.attached_id is not None else 0)
         for i in range(self.n_robot):
             if self.groups[i] == "body":
                 continue
-            for j in range(self.n_robot, len(self.names)):
+            for j in range(self.n_robot, n_world_end):
                 pairs.append((i, j))
+        if self.attached_id is not None:
+            a = self.attached_id
+            for j in range(self.n_robot, n_world_end):
+                if self.names[j][len("world/"):] not in self.attached_ignore:
+                    pairs.append((j, a))
+            for i in range(self.n_robot):
+                g = self.groups[i]
+                if g == "body" or (not self.attached_both and g not in ("attached", self.attached_arm)):
+                    pairs.append((i, a))
         self._set_pairs(pairs)
         self._local = threading.local()
+
+    def set_gripper_opening(self, arm: str, opening: float) -> None:
+        """Place ``arm``'s finger boxes at ``opening`` [m] (the model starts fully open)."""
+        model = self.robot.model
+        info = self.robot.arm_info(arm)
+        f = model.frames[model.getFrameId(info.tcp_frame)]
+        from .model import gripper_shapes
+
+        for name, T, _ in gripper_shapes(info.gripper, float(opening)):
+            gid = self.gm.getGeometryId(f"{arm}/gripper/{name}")
+            self.gm.geometryObjects[gid].placement = f.placement * _se3(T)
+
+    def set_attached_pose(self, T_tcp_obj) -> None:
+        """Move the held object within the hand (a different grasp)."""
+        self.gm.geometryObjects[self.attached_id].placement = self._tcp_placement * _se3(T_tcp_obj)
+        self._gd_version += 1
 
     def _set_pairs(self, pairs):
         self.gm.removeAllCollisionPairs()

@@ -194,7 +194,7 @@ class DLSSolver:
             if now() > deadline:
                 return IKResult(best_q.copy(), False, best_pe, best_re, iters, seed_no - 1,
                                 f"no solution within {timeout * 1e3:.1f} ms (best: {best_pe * 1e3:.2f} mm, "
-                                f"{np.degrees(best_re):.2f}°); the pose may be out of reach", now() - t0)
+                                f"{np.degrees(best_re):.2f}°); the pose may be unreachable", now() - t0)
 
 
 def _dls(J, e, lam2, eye6):

@@ -1,0 +1,871 @@
+"""``plan_handover``: from an object on the table to a checked robot motion that hands it over.
+
+Direct mode (paper §4): one hand picks the object and presents it, in six segments — ``move``
+(above the object), ``approach`` (down to it, gripper open), ``decide_grasp_site`` (onto the
+site), ``grip``, ``lift``, ``handover``. A grasp must be collision-free and reachable at the pick
+(table and neighbours), along its approach, and at the presentation pose, where GC5 is scored with
+the presentation direction.
+
+H2G2 (paper §3.2): hand 1 picks the object and carries it to a mid-air pose (GC5 without
+functionality and manners), hand 2 takes it there with a grasp that satisfies all of GC5 at the
+presentation, hand 1 lets go and backs off, hand 2 hands it over. Pairs whose hands collide are
+filtered first with box tests in the object frame, then with the full robot check.
+
+Expected failures are statuses with reasons (``STATUSES``), never exceptions.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..config import PlannerConfig, load_planner_config
+from ..errors import StudioError
+from ..gc5 import TERMS, score_grasps
+from ..geometry import make_T, obb_overlap, unit
+from ..grasps import compute_grasps
+from ..grasps.candidates import support_plane_at_rest
+from ..objects import ObjectModel, load_object
+from .motion import Segment, cartesian_path, interpolate_poses, joint_path, rrt_path, time_parameterize
+from .presentation import object_pose, orientations, positions
+
+STATUSES = ("ok", "no_grasp", "ik_fail", "collision", "regrasp_fail", "unreachable")
+MODES = ("auto", "direct", "h2g2")
+PRE_GRASP = 0.10  # m: the move segment ends this far back along the approach axis
+NEAR = 0.02  # m: approach ends here, decide_grasp_site covers the last stretch
+LIFT = 0.10  # m: straight up after the grip
+RETREAT = 0.10  # m: H2G2's first hand backs off this far after letting go
+MAX_DIRECT_TRIALS = 40  # (grasp, orientation) pairs tried in full per arm
+MAX_SET = 40  # H2G2: best grasps of each set taken into the pair search
+PAIR_BUDGET = 0.5  # s per mid-air pose for the pair search
+
+
+@dataclass(frozen=True)
+class UsedGrasp:
+    """A grasp used by the plan: arm; T_object_tcp (4, 4); width [m]; contacts (2, 3) object frame;
+    scores {shape, collision, functionality, safety, manners, total}; role ('pick', 'present',
+    'pick_and_present')."""
+
+    arm: str
+    T_object_tcp: np.ndarray
+    width: float
+    contacts: np.ndarray
+    scores: dict
+    role: str
+
+
+@dataclass(frozen=True)
+class HandoverPlan:
+    """The result of ``plan_handover``. Poses are 4×4 in the world frame unless named otherwise.
+
+    status in STATUSES; reason ('' when ok); mode 'direct' | 'h2g2' (the mode tried last when not
+    ok); mode_rule: why that mode; segments in execution order, ``t`` absolute from the plan's start;
+    funnel: list of {stage, entered, survived, died: {reason: count}} (H2G2: per mid-air pose);
+    human_grasp_point_object (3,) the receiver's site C.
+    """
+
+    status: str
+    reason: str
+    mode: str
+    mode_rule: str
+    seed: int
+    object_name: str
+    T_world_object_initial: np.ndarray
+    robot_name: str
+    arm_joints: dict
+    T_world_human: np.ndarray
+    hand_position: np.ndarray
+    grasps: tuple = ()
+    human_grasp_point_object: np.ndarray | None = None
+    T_world_object_handover: np.ndarray | None = None
+    T_world_object_midair: np.ndarray | None = None
+    segments: tuple = ()
+    funnel: tuple = ()
+    timing: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def duration(self) -> float:
+        return float(self.segments[-1].t[-1]) if self.segments else 0.0
+
+
+# ---- set-up -------------------------------------------------------------------------------------
+def _place_default(scene, obj: ObjectModel) -> np.ndarray:
+    """T_world_object at the scene's default spot: the table's near half, centred, resting on the
+    top — upright (as modelled) when keep_upright, else in its most stable resting pose."""
+    if scene.table is None:
+        raise StudioError("the scene has no table to place the object on; add it to the scene's objects")
+    t = scene.table
+    top = t.center[2] + t.size[2] / 2
+    xy = t.center[:2] + t.R[:2, :2] @ np.array([-t.size[0] / 4, 0.0])
+    R = np.eye(3)
+    if not obj.keep_upright:
+        try:
+            poses, probs = obj.mesh.compute_stable_poses(n_samples=1, threshold=0.0)
+            if len(poses):
+                R = poses[int(np.argmax(probs))][:3, :3]
+        except Exception:  # noqa: BLE001 - keep the modelled pose
+            R = np.eye(3)
+    zmin = float((obj.mesh.vertices @ R.T)[:, 2].min())
+    c = obj.mesh.bounds.mean(axis=0)
+    p = np.array([xy[0], xy[1], top - zmin])
+    p[:2] -= (R @ c)[:2]
+    return make_T(R, p)
+
+
+def _coal_mesh(obj: ObjectModel):
+    from ..scene import _coal_bvh
+
+    geo = obj.cache.get("coal_bvh")
+    if geo is None:
+        geo = obj.cache["coal_bvh"] = _coal_bvh(obj.mesh)
+    return geo
+
+
+class _Ctx:
+    """What one planning call shares: scene, robot, object, checkers, timing and the funnel."""
+
+    def __init__(self, scene, robot, name, obj, T_obj, zones, config, seed):
+        from ..robots.collision import CollisionChecker
+
+        self.scene, self.robot, self.name, self.obj, self.T_obj = scene, robot, name, obj, T_obj
+        self.zones, self.config, self.seed = list(zones or ()), config, seed
+        self.timing: dict[str, float] = {}
+        self.funnel: list[dict] = []
+        self.world_all = scene.world_shapes()
+        self.world_wo = scene.world_shapes(exclude=(name,))
+        self.base_ck = CollisionChecker(robot, [])
+        self.pick_ck = CollisionChecker(robot, self.world_all, self_pairs_from=self.base_ck)
+        self._carry: dict = {}
+        self.geo = _coal_mesh(obj)
+        table_top = scene.table.center[2] + scene.table.size[2] / 2 if scene.table is not None else None
+        self.plane = support_plane_at_rest(obj, T_obj, table_top) if table_top is not None else None
+        h = scene.human
+        self.d_world = unit(np.array([*(h.position[:2] - h.region.center[:2]), 0.0]))
+        self.cands: dict = {}
+        self.debug = False
+
+    def tick(self, key, t0):
+        self.timing[key] = self.timing.get(key, 0.0) + time.perf_counter() - t0
+
+    def carry(self, arm: str, T_tcp_obj, ignore=("table",), both_hands=False):
+        """Checker with the object held by ``arm`` (world without it)."""
+        from ..robots.collision import CollisionChecker
+
+        key = (arm, tuple(ignore), both_hands)
+        if key not in self._carry:
+            self._carry[key] = CollisionChecker(self.robot, self.world_wo, attached=(
+                arm, self.name, self.geo, T_tcp_obj, tuple(ignore), both_hands), self_pairs_from=self.base_ck)
+        ck = self._carry[key]
+        ck.set_attached_pose(T_tcp_obj)
+        return ck
+
+    def grasps(self, gripper, support):
+        key = (gripper.name, support is None)
+        if key not in self.cands:
+            t0 = time.perf_counter()
+            self.cands[key] = compute_grasps(self.obj, gripper, config=self.config,
+                                             support=None if support is None else self.plane, seed=self.seed)
+            self.tick("grasps", t0)
+        return self.cands[key]
+
+
+def _check_fn(ctx, ck, arm, q_full, opening=None):
+    """``check(q_arm) -> ''|reason`` for arm moving with the others at q_full."""
+    idx = ctx.robot.arm_info(arm).idx
+    qf = np.array(q_full, float)
+    if opening is not None:
+        ck.set_gripper_opening(arm, opening)
+
+    def check(q):
+        qf[idx] = q
+        if ck.in_collision(qf):
+            pairs = ck.colliding_pairs(qf)
+            return "collision " + ", ".join(f"{a} ~ {b}" for a, b in pairs[:2])
+        return ""
+    return check
+
+
+def _ik_free(ctx, arm, T, seed_q, check, timeout=0.004, tries=3):
+    """IK for T collision-free under ``check``: warm-started from seed_q, then from ``tries`` other
+    seeds spread over the arm's seed-table poses nearest T (other IK branches: elbow out, …)."""
+    robot = ctx.robot
+    res = robot.ik(arm, T, q_seed=seed_q, timeout=timeout)
+    why = "IK: " + res.reason if not res.success else check(res.q)
+    if not why:
+        return res.q, ""
+    if "out of reach" in why or tries <= 0:
+        return None, why
+    import pinocchio as pin
+
+    _, _, solver = robot._solver(arm)
+    Tr = robot._base_inv @ T
+    near = solver.table.nearest(pin.SE3(Tr[:3, :3], Tr[:3, 3]), 48)[0]
+    for q0 in near[:: max(1, len(near) // tries)][:tries]:
+        res = robot.ik(arm, T, q_seed=q0, timeout=timeout)
+        if res.success:
+            w = check(res.q)
+            if not w:
+                return res.q, ""
+            why = w
+    return None, why
+
+
+def _arm_ok(robot, arm, Ts: np.ndarray, slack: float = -0.1) -> np.ndarray:
+    """(N,) cheap pre-test of TCP poses Ts (N, 4, 4) for ``arm``: within its reach sphere and
+    approached from the arm's side (the approach axis does not point back at its shoulder)."""
+    c, r = robot.reach_sphere(arm)
+    d = Ts[:, :3, 3] - c
+    dist = np.linalg.norm(d, axis=1)
+    facing = np.einsum("nj,nj->n", Ts[:, :3, 2], d) / np.maximum(dist, 1e-9)
+    return (dist <= 0.98 * r) & (facing > slack)
+
+
+def _backed(T, dist):
+    """T moved back along its approach axis (−z) by dist."""
+    out = T.copy()
+    out[:3, 3] -= dist * T[:3, 2]
+    return out
+
+
+def _raised(T, dz):
+    out = T.copy()
+    out[2, 3] += dz
+    return out
+
+
+def _segment(ctx, kind, arm, qs, opening, t0, planner):
+    a = ctx.robot.arm_info(arm)
+    t = time_parameterize(qs, a.velocity, a.acceleration) + t0
+    robot = ctx.robot
+    Ts = np.array([robot.fk(arm, q) for q in qs])
+    grip = np.broadcast_to(np.asarray(opening, float), (len(qs),)).copy() if np.ndim(opening) == 0 else np.asarray(opening)
+    return Segment(kind, arm, t, np.asarray(qs), grip, Ts, planner)
+
+
+def _connect(ctx, arm, qa, qb, check, cart=None):
+    """A path from qa to qb: Cartesian between the given poses when ``cart`` = (Ta, Tb), else/then
+    straight in joint space, then RRTConnect."""
+    if cart is not None:
+        r = cartesian_path(ctx.robot, arm, interpolate_poses(*cart), qa, check)
+        if r.ok and np.abs(r.q[-1] - qb).max() < 1e-3:
+            return r
+        if r.ok:  # ends at another IK branch of the same pose: fine, use its end
+            return r
+    r = joint_path(qa, qb, check)
+    if r.ok:
+        return r
+    lo, hi = ctx.robot.joint_limits(arm)
+    return rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, timeout=0.5)
+
+
+def _scores(scored, i):
+    return {**{t: float(scored.terms[i, k]) for k, t in enumerate(TERMS)}, "total": float(scored.total[i])}
+
+
+# ---- direct -------------------------------------------------------------------------------------
+def _direct(ctx) -> dict:
+    """Try single-arm plans; returns {'ok': bool, 'status', 'reason', ...plan fields}."""
+    robot = ctx.robot
+    t0 = time.perf_counter()
+    oris = orientations(ctx.obj, ctx.d_world)
+    pos = positions(ctx.scene.human)
+    best_fail = ("no_grasp", "no grasp candidate")
+    counts = {"candidates": 0, "gc5_feasible": 0, "pick": 0, "lift": 0, "present": 0, "motion": 0}
+    died: dict[str, int] = {}
+    arms = sorted(robot.arms, key=lambda a: np.linalg.norm(robot.reach_sphere(a)[0] - ctx.T_obj[:3, 3]))
+    for arm in arms:
+        g = robot.arm_info(arm).gripper
+        cands = ctx.grasps(g, "table")
+        counts["candidates"] += len(cands)
+        if not len(cands):
+            died["no collision-free grasp at rest"] = died.get("no collision-free grasp at rest", 0) + 1
+            continue
+        t1 = time.perf_counter()
+        scored = [score_grasps(ctx.obj, cands, direction=p.direction_obj, up=p.up_obj, zones=ctx.zones,
+                               config=ctx.config) for p in oris[:4]]
+        ctx.tick("gc5", t1)
+        # (total + etiquette, grasp, orientation) over every feasible combination, best first
+        trials = []
+        pick_ok = _arm_ok(robot, arm, ctx.T_obj @ cands.Ts_object_tcp)
+        for j, s in enumerate(scored):
+            T_o = object_pose(ctx.obj, oris[j].R_world_object, pos[0])
+            ok = s.feasible & pick_ok & _arm_ok(robot, arm, T_o @ cands.Ts_object_tcp)
+            trials.extend((float(s.total[i]) + 0.2 * oris[j].etiquette, int(i), j) for i in np.flatnonzero(ok))
+        counts["gc5_feasible"] += len({i for _, i, _ in trials})
+        if not trials:
+            if not any(sc_.feasible.any() for sc_ in scored):
+                reasons = sorted(set(scored[0].reasons) - {""})
+                best_fail = _worse(best_fail, ("no_grasp", "no grasp satisfies GC5 at the presentation: "
+                                               + "; ".join(reasons[:3])))
+            else:
+                best_fail = _worse(best_fail, ("unreachable", f"{arm}: no GC5-feasible grasp is within the arm's "
+                                               "reach at both the pick and the presentation"))
+            continue
+        trials.sort(key=lambda x: (-x[0], x[1], x[2]))
+        q_home = robot.home()
+        for _, i, j in trials[:MAX_DIRECT_TRIALS]:
+            out = _try_direct(ctx, arm, cands, scored[j], i, oris[j], pos, q_home, counts, died)
+            if out["ok"]:
+                ctx.tick("direct", t0)
+                ctx.funnel.append(_stage("direct", counts, died))
+                return out
+            best_fail = _worse(best_fail, (out["status"], out["reason"]))
+    ctx.tick("direct", t0)
+    ctx.funnel.append(_stage("direct", counts, died))
+    return {"ok": False, "status": best_fail[0], "reason": best_fail[1]}
+
+
+_SEVERITY = {"no_grasp": 0, "unreachable": 1, "ik_fail": 2, "collision": 3, "regrasp_fail": 4}
+
+
+def _worse(a, b):
+    """Keep the failure that got furthest (collision after IK after reach…)."""
+    return b if _SEVERITY.get(b[0], 0) >= _SEVERITY.get(a[0], 0) else a
+
+
+def _stage(name, counts, died):
+    keys = list(counts)
+    return {"stage": name, "counts": dict(counts), "entered": counts[keys[0]], "survived": counts[keys[-1]],
+            "died": dict(died)}
+
+
+def _try_direct(ctx, arm, cands, scored, i, ori, pos, q_home, counts, died):
+    robot = ctx.robot
+    T_obj_tcp = cands.Ts_object_tcp[i]
+    opening = float(cands.openings[i])
+    width = float(cands.widths[i])
+    T_pick = ctx.T_obj @ T_obj_tcp
+    chk_open = _check_fn(ctx, ctx.pick_ck, arm, q_home, opening)
+    q_pick, why = _ik_free(ctx, arm, T_pick, robot.home(arm), chk_open)
+    if q_pick is None:
+        key = "pick out of reach" if "out of reach" in why else ("pick in collision" if "collision" in why else "pick: no IK")
+        died[key] = died.get(key, 0) + 1
+        return {"ok": False, "status": "unreachable" if "reach" in key else ("collision" if "collision" in key else "ik_fail"),
+                "reason": f"{arm}: the pick pose: {why}"}
+    counts["pick"] += 1
+    T_pre = _backed(T_pick, PRE_GRASP)
+    q_pre, why = _ik_free(ctx, arm, T_pre, q_pick, chk_open)
+    if q_pre is None:
+        died["pre-grasp blocked"] = died.get("pre-grasp blocked", 0) + 1
+        return {"ok": False, "status": "collision" if "collision" in why else "ik_fail",
+                "reason": f"{arm}: the pre-grasp pose {PRE_GRASP * 100:.0f} cm back: {why}"}
+    T_tcp_obj = np.linalg.inv(T_obj_tcp)
+    lift_ck = ctx.carry(arm, T_tcp_obj, ignore=("table",))
+    chk_lift = _check_fn(ctx, lift_ck, arm, q_home, width)
+    T_lift = _raised(T_pick, LIFT)
+    q_lift, why = _ik_free(ctx, arm, T_lift, q_pick, chk_lift)
+    if q_lift is None:
+        died["lift blocked"] = died.get("lift blocked", 0) + 1
+        return {"ok": False, "status": "collision" if "collision" in why else "ik_fail",
+                "reason": f"{arm}: lifting {LIFT * 100:.0f} cm: {why}"}
+    counts["lift"] += 1
+    carry_ck = ctx.carry(arm, T_tcp_obj, ignore=())
+    chk_carry = _check_fn(ctx, carry_ck, arm, q_home, width)
+    q_hand, T_hand, why = None, None, "no presentation position reachable"
+    for p in pos:
+        T_o = object_pose(ctx.obj, ori.R_world_object, p)
+        q, why = _ik_free(ctx, arm, T_o @ T_obj_tcp, q_lift, chk_carry, tries=1)
+        if q is not None:
+            q_hand, T_hand = q, T_o
+            break
+    if q_hand is None:
+        died["presentation unreachable"] = died.get("presentation unreachable", 0) + 1
+        return {"ok": False, "status": "unreachable" if "reach" in why else ("collision" if "collision" in why else "ik_fail"),
+                "reason": f"{arm}: presenting {ori.label}: {why}"}
+    counts["present"] += 1
+    segs, why = _direct_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, q_hand, T_pre, T_pick, T_lift,
+                                 T_hand @ T_obj_tcp, opening, width, chk_open, chk_lift, chk_carry)
+    if segs is None:
+        died["motion blocked"] = died.get("motion blocked", 0) + 1
+        return {"ok": False, "status": "collision" if "collision" in why else "ik_fail", "reason": f"{arm}: {why}"}
+    counts["motion"] += 1
+    C = scored.human.C[i]
+    used = UsedGrasp(arm, T_obj_tcp, width, cands.contacts[i], _scores(scored, i), "pick_and_present")
+    return {"ok": True, "status": "ok", "reason": "", "grasps": (used,), "segments": segs,
+            "T_world_object_handover": T_hand, "human_grasp_point_object": C}
+
+
+def _direct_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, q_hand, T_pre, T_pick, T_lift, T_hand_tcp,
+                     opening, width, chk_open, chk_lift, chk_carry):
+    robot = ctx.robot
+    qh = q_home[robot.arm_info(arm).idx]
+    t1 = time.perf_counter()
+    segs, t = [], 0.0
+    T_near = _backed(T_pick, NEAR)
+    plan = [("move", qh, q_pre, chk_open, opening, None),
+            ("approach", q_pre, None, chk_open, opening, (T_pre, T_near)),
+            ("decide_grasp_site", None, q_pick, chk_open, opening, (T_near, T_pick))]
+    q_cur = qh
+    for kind, qa, qb, chk, grip, cart in plan:
+        qa = q_cur if qa is None else qa
+        if qb is None:  # approach: Cartesian to the near pose, joints follow
+            r = cartesian_path(robot, arm, interpolate_poses(*cart), qa, chk)
+        else:
+            r = _connect(ctx, arm, qa, qb, chk, cart)
+        if not r.ok:
+            ctx.tick("motion", t1)
+            return None, f"{kind}: {r.reason}"
+        seg = _segment(ctx, kind, arm, r.q, grip, t, r.planner)
+        segs.append(seg)
+        t = seg.t[-1]
+        q_cur = r.q[-1]
+    # grip: close in place
+    qs = np.repeat(q_cur[None], 6, axis=0)
+    seg = Segment("grip", arm, t + np.linspace(0, 0.5, 6), qs, np.linspace(opening, width, 6),
+                  np.repeat(robot.fk(arm, q_cur)[None], 6, axis=0), "hold")
+    segs.append(seg)
+    t = seg.t[-1]
+    r = cartesian_path(robot, arm, interpolate_poses(robot.fk(arm, q_cur), _raised(robot.fk(arm, q_cur), LIFT)),
+                       q_cur, chk_lift)
+    if not r.ok:
+        ctx.tick("motion", t1)
+        return None, f"lift: {r.reason}"
+    seg = _segment(ctx, "lift", arm, r.q, width, t, r.planner)
+    segs.append(seg)
+    t = seg.t[-1]
+    r = _connect(ctx, arm, r.q[-1], q_hand, chk_carry, (robot.fk(arm, r.q[-1]), T_hand_tcp))
+    if not r.ok:
+        ctx.tick("motion", t1)
+        return None, f"handover: {r.reason}"
+    segs.append(_segment(ctx, "handover", arm, r.q, width, t, r.planner))
+    ctx.tick("motion", t1)
+    return tuple(segs), ""
+
+
+# ---- H2G2 ---------------------------------------------------------------------------------------
+def midair_poses(ctx) -> list[np.ndarray]:
+    """Mid-air object poses between the arms: on the robot's midline 0.36–0.44 m ahead of and
+    0.05–0.15 m below the shoulders (where a two-arm reachability map of the humanoid peaks), in four
+    object orientations (as at rest, turned 90° about z, x and y)."""
+    robot = ctx.robot
+    centres = np.array([robot.reach_sphere(a)[0] for a in robot.arms])
+    mid = centres.mean(axis=0)
+    fwd = robot.base[:3, 0]
+    rest_R = ctx.T_obj[:3, :3]
+    Rx = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0.0]])
+    Ry = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]])
+    out = []
+    Rz = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
+    for f, dz in ((0.40, -0.10), (0.36, -0.15), (0.44, -0.05)):
+        p = mid + f * fwd + np.array([0, 0, dz])
+        for R in (rest_R, Rz @ rest_R, Rx @ rest_R, Ry @ rest_R):
+            out.append(object_pose(ctx.obj, R, p))
+    return out
+
+
+def _h2g2(ctx) -> dict:
+    robot = ctx.robot
+    if len(robot.arms) < 2:
+        return {"ok": False, "status": "regrasp_fail", "reason": f"{robot.name} has one arm: H2G2 needs two"}
+    t0 = time.perf_counter()
+    # hand 1 picks (the arm nearest the object first), hand 2 presents; then the other way round
+    arms = sorted(robot.arms, key=lambda a: np.linalg.norm(robot.reach_sphere(a)[0] - ctx.T_obj[:3, 3]))
+    best = None
+    for a1, a2 in ((arms[0], arms[1]), (arms[1], arms[0])):
+        out = _h2g2_arms(ctx, a1, a2, t0)
+        if out["ok"]:
+            ctx.tick("h2g2", t0)
+            return out
+        if best is None or _SEVERITY.get(out["status"], 0) >= _SEVERITY.get(best["status"], 0):
+            best = out
+    ctx.tick("h2g2", t0)
+    return best
+
+
+def _h2g2_arms(ctx, a1, a2, t0) -> dict:
+    robot = ctx.robot
+    g1, g2 = robot.arm_info(a1).gripper, robot.arm_info(a2).gripper
+    c1 = ctx.grasps(g1, "table")
+    c2 = ctx.grasps(g2, None)
+    oris = orientations(ctx.obj, ctx.d_world)
+    pos = positions(ctx.scene.human)
+    q_home = robot.home()
+    t1 = time.perf_counter()
+    s1 = score_grasps(ctx.obj, c1, exclude=("functionality", "manners"), zones=ctx.zones, config=ctx.config)
+    s2s = [score_grasps(ctx.obj, c2, direction=p.direction_obj, up=p.up_obj, zones=ctx.zones, config=ctx.config)
+           for p in oris[:3]]
+    ctx.tick("gc5", t1)
+    # set 1 at the pick (independent of the mid-air pose): reachable pick, pre-grasp and lift
+    t1 = time.perf_counter()
+    pick = []
+    ok1 = s1.feasible & _arm_ok(robot, a1, ctx.T_obj @ c1.Ts_object_tcp)
+    for i in s1.order:
+        if not ok1[i]:
+            continue
+        if len(pick) >= MAX_SET or time.perf_counter() - t1 > 0.6:
+            break
+        T_pick = ctx.T_obj @ c1.Ts_object_tcp[i]
+        chk = _check_fn(ctx, ctx.pick_ck, a1, q_home, float(c1.openings[i]))
+        q_pick, _ = _ik_free(ctx, a1, T_pick, robot.home(a1), chk, tries=1)
+        if q_pick is None:
+            continue
+        q_pre, _ = _ik_free(ctx, a1, _backed(T_pick, PRE_GRASP), q_pick, chk, tries=1)
+        if q_pre is None:
+            continue
+        lift_ck = ctx.carry(a1, np.linalg.inv(c1.Ts_object_tcp[i]), ignore=("table",))
+        q_lift, _ = _ik_free(ctx, a1, _raised(T_pick, LIFT), q_pick, _check_fn(ctx, lift_ck, a1, q_home,
+                                                                                  float(c1.widths[i])), tries=1)
+        if q_lift is None:
+            continue
+        pick.append((int(i), q_pre, q_pick, q_lift))
+    ctx.tick("h2g2 set 1 at the pick", t1)
+    n1_feasible = int(s1.feasible.sum())
+    best = None
+    for m, T_mid in enumerate(midair_poses(ctx)):
+        tm = time.perf_counter()
+        st = {"set1_candidates": len(c1), "set1_gc5": n1_feasible, "set1_pick": len(pick), "set1_midair": 0,
+              "set2_candidates": len(c2), "set2_gc5": 0, "set2_midair": 0, "pairs_boxes": 0, "pairs_robot": 0,
+              "pairs_present": 0}
+        died = {}
+        # set 1 at mid-air: hand 1 holds the object there
+        mid1 = []
+        for i, q_pre, q_pick, q_lift in pick:
+            T_tcp_obj = np.linalg.inv(c1.Ts_object_tcp[i])
+            ck = ctx.carry(a1, T_tcp_obj, ignore=())
+            q, _ = _ik_free(ctx, a1, T_mid @ c1.Ts_object_tcp[i], q_lift, _check_fn(ctx, ck, a1, q_home,
+                                                                                  float(c1.widths[i])), tries=1)
+            if q is not None:
+                mid1.append((i, q_pre, q_pick, q_lift, q))
+        st["set1_midair"] = len(mid1)
+        if not mid1:
+            died["hand 1 cannot hold it there"] = 1
+            ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} mid-air pose {m}", "counts": st, "entered": len(c1), "survived": 0,
+                               "died": died, "time": time.perf_counter() - tm})
+            continue
+        # set 2: full GC5 at some presentation orientation, reachable at mid-air (object held by hand 1)
+        cand2 = []
+        reach2 = _arm_ok(robot, a2, T_mid @ c2.Ts_object_tcp, slack=0.2)
+        for j, s2 in enumerate(s2s):
+            T_o = object_pose(ctx.obj, oris[j].R_world_object, pos[0])
+            ok2 = s2.feasible & reach2 & _arm_ok(robot, a2, T_o @ c2.Ts_object_tcp)
+            for i2 in s2.order:
+                if ok2[i2]:
+                    cand2.append((float(s2.total[i2]) + 0.2 * oris[j].etiquette, int(i2), j))
+        cand2.sort(key=lambda x: (-x[0], x[1], x[2]))
+        seen, uniq = set(), []
+        for c in cand2:
+            if c[1] not in seen:
+                seen.add(c[1])
+                uniq.append(c)
+        st["set2_gc5"] = len(uniq)
+        # box test in the object frame: hand 1's gripper (closed on the object) vs hand 2's (open)
+        i1s = np.array([x[0] for x in mid1])
+        i2s = np.array([x[1] for x in uniq[:MAX_SET]], int)
+        if not len(i2s):
+            died["no grasp of hand 2 satisfies GC5"] = 1
+            ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} mid-air pose {m}", "counts": st, "entered": len(c1), "survived": 0,
+                               "died": died, "time": time.perf_counter() - tm})
+            continue
+        clash = _gripper_clash(c1, i1s, g1, c2, i2s, g2)  # (n1, n2)
+        st["pairs_boxes"] = int((~clash).sum())
+        # rank pairs by both scores, and by how far apart the two hands hold it (arms crowd less)
+        p1 = c1.Ts_object_tcp[i1s][:, :3, 3]
+        p2 = c2.Ts_object_tcp[i2s][:, :3, 3]
+        sep = np.linalg.norm(p1[:, None] - p2[None], axis=2)
+        rank = s1.total[i1s][:, None] + np.array([x[0] for x in uniq[:MAX_SET]])[None] + 2.0 * np.minimum(sep, 0.15)
+        order = np.argsort(-rank, axis=None, kind="stable")
+        found = None
+        q_mid2_cache = {}
+        for flat in order:
+            a, b = np.unravel_index(flat, clash.shape)
+            if clash[a, b]:
+                continue
+            i1, q_pre1, q_pick1, q_lift1, q_mid1 = mid1[a]
+            _, i2, j = uniq[b]
+            T_mid_tcp2 = T_mid @ c2.Ts_object_tcp[i2]
+            # hand 2 at mid-air, hand 1 holding: the full robot check (arms, grippers, object)
+            q_full = q_home.copy()
+            q_full[robot.arm_info(a1).idx] = q_mid1
+            ck1 = ctx.carry(a1, np.linalg.inv(c1.Ts_object_tcp[i1]), ignore=())
+            chk2 = _check_fn(ctx, ck1, a2, q_full, float(c2.openings[i2]))
+            key = (i1, i2)
+            q2, why = _ik_free(ctx, a2, T_mid_tcp2, robot.home(a2), chk2, tries=4)
+            q_mid2_cache[key] = q2
+            if q2 is None:
+                key2 = "hand 2 at mid-air: " + ("no IK" if why.startswith("IK") else "collision")
+                died[key2] = died.get(key2, 0) + 1
+                if ctx.debug:
+                    print("  h2 fail", why[:200])
+                if time.perf_counter() - tm > PAIR_BUDGET:
+                    break
+                continue
+            st["pairs_robot"] += 1
+            cand = (i1, q_pre1, q_pick1, q_lift1, q_mid1, i2, j, q2)
+            out = _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, cand, q_home)
+            if out["ok"]:
+                found = out
+                break
+            key3 = out["reason"].split(":")[0][:60]
+            died[key3] = died.get(key3, 0) + 1
+            best = out
+            if time.perf_counter() - tm > PAIR_BUDGET:
+                break
+        st["set2_midair"] = st["pairs_robot"]
+        if found is None:
+            died.setdefault("no collision-free pair", 1)
+            ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} mid-air pose {m}", "counts": st, "entered": len(c1), "survived": 0,
+                               "died": died, "time": time.perf_counter() - tm})
+            continue
+        out = found
+        st["pairs_present"] = 1
+        ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} mid-air pose {m}", "counts": st, "entered": len(c1),
+                           "survived": int(out["ok"]), "died": died, "time": time.perf_counter() - tm})
+        if out["ok"]:
+            out["T_world_object_midair"] = T_mid
+            return out
+        best = out
+    if best is not None:
+        return best
+    return {"ok": False, "status": "regrasp_fail",
+            "reason": "no mid-air pose has a compatible pair of grasps (see the funnel)" if pick else
+            f"hand 1 ({a1}) cannot pick the object: no grasp reachable and collision-free at rest"}
+
+
+def _gripper_clash(c1, i1, g1, c2, i2, g2) -> np.ndarray:
+    """(n1, n2) True where the two grippers' boxes overlap in the object frame (hand 1 closed at
+    its width, hand 2 open), vectorised SAT tests."""
+    from ..grasps.hand import box_geometry
+
+    def boxes(c, idx, g, opening):
+        centres, half = box_geometry(g, opening)  # (n, 3, 3) TCP frame, (3, 3)
+        T = c.Ts_object_tcp[idx]
+        world = np.einsum("nij,nkj->nki", T[:, :3, :3], centres) + T[:, None, :3, 3]
+        return world, T[:, :3, :3], half
+
+    w1, R1, h1 = boxes(c1, i1, g1, c1.widths[i1])
+    w2, R2, h2 = boxes(c2, i2, g2, c2.openings[i2])
+    n1, n2 = len(i1), len(i2)
+    clash = np.zeros((n1, n2), bool)
+    for a in range(3):
+        for b in range(3):
+            # batch: every (n1, n2) pair of box a of hand 1 against box b of hand 2
+            ca = np.repeat(w1[:, a], n2, axis=0)
+            Ra = np.repeat(R1, n2, axis=0)
+            cb = np.tile(w2[:, b], (n1, 1))
+            Rb = np.tile(R2, (n1, 1, 1))
+            clash |= _obb_pairs(ca, Ra, h1[a], cb, Rb, h2[b]).reshape(n1, n2)
+    return clash
+
+
+def _obb_pairs(ca, Ra, ha, cb, Rb, hb) -> np.ndarray:
+    """Separating-axis test for M box pairs (centres (M, 3), rotations (M, 3, 3), half sizes (3,))."""
+    M = len(ca)
+    axes = [Ra[:, :, k] for k in range(3)] + [Rb[:, :, k] for k in range(3)]
+    for i in range(3):
+        for j in range(3):
+            axes.append(np.cross(Ra[:, :, i], Rb[:, :, j]))
+    d = cb - ca
+    sep = np.zeros(M, bool)
+    for ax in axes:
+        n = np.linalg.norm(ax, axis=1)
+        ok = n > 1e-9
+        u = np.where(ok[:, None], ax / np.maximum(n, 1e-12)[:, None], 0.0)
+        ra = np.abs(np.einsum("mj,mjk->mk", u, Ra)) @ ha
+        rb = np.abs(np.einsum("mj,mjk->mk", u, Rb)) @ hb
+        sep |= ok & (np.abs(np.einsum("mj,mj->m", u, d)) > ra + rb)
+    return ~sep
+
+
+def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
+    robot = ctx.robot
+    i1, q_pre1, q_pick1, q_lift1, q_mid1, i2, j, q_mid2 = found
+    T1 = c1.Ts_object_tcp[i1]
+    T2 = c2.Ts_object_tcp[i2]
+    w1, o1 = float(c1.widths[i1]), float(c1.openings[i1])
+    w2, o2 = float(c2.widths[i2]), float(c2.openings[i2])
+    ori = oris[j]
+    # presentation by hand 2 (hand 1 retreated)
+    T_pick = ctx.T_obj @ T1
+    q_full = q_home.copy()
+    ck2 = ctx.carry(a2, np.linalg.inv(T2), ignore=())
+    # hand 1's retreat pose at mid-air
+    q_full_mid = q_home.copy()
+    q_full_mid[robot.arm_info(a1).idx] = q_mid1
+    q_full_mid[robot.arm_info(a2).idx] = q_mid2
+    chk_ret = _check_fn(ctx, ck2, a1, q_full_mid, o1)
+    ck2.set_attached_pose(np.linalg.inv(T2))
+    q_ret = None
+    for dist in (RETREAT, 0.06, 0.04):
+        T_ret = _backed(T_mid @ T1, dist)
+        q_ret, why = _ik_free(ctx, a1, T_ret, q_mid1, chk_ret, tries=2)
+        if q_ret is not None:
+            break
+    retreat_home = q_ret is None  # no straight back-off: the retreat goes back to home in joint space
+    if retreat_home:
+        r0 = _connect(ctx, a1, q_mid1, robot.home(a1), chk_ret)
+        if not r0.ok:
+            return {"ok": False, "status": "regrasp_fail",
+                    "reason": f"hand 1 ({a1}) cannot back off after the regrasp: {why}; to home: {r0.reason}"}
+        q_ret = robot.home(a1)
+    q_after = q_home.copy()
+    q_after[robot.arm_info(a1).idx] = q_ret
+    chk_present = _check_fn(ctx, ck2, a2, q_after, w2)
+    q_hand, T_hand = None, None
+    for p in pos:
+        T_o = object_pose(ctx.obj, ori.R_world_object, p)
+        q, why = _ik_free(ctx, a2, T_o @ T2, q_mid2, chk_present, tries=1)
+        if q is not None:
+            q_hand, T_hand = q, T_o
+            break
+    if q_hand is None:
+        return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) cannot present it ({ori.label}): {why}"}
+    # segments
+    t1 = time.perf_counter()
+    chk_open1 = _check_fn(ctx, ctx.pick_ck, a1, q_home, o1)
+    lift_ck = ctx.carry(a1, np.linalg.inv(T1), ignore=("table",))
+    chk_lift1 = _check_fn(ctx, lift_ck, a1, q_home, w1)
+    carry1 = ctx.carry(a1, np.linalg.inv(T1), ignore=())
+    chk_carry1 = _check_fn(ctx, carry1, a1, q_home, w1)
+    segs, why = _direct_segments(ctx, a1, q_home, q_pre1, q_pick1, q_lift1, q_mid1, _backed(T_pick, PRE_GRASP),
+                                 T_pick, _raised(T_pick, LIFT), T_mid @ T1, o1, w1, chk_open1, chk_lift1, chk_carry1)
+    if segs is None:
+        return {"ok": False, "status": "regrasp_fail", "reason": f"hand 1 ({a1}): {why}"}
+    segs = list(segs)
+    segs[-1] = replace(segs[-1], kind="transfer")
+    t = segs[-1].t[-1]
+    # hand 2 comes in: object held by hand 1 at mid-air
+    q_full = q_home.copy()
+    q_full[robot.arm_info(a1).idx] = q_mid1
+    chk2_open = _check_fn(ctx, carry1, a2, q_full, o2)
+    T_mid2 = T_mid @ T2
+    T_near2 = _backed(T_mid2, NEAR)
+    q_pre2 = None
+    for dist in (PRE_GRASP, 0.06, 0.04):
+        T_pre2 = _backed(T_mid2, dist)
+        q_pre2, why = _ik_free(ctx, a2, T_pre2, q_mid2, chk2_open, tries=2)
+        if q_pre2 is not None:
+            break
+    if q_pre2 is None:
+        return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) pre-grasp at mid-air: {why}"}
+    h2 = robot.home(a2)
+    for kind, qa, qb, cart in (("move", h2, q_pre2, None), ("approach", q_pre2, None, (T_pre2, T_near2)),
+                               ("decide_grasp_site", None, q_mid2, (T_near2, T_mid2))):
+        qa = segs[-1].q[-1] if qa is None else qa
+        if qb is None:
+            r = cartesian_path(robot, a2, interpolate_poses(*cart), qa, chk2_open)
+        else:
+            r = _connect(ctx, a2, qa, qb, chk2_open, cart)
+        if not r.ok:
+            return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) {kind}: {r.reason}"}
+        seg = _segment(ctx, kind, a2, r.q, o2, t, r.planner)
+        segs.append(seg)
+        t = seg.t[-1]
+    qg = segs[-1].q[-1]
+    segs.append(Segment("grip", a2, t + np.linspace(0, 0.5, 6), np.repeat(qg[None], 6, axis=0), np.linspace(o2, w2, 6),
+                        np.repeat(robot.fk(a2, qg)[None], 6, axis=0), "hold"))
+    t = segs[-1].t[-1]
+    segs.append(Segment("release", a1, t + np.linspace(0, 0.5, 6), np.repeat(q_mid1[None], 6, axis=0),
+                        np.linspace(w1, o1, 6), np.repeat(robot.fk(a1, q_mid1)[None], 6, axis=0), "hold"))
+    t = segs[-1].t[-1]
+    q_full_mid[robot.arm_info(a2).idx] = qg
+    chk_ret = _check_fn(ctx, ck2, a1, q_full_mid, o1)
+    ck2.set_attached_pose(np.linalg.inv(T2))
+    if retreat_home:
+        r = r0
+    else:
+        r = cartesian_path(robot, a1, interpolate_poses(robot.fk(a1, q_mid1), T_ret), q_mid1, chk_ret)
+    if not r.ok:
+        return {"ok": False, "status": "regrasp_fail", "reason": f"hand 1 ({a1}) retreat: {r.reason}"}
+    seg = _segment(ctx, "retreat", a1, r.q, o1, t, r.planner)
+    segs.append(seg)
+    t = seg.t[-1]
+    q_after[robot.arm_info(a1).idx] = r.q[-1]
+    chk_present = _check_fn(ctx, ck2, a2, q_after, w2)
+    r = _connect(ctx, a2, qg, q_hand, chk_present, (robot.fk(a2, qg), T_hand @ T2))
+    if not r.ok:
+        return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) handover: {r.reason}"}
+    segs.append(_segment(ctx, "handover", a2, r.q, w2, t, r.planner))
+    ctx.tick("motion", t1)
+    s2 = s2s[j]
+    used = (UsedGrasp(a1, T1, w1, c1.contacts[i1], _scores(s1, i1), "pick"),
+            UsedGrasp(a2, T2, w2, c2.contacts[i2], _scores(s2, i2), "present"))
+    return {"ok": True, "status": "ok", "reason": "", "grasps": used, "segments": tuple(segs),
+            "T_world_object_handover": T_hand, "human_grasp_point_object": s2.human.C[i2]}
+
+
+# ---- entry point --------------------------------------------------------------------------------
+def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zones=None, seed: int = 0,
+                  config: PlannerConfig | None = None) -> HandoverPlan:
+    """Plan the handover of ``obj`` (a scene object's name, a library name, an object.yaml or a mesh
+    path, or an ObjectModel) by ``robot`` (default: the scene's) in ``scene`` (default 'default').
+
+    mode: 'direct', 'h2g2' or 'auto' (direct when a single grasp satisfies GC5 at the pick and the
+    presentation, else H2G2). Deterministic for a given seed. Returns a HandoverPlan whose status
+    says what happened; raises StudioError only for misuse (unknown names, bad files).
+    """
+    from ..robots import Robot, load_robot
+    from ..scene import Scene, SceneObject, load_scene
+
+    t_start = time.perf_counter()
+    if mode not in MODES:
+        raise StudioError(f"unknown mode {mode!r}; valid: {', '.join(MODES)}")
+    config = config or load_planner_config()
+    sc = scene if isinstance(scene, Scene) else load_scene(scene or "default")
+    if robot is not None:
+        r = robot if isinstance(robot, Robot) else load_robot(robot)
+        if r.name != sc.robot.name or not np.allclose(r.base, sc.robot.base):
+            base = sc.robot.base @ np.linalg.inv(sc.robot.spec.base.matrix()) @ r.spec.base.matrix()
+            sc = replace(sc, robot=r.with_base(base), cache={})
+    rb = sc.robot
+    name, model, T_obj = None, None, None
+    if isinstance(obj, str) and any(o.name == obj for o in sc.objects):
+        so = sc.object(obj)
+        name, model, T_obj = so.name, so.model, so.T_world_object
+    else:
+        model = load_object(obj, config=config)
+        name = model.name if not any(o.name == model.name for o in sc.objects) else f"{model.name}_planned"
+        T_obj = _place_default(sc, model)
+        sc = replace(sc, objects=tuple(o for o in sc.objects if not _overlaps(o, model, T_obj)) +
+                     (SceneObject(name, model, T_obj),), cache={})
+    h = sc.human
+    T_world_human = make_T(np.column_stack([h.facing, np.cross([0, 0, 1.0], h.facing), [0, 0, 1.0]]), h.position)
+    arm_joints = {a: list(rb.arm_info(a).joints) for a in rb.arms}
+    base = dict(seed=seed, object_name=name, T_world_object_initial=T_obj, robot_name=rb.name,
+                arm_joints=arm_joints, T_world_human=T_world_human, hand_position=h.hand)
+    ctx = _Ctx(sc, rb, name, model, T_obj, human_zones, config, seed)
+    ctx.tick("setup", t_start)
+    heavy = [a for a in rb.arms if model.mass > rb.arm_info(a).gripper.payload]
+    if len(heavy) == len(rb.arms):
+        g = rb.arm_info(rb.arms[0]).gripper
+        return _finish(HandoverPlan("no_grasp", f"the object ({model.mass:.2f} kg) is heavier than the gripper's "
+                                    f"payload ({g.payload:.2f} kg)", "direct", "payload rule: too heavy for one hand",
+                                    **base, funnel=tuple(ctx.funnel), timing=ctx.timing), t_start)
+    if mode in ("auto", "direct"):
+        out = _direct(ctx)
+        if out["ok"] or mode == "direct":
+            rule = ("forced: mode='direct'" if mode == "direct" else
+                    "direct: a single grasp satisfies GC5 at the pick and at the presentation")
+            return _finish(_plan(out, "direct", rule, base, ctx), t_start)
+        direct_reason = out["reason"]
+    out = _h2g2(ctx)
+    rule = "forced: mode='h2g2'" if mode == "h2g2" else \
+        f"h2g2: no direct grasp satisfies GC5 at both the pick and the presentation ({direct_reason})"
+    return _finish(_plan(out, "h2g2", rule, base, ctx), t_start)
+
+
+def _overlaps(o, model, T) -> bool:
+    """Does scene object o overlap the default spot of the new object (then it is moved aside)?"""
+    from ..geometry import transform_points
+
+    a = transform_points(T, model.mesh.vertices)
+    b = transform_points(o.T_world_object, o.model.mesh.vertices)
+    lo, hi = np.maximum(a.min(0), b.min(0)), np.minimum(a.max(0), b.max(0))
+    return bool(np.all(hi[:2] > lo[:2] - 0.02))
+
+
+def _plan(out, mode, rule, base, ctx) -> HandoverPlan:
+    fields = {k: out[k] for k in ("grasps", "segments", "T_world_object_handover", "T_world_object_midair",
+                                  "human_grasp_point_object") if k in out}
+    return HandoverPlan(out["status"], out.get("reason", ""), mode, rule, **base, **fields,
+                        funnel=tuple(ctx.funnel), timing=ctx.timing)
+
+
+def _finish(plan: HandoverPlan, t_start: float) -> HandoverPlan:
+    plan.timing["total"] = time.perf_counter() - t_start
+    return plan

@@ -1,0 +1,219 @@
+"""Segments of a robot motion: Cartesian (lerp + slerp, IK warm-started along the path) and joint
+space (straight, or OMPL RRTConnect when blocked), densely checked for collisions and joint jumps,
+then time-parameterized under the joint velocity and acceleration limits (TOPP-RA).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+MAX_JOINT_STEP = 0.25  # rad between consecutive samples: more is a joint jump
+CART_STEP = 0.01  # m between Cartesian samples
+ROT_STEP = np.radians(5.0)  # rad between Cartesian samples
+JOINT_STEP = 0.05  # rad between joint-space samples (max over joints)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One segment of one arm: kind (move, approach, …); arm; t (K,) [s] from the segment's start;
+    q (K, n) the arm's joints; gripper (K,) opening [m]; T_world_tcp (K, 4, 4); planner: how the
+    path was made ('cartesian', 'joint', 'rrtconnect', 'hold')."""
+
+    kind: str
+    arm: str
+    t: np.ndarray
+    q: np.ndarray
+    gripper: np.ndarray
+    T_world_tcp: np.ndarray
+    planner: str
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1]) if len(self.t) else 0.0
+
+
+@dataclass(frozen=True)
+class PathResult:
+    """ok; q (K, n); reason (why not); planner used."""
+
+    ok: bool
+    q: np.ndarray
+    reason: str = ""
+    planner: str = ""
+
+
+def interpolate_poses(Ta: np.ndarray, Tb: np.ndarray) -> np.ndarray:
+    """Poses (K, 4, 4) from Ta to Tb: position by lerp, orientation by slerp, spaced by CART_STEP
+    and ROT_STEP."""
+    d = float(np.linalg.norm(Tb[:3, 3] - Ta[:3, 3]))
+    rots = Rotation.from_matrix(np.stack([Ta[:3, :3], Tb[:3, :3]]))
+    ang = float((rots[0].inv() * rots[1]).magnitude())
+    K = max(2, int(np.ceil(max(d / CART_STEP, ang / ROT_STEP))) + 1)
+    s = np.linspace(0, 1, K)
+    R = Slerp([0, 1], rots)(s).as_matrix()
+    out = np.repeat(np.eye(4)[None], K, axis=0)
+    out[:, :3, :3] = R
+    out[:, :3, 3] = Ta[:3, 3] + s[:, None] * (Tb[:3, 3] - Ta[:3, 3])
+    return out
+
+
+def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, check, timeout: float = 0.01) -> PathResult:
+    """IK along poses (K, 4, 4), each warm-started from the previous solution; ``check(q) -> str``
+    returns '' when q is free, else why. Fails on an IK failure, a joint jump or a collision."""
+    qs = [np.asarray(q_start, float)]
+    for k in range(1, len(poses)):
+        res = robot.ik(arm, poses[k], q_seed=qs[-1], timeout=timeout)
+        if not res.success:
+            return PathResult(False, np.array(qs), f"IK fails {k}/{len(poses) - 1} along the path ({res.reason})",
+                              "cartesian")
+        if np.abs(res.q - qs[-1]).max() > MAX_JOINT_STEP:
+            return PathResult(False, np.array(qs), f"joint jump of {np.abs(res.q - qs[-1]).max():.2f} rad at "
+                                                   f"sample {k}/{len(poses) - 1}", "cartesian")
+        why = check(res.q)
+        if why:
+            return PathResult(False, np.array(qs), f"{why} at sample {k}/{len(poses) - 1}", "cartesian")
+        qs.append(res.q)
+    return PathResult(True, np.array(qs), "", "cartesian")
+
+
+def joint_path(qa: np.ndarray, qb: np.ndarray, check, step: float = JOINT_STEP) -> PathResult:
+    """Straight line in joint space, sampled every ``step`` rad (max over joints) and checked."""
+    n = max(2, int(np.ceil(np.abs(qb - qa).max() / step)) + 1)
+    qs = qa + np.linspace(0, 1, n)[:, None] * (qb - qa)
+    for k in range(1, n):
+        why = check(qs[k])
+        if why:
+            return PathResult(False, qs[:k], f"{why} at sample {k}/{n - 1} of the straight joint path", "joint")
+    return PathResult(True, qs, "", "joint")
+
+
+def densify(qs: np.ndarray, step: float = JOINT_STEP) -> np.ndarray:
+    """Insert samples so that no joint moves more than ``step`` between samples."""
+    out = [qs[0]]
+    for a, b in zip(qs[:-1], qs[1:]):
+        n = max(1, int(np.ceil(np.abs(b - a).max() / step)))
+        out.extend(a + (b - a) * (k / n) for k in range(1, n + 1))
+    return np.array(out)
+
+
+_OMPL_READY = False
+
+
+def _ompl_setup():
+    """Quiet logs and a fixed seed, once per process (OMPL's RNG can only be seeded before first use,
+    so RRT paths repeat across processes, not across calls within one)."""
+    global _OMPL_READY
+    if not _OMPL_READY:
+        from ompl import util as ou
+
+        ou.setLogLevel(ou.LOG_NONE)
+        try:
+            ou.RNG.setSeed(1)
+        except Exception:  # noqa: BLE001 - already seeded by someone else
+            pass
+        _OMPL_READY = True
+
+
+def rrt_path(qa, qb, lower, upper, check, seed: int = 0, timeout: float = 1.0) -> PathResult:
+    """OMPL RRTConnect in the arm's joint space (a straight segment was blocked), then densified
+    and re-checked sample by sample (OMPL's discrete motion check can step over thin obstacles)."""
+    try:
+        from ompl import base as ob
+        from ompl import geometric as og
+    except ImportError:
+        return PathResult(False, np.array([qa]), "the straight path is blocked and OMPL is not installed", "rrtconnect")
+    _ompl_setup()
+    n = len(qa)
+    space = ob.RealVectorStateSpace(n)
+    bounds = ob.RealVectorBounds(n)
+    for i in range(n):
+        bounds.setLow(i, float(lower[i]))
+        bounds.setHigh(i, float(upper[i]))
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+
+    def valid(state):
+        return not check(np.array([state[i] for i in range(n)]))
+
+    ss.setStateValidityChecker(valid)
+    ss.getSpaceInformation().setStateValidityCheckingResolution(0.005)
+    start, goal = space.allocState(), space.allocState()
+    for i in range(n):  # set element-wise: copyFromReals segfaults in ompl 2.0
+        start[i] = float(qa[i])
+        goal[i] = float(qb[i])
+    ss.setStartAndGoalStates(start, goal)
+    ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
+    solved = ss.solve(timeout)
+    if not solved or not ss.haveExactSolutionPath():
+        return PathResult(False, np.array([qa]), f"no collision-free joint path found by RRTConnect in {timeout:.1f} s",
+                          "rrtconnect")
+    ss.simplifySolution(0.2)
+    path = ss.getSolutionPath()
+    qs = np.array([[path.getState(k)[i] for i in range(n)] for k in range(path.getStateCount())])
+    qs = densify(qs)
+    for k in range(1, len(qs)):
+        why = check(qs[k])
+        if why:
+            return PathResult(False, qs[:k], f"RRTConnect's path fails the dense re-check ({why})", "rrtconnect")
+    return PathResult(True, qs, "", "rrtconnect")
+
+
+def time_parameterize(qs: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
+    """Times (K,) for the joint path qs (K, n), at rest at both ends, under |q̇| ≤ vmax and
+    |q̈| ≤ amax (TOPP-RA on a path through the samples, parameterized by cumulative joint distance)."""
+    K = len(qs)
+    if K < 2:
+        return np.zeros(K)
+    seg = np.linalg.norm(np.diff(qs, axis=0), axis=1)
+    if seg.sum() < 1e-9:
+        return np.linspace(0, 0.1, K)
+    s = np.concatenate([[0], np.cumsum(seg)]) / seg.sum()
+    keep = np.concatenate([[True], np.diff(s) > 1e-9])
+    try:
+        import toppra as ta
+        import toppra.algorithm as algo
+        import toppra.constraint as constraint
+
+        ta.setup_logging("WARNING")
+        path = ta.SplineInterpolator(s[keep], qs[keep]) if keep.sum() >= 2 else None
+        grid = np.linspace(0, 1, min(60, max(10, K)))
+        inst = algo.TOPPRA([constraint.JointVelocityConstraint(np.column_stack([-vmax, vmax])),
+                            constraint.JointAccelerationConstraint(np.column_stack([-amax, amax]))],
+                           path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
+        out = inst.compute_parameterization(0, 0)
+        sd = np.asarray(out[1], float)
+        if sd is None or len(sd) != len(grid) or not np.isfinite(sd).all():
+            raise ValueError("TOPP-RA found no parameterization")
+        ds = np.diff(grid)
+        dt = 2 * ds / np.maximum(sd[:-1] + sd[1:], 1e-9)
+        tg = np.concatenate([[0], np.cumsum(dt)])
+        return np.interp(s, grid, tg)
+    except Exception:  # noqa: BLE001 - fall back to a synchronized trapezoid (always feasible)
+        return _trapezoid(qs, s, vmax, amax)
+
+
+def _trapezoid(qs, s, vmax, amax):
+    """A trapezoidal profile in s scaled so that no joint exceeds its limits (conservative)."""
+    dq_ds = np.abs(np.gradient(qs, s, axis=0)).max(axis=0) + 1e-12  # (n,)
+    v = float(np.min(vmax / dq_ds))
+    a = float(np.min(amax / dq_ds))
+    t_acc = v / a
+    if a * t_acc * t_acc >= 1.0:  # triangular
+        t_acc = np.sqrt(1.0 / a)
+        T = 2 * t_acc
+        v = a * t_acc
+    else:
+        T = 1.0 / v + t_acc
+    t = np.empty(len(s))
+    s_acc = 0.5 * a * t_acc**2
+    for k, sk in enumerate(s):
+        if sk <= s_acc:
+            t[k] = np.sqrt(2 * sk / a)
+        elif sk >= 1 - s_acc:
+            t[k] = T - np.sqrt(max(2 * (1 - sk) / a, 0))
+        else:
+            t[k] = t_acc + (sk - s_acc) / v
+    return t

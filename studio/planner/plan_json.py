@@ -1,0 +1,227 @@
+"""The plan JSON document: a pydantic model (its JSON Schema is in ``docs/plan.schema.json``),
+written atomically with no NaN, loaded back, and validated by replaying FK.
+
+Poses are 4×4 nested lists in metres in the world frame unless the name says otherwise; segment
+times ``t`` are seconds from the plan's start; ``q`` holds the segment arm's joints in the order of
+``robot.arms[arm]``; the other arms hold their last commanded values (initially home).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from ..errors import ConfigError, format_pydantic_error
+
+SCHEMA_VERSION = "1.0"
+F = Annotated[float, Field(allow_inf_nan=False)]
+Mat4 = Annotated[list[Annotated[list[F], Field(min_length=4, max_length=4)]], Field(min_length=4, max_length=4)]
+Vec3 = Annotated[list[F], Field(min_length=3, max_length=3)]
+
+
+class _M(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class ObjectDoc(_M):
+    name: str
+    T_world_object_initial: Mat4
+
+
+class RobotDoc(_M):
+    name: str
+    arms: dict[str, list[str]]
+
+
+class HumanDoc(_M):
+    T_world_human: Mat4
+    hand_position: Vec3
+
+
+class Scores(_M):
+    shape: F
+    collision: F
+    functionality: F
+    safety: F
+    manners: F
+    total: F
+
+
+class GraspDoc(_M):
+    arm: str
+    role: str
+    T_object_tcp: Mat4
+    width: F
+    contacts_object: Annotated[list[Vec3], Field(min_length=2, max_length=2)]
+    scores: Scores
+
+
+class HumanGraspDoc(_M):
+    point_object: Optional[Vec3] = None
+
+
+class SegmentDoc(_M):
+    kind: str
+    arm: str
+    planner: str
+    t: list[F]
+    q: list[list[F]]
+    gripper: list[F]
+    T_world_tcp: list[Mat4]
+
+
+class PlanDoc(_M):
+    schema_version: str = SCHEMA_VERSION
+    status: str
+    reason: str
+    mode: str
+    mode_rule: str
+    seed: int
+    object: ObjectDoc
+    robot: RobotDoc
+    human: HumanDoc
+    grasps: list[GraspDoc]
+    human_grasp: HumanGraspDoc
+    T_world_object_handover: Optional[Mat4] = None
+    T_world_object_midair: Optional[Mat4] = None
+    segments: list[SegmentDoc]
+    funnel: list[dict]
+    timing: dict[str, F]
+    versions: dict[str, str]
+
+
+def _r(a, nd=9):
+    return np.round(np.asarray(a, float), nd).tolist()
+
+
+def _clean(x):
+    """JSON-safe: numpy scalars and arrays to lists, NaN/inf to None."""
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _clean(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return round(v, 9) if np.isfinite(v) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    return x
+
+
+def versions() -> dict[str, str]:
+    from importlib import metadata
+
+    from .. import __version__
+
+    out = {"handover_studio": __version__}
+    for dist in ("numpy", "trimesh", "pin", "coal", "toppra", "ompl"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+def plan_document(plan, include_timing: bool = True) -> PlanDoc:
+    """The plan as a validated PlanDoc. ``include_timing=False`` leaves wall-clock times out (for
+    byte-identical output across runs)."""
+    g = [GraspDoc(arm=u.arm, role=u.role, T_object_tcp=_r(u.T_object_tcp), width=round(float(u.width), 9),
+                  contacts_object=_r(u.contacts), scores=Scores(**{k: round(float(v), 9) for k, v in u.scores.items()}))
+         for u in plan.grasps]
+    segs = [SegmentDoc(kind=s.kind, arm=s.arm, planner=s.planner, t=_r(s.t), q=_r(s.q), gripper=_r(s.gripper),
+                       T_world_tcp=_r(s.T_world_tcp)) for s in plan.segments]
+    return PlanDoc(
+        status=plan.status, reason=plan.reason, mode=plan.mode, mode_rule=plan.mode_rule, seed=int(plan.seed),
+        object=ObjectDoc(name=plan.object_name, T_world_object_initial=_r(plan.T_world_object_initial)),
+        robot=RobotDoc(name=plan.robot_name, arms=plan.arm_joints),
+        human=HumanDoc(T_world_human=_r(plan.T_world_human), hand_position=_r(plan.hand_position)),
+        grasps=g,
+        human_grasp=HumanGraspDoc(point_object=None if plan.human_grasp_point_object is None
+                                  else _r(plan.human_grasp_point_object)),
+        T_world_object_handover=None if plan.T_world_object_handover is None else _r(plan.T_world_object_handover),
+        T_world_object_midair=None if plan.T_world_object_midair is None else _r(plan.T_world_object_midair),
+        segments=segs,
+        funnel=[_clean({k: v for k, v in f.items() if include_timing or k != "time"}) for f in plan.funnel],
+        timing={k: round(float(v), 6) for k, v in plan.timing.items()} if include_timing else {},
+        versions=versions())
+
+
+def plan_json(plan, include_timing: bool = True) -> str:
+    return plan_document(plan, include_timing).model_dump_json(indent=1)
+
+
+def write_plan(path, plan, include_timing: bool = True) -> Path:
+    """Write the plan JSON atomically (temp file, fsync, rename)."""
+    from ..objects import atomic_write_text
+
+    path = Path(path)
+    atomic_write_text(path, plan_json(plan, include_timing) + "\n")
+    return path
+
+
+def load_plan(path_or_text) -> PlanDoc:
+    """A plan JSON (path or text) back as a PlanDoc; bad documents raise ConfigError saying what."""
+    text = str(path_or_text)
+    p = Path(text) if len(text) < 4096 and not text.lstrip().startswith("{") else None
+    src = text
+    if p is not None:
+        try:
+            src = p.read_text()
+        except FileNotFoundError:
+            raise ConfigError(f"plan file not found: {p}") from None
+    try:
+        raw = json.loads(src)
+    except json.JSONDecodeError as e:
+        raise ConfigError(f"{p or 'plan'}: not valid JSON: {e}") from None
+    try:
+        return PlanDoc.model_validate(raw)
+    except ValidationError as e:
+        raise ConfigError(format_pydantic_error(str(p or "plan"), e)) from None
+
+
+def validate_plan(doc: PlanDoc, tol: float = 1e-5, max_step: float = 0.25) -> list[str]:
+    """Problems found by replaying the plan: each segment's q through FK must give its T_world_tcp,
+    times must increase, q must stay within the limits and change by at most ``max_step`` rad
+    between samples. Returns [] when the plan is sound."""
+    from ..robots import load_robot
+
+    problems = []
+    if doc.schema_version != SCHEMA_VERSION:
+        problems.append(f"schema_version {doc.schema_version!r}; this studio reads {SCHEMA_VERSION!r}")
+    robot = load_robot(doc.robot.name)
+    base = None
+    last_t = -np.inf
+    for k, s in enumerate(doc.segments):
+        if s.arm not in robot.arms:
+            problems.append(f"segment {k} ({s.kind}): unknown arm {s.arm!r}")
+            continue
+        q = np.asarray(s.q, float)
+        T = np.asarray(s.T_world_tcp, float)
+        t = np.asarray(s.t, float)
+        if not (len(q) == len(T) == len(t) == len(s.gripper)):
+            problems.append(f"segment {k} ({s.kind}): t, q, gripper and T_world_tcp differ in length")
+            continue
+        if len(t) and (np.any(np.diff(t) < -1e-9) or t[0] < last_t - 1e-9):
+            problems.append(f"segment {k} ({s.kind}): time goes backwards")
+        last_t = t[-1] if len(t) else last_t
+        lo, hi = robot.joint_limits(s.arm)
+        if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9):
+            problems.append(f"segment {k} ({s.kind}): joints outside their limits")
+        if len(q) > 1 and np.abs(np.diff(q, axis=0)).max() > max_step:
+            problems.append(f"segment {k} ({s.kind}): a joint step of {np.abs(np.diff(q, axis=0)).max():.3f} rad")
+        if base is None and len(q):  # the plan's robot base: recovered from the first sample
+            fk0 = robot.fk(s.arm, q[0])
+            base = T[0] @ np.linalg.inv(fk0)
+        for i in range(len(q)):
+            fk = base @ robot.fk(s.arm, q[i])
+            err = np.abs(fk - T[i]).max()
+            if err > tol:
+                problems.append(f"segment {k} ({s.kind}) sample {i}: FK differs from T_world_tcp by {err:.2e}")
+                break
+    return problems

@@ -1,0 +1,175 @@
+"""The handover planner: etiquette and physics of the plans, statuses, plan JSON."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import trimesh
+from typer.testing import CliRunner
+
+from studio.cli import app
+from studio.human import default_direction
+from studio.planner import plan_handover
+from studio.planner.plan_json import load_plan, plan_json, validate_plan, write_plan
+from studio.robots.collision import CollisionChecker
+from tests.conftest import write_object
+
+
+@pytest.fixture(scope="module")
+def knife_plan():
+    return plan_handover("kitchen_knife", mode="h2g2")
+
+
+@pytest.fixture(scope="module")
+def mug_plan():
+    return plan_handover("mug", mode="direct")
+
+
+def _scene():
+    from studio.scene import load_scene
+
+    return load_scene("default")
+
+
+def test_the_knifes_blade_points_away_from_the_person(knife_plan):
+    p = knife_plan
+    assert p.ok, p.reason
+    obj = _scene().object("kitchen_knife").model
+    blade = [q for q in obj.parts if q.name == "blade"][0]
+    R = p.T_world_object_handover[:3, :3]
+    centre = p.T_world_object_handover[:3, :3] @ obj.center_of_mass + p.T_world_object_handover[:3, 3]
+    blade_dir = R @ (blade.center - obj.center_of_mass)
+    to_hand = p.hand_position - centre
+    cos = blade_dir @ to_hand / np.linalg.norm(blade_dir) / np.linalg.norm(to_hand)
+    assert np.degrees(np.arccos(cos)) > 90
+
+
+def test_the_mug_is_upright_with_its_handle_toward_the_hand(mug_plan):
+    p = mug_plan
+    assert p.ok, p.reason
+    obj = _scene().object("mug").model
+    R = p.T_world_object_handover[:3, :3]
+    assert np.degrees(np.arccos(np.clip((R @ obj.up) @ [0, 0, 1], -1, 1))) <= 15
+    handle = [q for q in obj.parts if q.name == "handle"][0]
+    centre = R @ obj.center_of_mass + p.T_world_object_handover[:3, 3]
+    d = R @ (handle.center - obj.center_of_mass)
+    to_hand = p.hand_position - centre
+    assert d[:2] @ to_hand[:2] > 0  # the handle is on the person's side
+
+
+@pytest.mark.parametrize("fixture", ["knife_plan", "mug_plan"])
+def test_no_finger_contact_inside_receiver_or_functional_parts(fixture, request):
+    p = request.getfixturevalue(fixture)
+    obj = _scene().object(p.object_name).model
+    for g in p.grasps:
+        for part in obj.parts:
+            if part.role in ("receiver", "functional") and not (g.role == "pick" and part.role == "receiver"):
+                assert not part.contains(np.asarray(g.contacts)).any(), (g.arm, g.role, part.name)
+
+
+def test_forced_h2g2_uses_both_hands_that_never_collide(knife_plan):
+    p = knife_plan
+    assert p.mode == "h2g2" and {g.arm for g in p.grasps} == {"left", "right"}
+    kinds = [s.kind for s in p.segments]
+    for k in ("move", "approach", "decide_grasp_site", "grip", "lift", "transfer", "release", "retreat", "handover"):
+        assert k in kinds
+    robot = _scene().robot
+    ck = robot.collision()
+    q = robot.home()
+    for s in p.segments:  # replay: the other arm holds its last configuration
+        idx = robot.arm_info(s.arm).idx
+        for qs in s.q:
+            q[idx] = qs
+            pairs = ck.colliding_pairs(q)
+            assert not [pr for pr in pairs if pr[0].split("/")[0] != pr[1].split("/")[0]
+                        and "body" not in (pr[0].split("/")[0], pr[1].split("/")[0])], pairs
+
+
+def _dense(qs, k=5):
+    out = [qs[0]]
+    for a, b in zip(qs[:-1], qs[1:]):
+        out.extend(a + (b - a) * (i / k) for i in range(1, k + 1))
+    return np.array(out)
+
+
+def test_segments_rechecked_at_5x_density_are_collision_free_without_jumps(mug_plan):
+    p = mug_plan
+    sc = _scene()
+    robot = sc.robot
+    g = p.grasps[0]
+    world = sc.world_shapes()
+    open_ck = CollisionChecker(robot, world)
+    from studio.planner.handover import _coal_mesh
+
+    obj = sc.object("mug").model
+    carry = CollisionChecker(robot, sc.world_shapes(exclude=("mug",)), attached=(
+        g.arm, "mug", _coal_mesh(obj), np.linalg.inv(g.T_object_tcp), ("table",)))
+    q = robot.home()
+    idx = robot.arm_info(g.arm).idx
+    held = False
+    for s in p.segments:
+        if s.kind == "grip":
+            held = True
+            continue
+        qs = _dense(np.asarray(s.q))
+        assert np.abs(np.diff(qs, axis=0)).max() <= 0.25 / 5 + 1e-9
+        ck = carry if held else open_ck
+        opening = float(s.gripper[0])
+        ck.set_gripper_opening(g.arm, opening)
+        for qq in qs:
+            q[idx] = qq
+            assert not ck.in_collision(q), (s.kind, ck.colliding_pairs(q))
+
+
+def test_an_object_wider_than_the_gripper_returns_no_grasp(tmp_path):
+    path = write_object(tmp_path / "crate", trimesh.creation.box([0.2, 0.2, 0.2]), name="crate")
+    p = plan_handover(str(path), mode="direct")
+    assert p.status == "no_grasp" and p.reason
+    assert p.segments == ()
+
+
+def test_plan_json_round_trips_and_replays(tmp_path, mug_plan):
+    path = write_plan(tmp_path / "plan.json", mug_plan)
+    doc = load_plan(path)
+    assert doc.status == "ok" and doc.schema_version == "1.0" and len(doc.segments) == 6
+    assert [s.kind for s in doc.segments] == ["move", "approach", "decide_grasp_site", "grip", "lift", "handover"]
+    assert "NaN" not in path.read_text()
+    assert validate_plan(doc) == []
+    # a tampered sample is caught by the FK replay
+    raw = json.loads(path.read_text())
+    raw["segments"][5]["q"][3][0] += 0.2
+    (tmp_path / "bad.json").write_text(json.dumps(raw))
+    problems = validate_plan(load_plan(tmp_path / "bad.json"))
+    assert any("FK differs" in pr for pr in problems)
+    r = CliRunner().invoke(app, ["validate", str(tmp_path / "bad.json")])
+    assert r.exit_code == 1 and "FK differs" in r.output
+    r = CliRunner().invoke(app, ["validate", str(path)])
+    assert r.exit_code == 0 and "replayed through FK" in r.output
+
+
+def test_same_seed_gives_byte_identical_json_across_runs():
+    code = ("from studio.planner import plan_handover; from studio.planner.plan_json import plan_json; "
+            "import sys; sys.stdout.write(plan_json(plan_handover('mug', mode='direct', seed=3), include_timing=False))")
+    a = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    b = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert a == b and json.loads(a)["seed"] == 3
+
+
+def test_cli_plan_prints_mode_status_grasps_and_segments(tmp_path):
+    out = tmp_path / "p.json"
+    r = CliRunner().invoke(app, ["plan", "mug", "--mode", "direct", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "status ok" in r.output and "decide_grasp_site" in r.output and "funnel" in r.output
+    assert load_plan(out).mode == "direct"
+    r = CliRunner().invoke(app, ["plan", "mug", "--mode", "sideways"])
+    assert r.exit_code == 2 and "valid: auto, direct, h2g2" in r.output
+
+
+def test_default_direction_is_what_the_presentation_uses(mug_plan):
+    obj = _scene().object("mug").model
+    d = default_direction(obj)
+    assert np.linalg.norm(d) == pytest.approx(1.0)
