@@ -128,9 +128,17 @@ class PlannerConfig(_Strict):
     default_gripper: str = "parallel_85"
 
 
+_SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: ~10x faster than pure Python
+
+
+def yaml_load(text: str):
+    """yaml.safe_load, with libyaml's C loader when it is installed."""
+    return yaml.load(text, Loader=_SafeLoader)
+
+
 def _read_yaml(path: Path) -> dict:
     try:
-        data = yaml.safe_load(Path(path).read_text()) or {}
+        data = yaml_load(Path(path).read_text()) or {}
     except FileNotFoundError:
         raise ConfigError(f"config file not found: {path}") from None
     except yaml.YAMLError as exc:
@@ -140,10 +148,23 @@ def _read_yaml(path: Path) -> dict:
     return data
 
 
+_CONFIG_CACHE: dict = {}
+
+
 def load_planner_config(path: str | Path | None = None, **overrides) -> PlannerConfig:
-    """Read ``configs/planner.yaml`` (or ``path``); keyword overrides replace top-level sections."""
+    """Read ``configs/planner.yaml`` (or ``path``); keyword overrides replace top-level sections.
+    Files are parsed once per modification time."""
     p = Path(path) if path else configs_dir() / "planner.yaml"
-    data = _read_yaml(p) if (path or p.exists()) else {}
+    if not overrides and p.exists():
+        key = (str(p.resolve()), p.stat().st_mtime_ns)
+        if key not in _CONFIG_CACHE:
+            _CONFIG_CACHE[key] = _parse_config(p, {}, True)
+        return _CONFIG_CACHE[key]
+    return _parse_config(p, overrides, bool(path) or p.exists())
+
+
+def _parse_config(p: Path, overrides: dict, read: bool) -> PlannerConfig:
+    data = _read_yaml(p) if read else {}
     data.update(overrides)
     try:
         return PlannerConfig.model_validate(data)

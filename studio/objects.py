@@ -18,7 +18,7 @@ import trimesh
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from .config import PlannerConfig, load_planner_config
+from .config import PlannerConfig, load_planner_config, yaml_load
 from .errors import AnnotationError, MeshError, StudioError, UnknownNameError, format_pydantic_error
 from .geometry import points_in_obb, rpy_to_matrix, unit
 from .meshio import MESH_SUFFIXES, read_mesh_file
@@ -184,11 +184,28 @@ def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig |
                       f"an object.yaml, or a mesh file ({', '.join(MESH_SUFFIXES)})")
 
 
+_OBJECT_CACHE: dict = {}
+
+
 def _load_annotated(path: Path, config: PlannerConfig) -> ObjectModel:
+    """Parse an object.yaml once per modification time (of it and of its folder's files): the
+    ObjectModel's caches (normals, BVH, samples) then serve every later plan in the process."""
     if not path.is_file():
         raise AnnotationError(f"annotation file not found: {path}")
+    folder = path.parent
+    stamp = tuple(sorted((f.name, f.stat().st_mtime_ns) for f in folder.iterdir() if f.is_file()))
+    key = (str(path.resolve()), stamp, config.limits)
+    hit = _OBJECT_CACHE.get(key)
+    if hit is None:
+        hit = _OBJECT_CACHE[key] = _parse_annotated(path, config)
+        if len(_OBJECT_CACHE) > 256:
+            _OBJECT_CACHE.pop(next(iter(_OBJECT_CACHE)))
+    return hit
+
+
+def _parse_annotated(path: Path, config: PlannerConfig) -> ObjectModel:
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml_load(path.read_text())
     except yaml.YAMLError as exc:
         raise AnnotationError(f"{path}: not valid YAML: {exc}") from None
     if not isinstance(data, dict):

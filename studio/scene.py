@@ -17,6 +17,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from .config import yaml_load
 from .errors import ConfigError, StudioError, UnknownNameError, format_pydantic_error
 from .geometry import make_T, rpy_to_matrix, transform_points, unit
 from .objects import ObjectModel, list_objects, load_object
@@ -272,7 +273,7 @@ def load_scene(name_or_path="default") -> Scene:
     else:
         raise UnknownNameError("scene", s, scene_names())
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml_load(path.read_text())
     except FileNotFoundError:
         raise ConfigError(f"scene file not found: {path}") from None
     except yaml.YAMLError as e:

@@ -166,13 +166,16 @@ class _Ctx:
         return ck
 
     def grasps(self, gripper, support):
-        key = (gripper.name, support is None)
-        if key not in self.cands:
+        """Grasp candidates at rest on the table ('table') or mid-air (None), cached on the object."""
+        plane = None if support is None or self.plane is None else \
+            (tuple(np.round(self.plane[0], 9)), round(float(self.plane[1]), 9))
+        key = ("plan_grasps", gripper, plane, self.config, self.seed)
+        if key not in self.obj.cache:
             t0 = time.perf_counter()
-            self.cands[key] = compute_grasps(self.obj, gripper, config=self.config,
-                                             support=None if support is None else self.plane, seed=self.seed)
+            self.obj.cache[key] = compute_grasps(self.obj, gripper, config=self.config,
+                                                 support=None if support is None else self.plane, seed=self.seed)
             self.tick("grasps", t0)
-        return self.cands[key]
+        return self.obj.cache[key]
 
 
 def _check_fn(ctx, ck, arm, q_full, opening=None):

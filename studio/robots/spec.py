@@ -14,6 +14,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from ..config import yaml_load
 from ..errors import ConfigError, format_pydantic_error
 from ..geometry import make_T, rpy_to_matrix
 
@@ -133,7 +134,7 @@ class RobotSpec(_Strict):
 def read_robot_spec(path: Path) -> RobotSpec:
     """Parse and validate a robot.yaml; errors say which key is wrong and what is valid."""
     try:
-        raw = yaml.safe_load(Path(path).read_text())
+        raw = yaml_load(Path(path).read_text())
     except FileNotFoundError:
         raise ConfigError(f"robot file not found: {path}") from None
     except yaml.YAMLError as e:

@@ -1,0 +1,68 @@
+#!/usr/bin/env python
+"""Handover-planning benchmark: every library object on the default scene, with the humanoid and
+with Baxter, direct and forced H2G2. Prints status, median time of N runs and the funnel; asserts
+nothing. Targets: a direct plan <= 1 s, an H2G2 plan <= 3 s, the pair search <= 0.5 s per mid-air pose.
+
+    .venv/bin/python bench/plan.py [--runs 5] [--objects mug,book] [--robots humanoid,baxter]
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+
+from rich.console import Console  # noqa: E402
+from rich.markup import escape  # noqa: E402
+from rich.progress import track  # noqa: E402
+from rich.table import Table  # noqa: E402
+
+import studio  # noqa: E402
+from studio.planner import plan_handover  # noqa: E402
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--objects", default=",".join(studio.list_objects()))
+    ap.add_argument("--robots", default="humanoid,baxter")
+    ap.add_argument("--modes", default="direct,h2g2")
+    args = ap.parse_args(argv)
+    console = Console(width=140)
+    jobs = [(o, r, m) for r in args.robots.split(",") for o in args.objects.split(",") for m in args.modes.split(",")]
+    rows = []
+    for obj, robot, mode in track(jobs, description="planning", console=console):
+        times, plan = [], None
+        for _ in range(args.runs):
+            t = time.perf_counter()
+            plan = plan_handover(obj, robot, "default", mode=mode)
+            times.append(time.perf_counter() - t)
+        pair = [f.get("time", 0.0) for f in plan.funnel if f["stage"].startswith("h2g2")]
+        rows.append((obj, robot, mode, plan, statistics.median(times), max(pair) if pair else None))
+    t = Table(title=f"bench/plan.py — {platform.node()} ({os.cpu_count()} cores), one thread, "
+                    f"{time.strftime('%Y-%m-%d')}, median of {args.runs}")
+    for col in ("object", "robot", "mode", "status", "time [s]", "max pair search [s]", "segments", "reason"):
+        t.add_column(escape(col), overflow="fold", justify="right" if "[s]" in col or col == "segments" else "left")
+    for obj, robot, mode, p, med, pair in rows:
+        target = 1.0 if mode == "direct" else 3.0
+        style = "red" if (p.ok and med > target) else (None if p.ok else "yellow")
+        t.add_row(obj, robot, mode, p.status, f"{med:.2f}", "" if pair is None else f"{pair:.2f}",
+                  str(len(p.segments)), p.reason[:70], style=style)
+    console.print(t)
+    for mode, target in (("direct", 1.0), ("h2g2", 3.0)):
+        ok = [r for r in rows if r[2] == mode and r[3].ok]
+        n = len([r for r in rows if r[2] == mode])
+        if n:
+            within = sum(r[4] <= target for r in ok)
+            console.print(f"{mode}: {len(ok)}/{n} planned; {within} of them within {target:.0f} s; median "
+                          f"{statistics.median([r[4] for r in ok]) if ok else float('nan'):.2f} s")
+
+
+if __name__ == "__main__":
+    main()
