@@ -1,6 +1,6 @@
 # Rethink Baxter (two 7-DoF arms) from the example-robot-data package (pip extra: robots).
 # Format: docs/robots.md. Each arm carries the planner's 85 mm parallel gripper on its hand link; the
-# torso and pedestal collision meshes (COLLADA) are replaced by boxes of the same extents.
+# torso and pedestal collision meshes (COLLADA) are replaced by boxes.
 name: baxter
 description: Rethink Robotics Baxter, two 7-DoF arms (URDF from example-robot-data), head and grippers locked
 kind: urdf
@@ -8,6 +8,7 @@ urdf:
   package: example-robot-data
   path: robots/baxter_description/urdf/baxter.urdf
   package_root: robots/baxter_description
+  srdf: robots/baxter_description/srdf/baxter_manipulation.srdf
 base: {xyz: [0, 0, 0.93], rpy: [0, 0, 0]}
 arms:
   left:
@@ -32,5 +33,6 @@ body_links: [torso, pedestal, collision_head_link_1, collision_head_link_2]
 shapes:
   torso:
     - {shape: box, size: [0.40, 0.28, 0.94], pose: {xyz: [-0.01, 0, 0.407]}}
-  pedestal:
-    - {shape: box, size: [0.92, 0.83, 0.86], pose: {xyz: [-0.04, 0, -0.493]}}
+  pedestal:                 # a column on a low wheeled base (the mesh's bounds are the base's)
+    - {shape: box, size: [0.30, 0.30, 0.86], pose: {xyz: [-0.04, 0, -0.493]}}
+    - {shape: box, size: [0.92, 0.83, 0.15], pose: {xyz: [-0.04, 0, -0.849]}}

@@ -7,6 +7,7 @@ urdf:
   package: example-robot-data
   path: robots/panda_description/urdf/panda.urdf
   package_root: robots/panda_description
+  srdf: robots/panda_description/srdf/panda.srdf
 base: {xyz: [0, 0, 0], rpy: [0, 0, 0]}
 lock: {panda_finger_joint1: 0.04, panda_finger_joint2: 0.04}
 arms:

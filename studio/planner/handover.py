@@ -39,7 +39,8 @@ LIFT = 0.10  # m: straight up after the grip
 RETREAT = 0.10  # m: H2G2's first hand backs off this far after letting go
 MAX_DIRECT_TRIALS = 40  # (grasp, orientation) pairs tried in full per arm
 MAX_SET = 40  # H2G2: best grasps of each set taken into the pair search
-PAIR_BUDGET = 0.5  # s per mid-air pose for the pair search
+MAX_PAIR_TRIES = 40  # hand-2 IK attempts per mid-air pose (counts, not seconds: plans stay deterministic)
+MAX_FINISH_TRIES = 3  # pairs per mid-air pose taken through the full exchange
 
 
 @dataclass(frozen=True)
@@ -501,7 +502,7 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
     for i in s1.order:
         if not ok1[i]:
             continue
-        if len(pick) >= MAX_SET or time.perf_counter() - t1 > 0.6:
+        if len(pick) >= MAX_SET:
             break
         T_pick = ctx.T_obj @ c1.Ts_object_tcp[i]
         chk = _check_fn(ctx, ctx.pick_ck, a1, q_home, float(c1.openings[i]))
@@ -575,6 +576,7 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
         order = np.argsort(-rank, axis=None, kind="stable")
         found = None
         q_mid2_cache = {}
+        tries = finishes = 0
         for flat in order:
             a, b = np.unravel_index(flat, clash.shape)
             if clash[a, b]:
@@ -588,6 +590,7 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
             ck1 = ctx.carry(a1, np.linalg.inv(c1.Ts_object_tcp[i1]), ignore=())
             chk2 = _check_fn(ctx, ck1, a2, q_full, float(c2.openings[i2]))
             key = (i1, i2)
+            tries += 1
             q2, why = _ik_free(ctx, a2, T_mid_tcp2, robot.home(a2), chk2, tries=4)
             q_mid2_cache[key] = q2
             if q2 is None:
@@ -595,7 +598,7 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
                 died[key2] = died.get(key2, 0) + 1
                 if ctx.debug:
                     print("  h2 fail", why[:200])
-                if time.perf_counter() - tm > PAIR_BUDGET:
+                if tries >= MAX_PAIR_TRIES:
                     break
                 continue
             st["pairs_robot"] += 1
@@ -607,7 +610,8 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
             key3 = out["reason"].split(":")[0][:60]
             died[key3] = died.get(key3, 0) + 1
             best = out
-            if time.perf_counter() - tm > PAIR_BUDGET:
+            finishes += 1
+            if finishes >= MAX_FINISH_TRIES or tries >= MAX_PAIR_TRIES:
                 break
         st["set2_midair"] = st["pairs_robot"]
         if found is None:

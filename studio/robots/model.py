@@ -441,6 +441,17 @@ def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
                            link_groups.get(link, "body")))
     for arm_name in spec.arms:
         _add_gripper(shapes, model, arm_name, arms[arm_name].gripper)
+    if src.srdf:
+        import xml.etree.ElementTree as ET
+
+        srdf_path = ((pkg if src.package else folder) / src.srdf).resolve()
+        if not inside(srdf_path, root):
+            from ..errors import PathEscapeError
+
+            raise PathEscapeError(f"{spec.name}: srdf path {src.srdf!r} is outside the package folder {root}")
+        pairs = [(f"{e.get('link1')}/", f"{e.get('link2')}/")
+                 for e in ET.parse(srdf_path).getroot().iter("disable_collisions")]
+        spec = spec.model_copy(update={"allow_contact": list(spec.allow_contact) + pairs})
     return Robot(spec, folder, model, arms, shapes, meta={"urdf": str(urdf_path)})
 
 

@@ -96,6 +96,7 @@ class URDFSource(_Strict):
     package: str | None = None  # an installed package (pip: example-robot-data) or None
     path: str  # URDF path inside the package (or relative to robot.yaml when package is None)
     package_root: str | None = None  # folder inside the package that every mesh must stay in
+    srdf: str | None = None  # an SRDF next to it: its <disable_collisions> pairs are never checked
 
 
 class RobotSpec(_Strict):
