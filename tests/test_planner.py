@@ -71,22 +71,29 @@ def test_no_finger_contact_inside_receiver_or_functional_parts(fixture, request)
                 assert not part.contains(np.asarray(g.contacts)).any(), (g.arm, g.role, part.name)
 
 
-def test_forced_h2g2_uses_both_hands_that_never_collide(knife_plan):
-    p = knife_plan
-    assert p.mode == "h2g2" and {g.arm for g in p.grasps} == {"left", "right"}
+@pytest.mark.parametrize("name,robot", [("kitchen_knife", "humanoid"), ("hammer", "humanoid"), ("book", "baxter")])
+def test_forced_h2g2_uses_both_hands_that_never_collide(name, robot, knife_plan):
+    p = knife_plan if name == "kitchen_knife" else plan_handover(name, robot, mode="h2g2")
+    assert p.ok and p.mode == "h2g2", p.reason
+    assert {g.arm for g in p.grasps} == set(p.arm_joints) and [g.role for g in p.grasps] == ["pick", "present"]
     kinds = [s.kind for s in p.segments]
     for k in ("move", "approach", "decide_grasp_site", "grip", "lift", "transfer", "release", "retreat", "handover"):
         assert k in kinds
-    robot = _scene().robot
-    ck = robot.collision()
-    q = robot.home()
+    from studio.robots import load_robot
+
+    rb = load_robot(robot)
+    ck = rb.collision()
+    q = rb.home()
+    arm_of = {n: a for a in rb.arms for n in [a]}
     for s in p.segments:  # replay: the other arm holds its last configuration
-        idx = robot.arm_info(s.arm).idx
+        idx = rb.arm_info(s.arm).idx
         for qs in s.q:
             q[idx] = qs
-            pairs = ck.colliding_pairs(q)
-            assert not [pr for pr in pairs if pr[0].split("/")[0] != pr[1].split("/")[0]
-                        and "body" not in (pr[0].split("/")[0], pr[1].split("/")[0])], pairs
+            groups = {nm: g for nm, g in zip(ck.names, ck.groups)}
+            between = [pr for pr in ck.colliding_pairs(q) if groups[pr[0]] in arm_of and groups[pr[1]] in arm_of
+                       and groups[pr[0]] != groups[pr[1]]]
+            assert not between, between
+    assert validate_plan(load_plan(plan_json(p))) == []
 
 
 def _dense(qs, k=5):

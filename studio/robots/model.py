@@ -205,16 +205,20 @@ class Robot:
         Rm = T[:3, :3]
         if np.abs(Rm.T @ Rm - _EYE3).max() > 1e-6 or _det3(Rm) < 0:
             raise ConfigError("T_world_tcp's rotation part is not a rotation matrix (orthonormal, det +1)")
-        m, fid, solver = self._solver(arm)
-        c, r = self.reach_sphere(arm)
-        dc = T[:3, 3] - c
+        entry = self._solvers.get(arm)  # the hot path takes no lock once built
+        if entry is None:
+            entry = self._solver(arm)
+            self.reach_sphere(arm)
+        m, fid, solver = entry
+        c, r = self._solvers[("reach", arm)]  # root frame
+        T_root = self._base_inv @ T
+        dc = T_root[:3, 3] - c
         dist = float(np.sqrt(dc @ dc))
         if dist > r:
             q0 = self.home(arm) if q_seed is None else self._check_q(arm, q_seed)
             return IKResult(q0, False, dist - r, np.inf, 0, 0,
                             f"out of reach: the target is {dist:.3f} m from the arm's first joint, "
                             f"its reach is {r:.3f} m")
-        T_root = self._base_inv @ T
         target = pin.SE3(T_root[:3, :3], T_root[:3, 3])
         seed = None if q_seed is None else self._check_q(arm, q_seed)
         key = f"ik_{arm}"
