@@ -71,7 +71,8 @@ def test_no_finger_contact_inside_receiver_or_functional_parts(fixture, request)
                 assert not part.contains(np.asarray(g.contacts)).any(), (g.arm, g.role, part.name)
 
 
-@pytest.mark.parametrize("name,robot", [("kitchen_knife", "humanoid"), ("hammer", "humanoid"), ("book", "baxter")])
+@pytest.mark.parametrize("name,robot", [("kitchen_knife", "humanoid"), ("hammer", "humanoid"), ("book", "humanoid"),
+                                        ("book", "baxter")])
 def test_forced_h2g2_uses_both_hands_that_never_collide(name, robot, knife_plan):
     p = knife_plan if name == "kitchen_knife" else plan_handover(name, robot, mode="h2g2")
     assert p.ok and p.mode == "h2g2", p.reason
@@ -85,14 +86,17 @@ def test_forced_h2g2_uses_both_hands_that_never_collide(name, robot, knife_plan)
     ck = rb.collision()
     q = rb.home()
     arm_of = {n: a for a in rb.arms for n in [a]}
-    for s in p.segments:  # replay: the other arm holds its last configuration
+    for s in p.segments:  # replay: the other arm holds its last configuration and opening
         idx = rb.arm_info(s.arm).idx
-        for qs in s.q:
+        for qs, opening in zip(s.q, s.gripper):
             q[idx] = qs
+            ck.set_gripper_opening(s.arm, float(opening))
             groups = {nm: g for nm, g in zip(ck.names, ck.groups)}
             between = [pr for pr in ck.colliding_pairs(q) if groups[pr[0]] in arm_of and groups[pr[1]] in arm_of
                        and groups[pr[0]] != groups[pr[1]]]
             assert not between, between
+    for a in rb.arms:  # the robot's shared checker models open grippers: put them back
+        ck.set_gripper_opening(a, rb.arm_info(a).gripper.max_opening)
     assert validate_plan(load_plan(plan_json(p))) == []
 
 

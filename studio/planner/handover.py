@@ -427,6 +427,9 @@ def _direct_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, q_hand, T_pre, T_p
     t = seg.t[-1]
     r = cartesian_path(robot, arm, interpolate_poses(robot.fk(arm, q_cur), _raised(robot.fk(arm, q_cur), LIFT)),
                        q_cur, chk_lift)
+    if not r.ok:  # the warm-started IK drifted to a blocked branch: go to the checked lift pose instead
+        r2 = joint_path(q_cur, q_lift, chk_lift)
+        r = r2 if r2.ok else r
     if not r.ok:
         ctx.tick("motion", t1)
         return None, f"lift: {r.reason}"
@@ -476,7 +479,7 @@ def _h2g2(ctx) -> dict:
         if out["ok"]:
             ctx.tick("h2g2", t0)
             return out
-        if best is None or _SEVERITY.get(out["status"], 0) >= _SEVERITY.get(best["status"], 0):
+        if best is None or out.get("progress", 0) > best.get("progress", 0):
             best = out
     ctx.tick("h2g2", t0)
     return best
@@ -499,11 +502,13 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
     t1 = time.perf_counter()
     pick = []
     ok1 = s1.feasible & _arm_ok(robot, a1, ctx.T_obj @ c1.Ts_object_tcp)
+    attempts = 0
     for i in s1.order:
         if not ok1[i]:
             continue
-        if len(pick) >= MAX_SET:
+        if len(pick) >= MAX_SET or attempts >= 3 * MAX_SET:
             break
+        attempts += 1
         T_pick = ctx.T_obj @ c1.Ts_object_tcp[i]
         chk = _check_fn(ctx, ctx.pick_ck, a1, q_home, float(c1.openings[i]))
         q_pick, _ = _ik_free(ctx, a1, T_pick, robot.home(a1), chk, tries=1)
@@ -520,8 +525,23 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
         pick.append((int(i), q_pre, q_pick, q_lift))
     ctx.tick("h2g2 set 1 at the pick", t1)
     n1_feasible = int(s1.feasible.sum())
+    if not pick:
+        ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} pick", "counts": {"set1_candidates": len(c1), "set1_gc5": n1_feasible,
+                           "set1_pick": 0}, "entered": len(c1), "survived": 0,
+                           "died": {"no reachable, collision-free pick": 1}})
+        return {"ok": False, "status": "regrasp_fail", "progress": 0,
+                "reason": f"hand 1 ({a1}) cannot pick the object: no grasp reachable and collision-free at rest"}
     best = None
-    for m, T_mid in enumerate(midair_poses(ctx)):
+    # most promising mid-air poses first: how many of each set pass the cheap reach test there
+    poses = midair_poses(ctx)
+    pick_T = c1.Ts_object_tcp[[p[0] for p in pick]]
+    feas2 = np.zeros(len(c2), bool)
+    for s2 in s2s:
+        feas2 |= s2.feasible
+    promise = [min(int(_arm_ok(robot, a1, T @ pick_T).sum()), int(_arm_ok(robot, a2, T @ c2.Ts_object_tcp[feas2],
+                                                                        slack=0.2).sum())) for T in poses]
+    for m in sorted(range(len(poses)), key=lambda k: (-promise[k], k)):
+        T_mid = poses[m]
         tm = time.perf_counter()
         st = {"set1_candidates": len(c1), "set1_gc5": n1_feasible, "set1_pick": len(pick), "set1_midair": 0,
               "set2_candidates": len(c2), "set2_gc5": 0, "set2_midair": 0, "pairs_boxes": 0, "pairs_robot": 0,
@@ -628,10 +648,9 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
             return out
         best = out
     if best is not None:
-        return best
-    return {"ok": False, "status": "regrasp_fail",
-            "reason": "no mid-air pose has a compatible pair of grasps (see the funnel)" if pick else
-            f"hand 1 ({a1}) cannot pick the object: no grasp reachable and collision-free at rest"}
+        return {**best, "progress": 3}  # a pair was found; the exchange failed
+    return {"ok": False, "status": "regrasp_fail", "progress": 1,
+            "reason": f"no mid-air pose has a compatible pair of grasps for {a1} -> {a2} (see the funnel)"}
 
 
 def _gripper_clash(c1, i1, g1, c2, i2, g2) -> np.ndarray:
@@ -698,8 +717,15 @@ def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
     chk_ret = _check_fn(ctx, ck2, a1, q_full_mid, o1)
     ck2.set_attached_pose(np.linalg.inv(T2))
     q_ret = None
-    for dist in (RETREAT, 0.06, 0.04):
-        T_ret = _backed(T_mid @ T1, dist)
+    T_held = T_mid @ T1
+    shoulder = robot.reach_sphere(a1)[0]
+    towards = unit(shoulder - T_held[:3, 3])
+    retreats = [_backed(T_held, d) for d in (RETREAT, 0.06, 0.04)]
+    for v in (np.array([0, 0, 1.0]), towards):  # straight up, or towards its own shoulder
+        T = T_held.copy()
+        T[:3, 3] += 0.08 * v
+        retreats.append(T)
+    for T_ret in retreats:
         q_ret, why = _ik_free(ctx, a1, T_ret, q_mid1, chk_ret, tries=2)
         if q_ret is not None:
             break
