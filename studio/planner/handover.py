@@ -259,13 +259,13 @@ def _connect(ctx, arm, qa, qb, check, cart=None):
         r = cartesian_path(ctx.robot, arm, interpolate_poses(*cart), qa, check)
         if r.ok and np.abs(r.q[-1] - qb).max() < 1e-3:
             return r
-        if r.ok:  # ends at another IK branch of the same pose: fine, use its end
-            return r
+        # a Cartesian path that ends on another IK branch is not used: later checks (the other
+        # hand's, the next segment's) were made against qb
     r = joint_path(qa, qb, check)
     if r.ok:
         return r
     lo, hi = ctx.robot.joint_limits(arm)
-    return rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, timeout=0.5)
+    return rrt_path(qa, qb, lo, hi, check, seed=ctx.seed)
 
 
 def _scores(scored, i):

@@ -1,5 +1,5 @@
 """Segments of a robot motion: Cartesian (lerp + slerp, IK warm-started along the path) and joint
-space (straight, or OMPL RRTConnect when blocked), densely checked for collisions and joint jumps,
+space (straight, or RRT-Connect when blocked), densely checked for collisions and joint jumps,
 then time-parameterized under the joint velocity and acceleration limits (TOPP-RA).
 """
 
@@ -99,66 +99,85 @@ def densify(qs: np.ndarray, step: float = JOINT_STEP) -> np.ndarray:
     return np.array(out)
 
 
-_OMPL_READY = False
+def _edge_free(qa, qb, check, step: float = JOINT_STEP) -> bool:
+    n = max(1, int(np.ceil(np.abs(qb - qa).max() / step)))
+    for k in range(1, n + 1):
+        if check(qa + (qb - qa) * (k / n)):
+            return False
+    return True
 
 
-def _ompl_setup():
-    """Quiet logs and a fixed seed, once per process (OMPL's RNG can only be seeded before first use,
-    so RRT paths repeat across processes, not across calls within one)."""
-    global _OMPL_READY
-    if not _OMPL_READY:
-        from ompl import util as ou
+def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, step: float = 0.3) -> PathResult:
+    """RRT-Connect in the arm's joint space (a straight segment was blocked), then shortcut,
+    densified and checked edge by edge at JOINT_STEP.
 
-        ou.setLogLevel(ou.LOG_NONE)
-        try:
-            ou.RNG.setSeed(1)
-        except Exception:  # noqa: BLE001 - already seeded by someone else
-            pass
-        _OMPL_READY = True
+    Written here rather than taken from OMPL: OMPL's random stream can be seeded only once per
+    process, so its paths depend on what ran before in the process, and plans must be
+    deterministic for a given seed. Budgeted by iterations, not seconds, for the same reason.
+    """
+    rng = np.random.default_rng(seed)
+    qa, qb = np.asarray(qa, float), np.asarray(qb, float)
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    trees = [([qa], [-1]), ([qb], [-1])]
+
+    def nearest(tree, q):
+        nodes = np.asarray(tree[0])
+        return int(np.argmin(np.abs(nodes - q).max(axis=1)))
+
+    def steer(q_from, q_to):
+        d = q_to - q_from
+        m = np.abs(d).max()
+        return q_to if m <= step else q_from + d * (step / m)
+
+    def extend(tree, q):
+        i = nearest(tree, q)
+        q_new = steer(tree[0][i], q)
+        if not _edge_free(tree[0][i], q_new, check):
+            return None
+        tree[0].append(q_new)
+        tree[1].append(i)
+        return len(tree[0]) - 1
+
+    def branch(tree, i):
+        out = []
+        while i >= 0:
+            out.append(tree[0][i])
+            i = tree[1][i]
+        return out
+
+    for it in range(max_iter):
+        a, b = trees[it % 2], trees[(it + 1) % 2]
+        q_rand = lower + rng.random(len(qa)) * (upper - lower)
+        i = extend(a, q_rand)
+        if i is None:
+            continue
+        target = a[0][i]
+        while True:  # connect the other tree greedily
+            j = extend(b, target)
+            if j is None:
+                break
+            if np.abs(b[0][j] - target).max() < 1e-9:
+                pa, pb = branch(a, i), branch(b, j)
+                path = pa[::-1] + pb[1:] if it % 2 == 0 else pb[::-1] + pa[1:]
+                path = _shortcut(np.array(path), check, rng)
+                qs = densify(path)
+                return PathResult(True, qs, "", "rrtconnect")
+    return PathResult(False, np.array([qa]), f"no collision-free joint path found by RRT-Connect in {max_iter} "
+                                             "iterations", "rrtconnect")
 
 
-def rrt_path(qa, qb, lower, upper, check, seed: int = 0, timeout: float = 1.0) -> PathResult:
-    """OMPL RRTConnect in the arm's joint space (a straight segment was blocked), then densified
-    and re-checked sample by sample (OMPL's discrete motion check can step over thin obstacles)."""
-    try:
-        from ompl import base as ob
-        from ompl import geometric as og
-    except ImportError:
-        return PathResult(False, np.array([qa]), "the straight path is blocked and OMPL is not installed", "rrtconnect")
-    _ompl_setup()
-    n = len(qa)
-    space = ob.RealVectorStateSpace(n)
-    bounds = ob.RealVectorBounds(n)
-    for i in range(n):
-        bounds.setLow(i, float(lower[i]))
-        bounds.setHigh(i, float(upper[i]))
-    space.setBounds(bounds)
-    ss = og.SimpleSetup(space)
-
-    def valid(state):
-        return not check(np.array([state[i] for i in range(n)]))
-
-    ss.setStateValidityChecker(valid)
-    ss.getSpaceInformation().setStateValidityCheckingResolution(0.005)
-    start, goal = space.allocState(), space.allocState()
-    for i in range(n):  # set element-wise: copyFromReals segfaults in ompl 2.0
-        start[i] = float(qa[i])
-        goal[i] = float(qb[i])
-    ss.setStartAndGoalStates(start, goal)
-    ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
-    solved = ss.solve(timeout)
-    if not solved or not ss.haveExactSolutionPath():
-        return PathResult(False, np.array([qa]), f"no collision-free joint path found by RRTConnect in {timeout:.1f} s",
-                          "rrtconnect")
-    ss.simplifySolution(0.2)
-    path = ss.getSolutionPath()
-    qs = np.array([[path.getState(k)[i] for i in range(n)] for k in range(path.getStateCount())])
-    qs = densify(qs)
-    for k in range(1, len(qs)):
-        why = check(qs[k])
-        if why:
-            return PathResult(False, qs[:k], f"RRTConnect's path fails the dense re-check ({why})", "rrtconnect")
-    return PathResult(True, qs, "", "rrtconnect")
+def _shortcut(path: np.ndarray, check, rng, tries: int = 60) -> np.ndarray:
+    """Random shortcuts (seeded): replace a stretch by a straight edge when that edge is free."""
+    path = list(path)
+    for _ in range(tries):
+        if len(path) < 3:
+            break
+        i, j = sorted(rng.choice(len(path), size=2, replace=False))
+        if j - i < 2:
+            continue
+        if _edge_free(path[i], path[j], check):
+            path = path[: i + 1] + path[j:]
+    return np.array(path)
 
 
 def time_parameterize(qs: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:

@@ -120,7 +120,7 @@ def versions() -> dict[str, str]:
     from .. import __version__
 
     out = {"handover_studio": __version__}
-    for dist in ("numpy", "trimesh", "pin", "coal", "toppra", "ompl"):
+    for dist in ("numpy", "trimesh", "pin", "coal", "toppra"):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
