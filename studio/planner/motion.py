@@ -107,7 +107,7 @@ def _edge_free(qa, qb, check, step: float = JOINT_STEP) -> bool:
     return True
 
 
-def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 500, step: float = 0.3) -> PathResult:
+def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, step: float = 0.3) -> PathResult:
     """RRT-Connect in the arm's joint space (a straight segment was blocked), then shortcut,
     densified and checked edge by edge at JOINT_STEP.
 
