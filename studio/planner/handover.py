@@ -189,9 +189,15 @@ def _check_fn(ctx, ck, arm, q_full, opening=None):
     def check(q):
         qf[idx] = q
         if ck.in_collision(qf):
-            pairs = ck.colliding_pairs(qf)
+            pairs = ck.colliding_pairs(qf)  # the names cost ~20 checks: only for reasons
             return "collision " + ", ".join(f"{a} ~ {b}" for a, b in pairs[:2])
         return ""
+
+    def fast(q):
+        qf[idx] = q
+        return "collision" if ck.in_collision(qf) else ""
+
+    check.fast = fast  # searches (RRT, straight joint paths) test many states and only need yes/no
     return check
 
 

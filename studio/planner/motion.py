@@ -80,13 +80,15 @@ def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, chec
 
 
 def joint_path(qa: np.ndarray, qb: np.ndarray, check, step: float = JOINT_STEP) -> PathResult:
-    """Straight line in joint space, sampled every ``step`` rad (max over joints) and checked."""
+    """Straight line in joint space, sampled every ``step`` rad (max over joints) and checked.
+    ``check.fast`` (yes/no) is used when present; ``check`` only words the reason."""
+    fast = getattr(check, "fast", check)
     n = max(2, int(np.ceil(np.abs(qb - qa).max() / step)) + 1)
     qs = qa + np.linspace(0, 1, n)[:, None] * (qb - qa)
     for k in range(1, n):
-        why = check(qs[k])
-        if why:
-            return PathResult(False, qs[:k], f"{why} at sample {k}/{n - 1} of the straight joint path", "joint")
+        if fast(qs[k]):
+            return PathResult(False, qs[:k], f"{check(qs[k])} at sample {k}/{n - 1} of the straight joint path",
+                              "joint")
     return PathResult(True, qs, "", "joint")
 
 
@@ -108,14 +110,16 @@ def _edge_free(qa, qb, check, step: float = JOINT_STEP) -> bool:
 
 
 def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, step: float = 0.3) -> PathResult:
-    """RRT-Connect in the arm's joint space (a straight segment was blocked), then shortcut,
-    densified and checked edge by edge at JOINT_STEP.
+    """RRT-Connect in the arm's joint space (a straight segment was blocked): edges checked every
+    2 × JOINT_STEP while the trees grow, then the shortcut path densified to JOINT_STEP and every
+    sample checked again.
 
     Written here rather than taken from OMPL: OMPL's random stream can be seeded only once per
     process, so its paths depend on what ran before in the process, and plans must be
     deterministic for a given seed. Budgeted by iterations, not seconds, for the same reason.
     """
     rng = np.random.default_rng(seed)
+    check = getattr(check, "fast", check)
     qa, qb = np.asarray(qa, float), np.asarray(qb, float)
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
     trees = [([qa], [-1]), ([qb], [-1])]
@@ -132,7 +136,7 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, s
     def extend(tree, q):
         i = nearest(tree, q)
         q_new = steer(tree[0][i], q)
-        if not _edge_free(tree[0][i], q_new, check):
+        if not _edge_free(tree[0][i], q_new, check, step=2 * JOINT_STEP):  # coarse while growing
             return None
         tree[0].append(q_new)
         tree[1].append(i)
@@ -161,7 +165,11 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, s
                 path = pa[::-1] + pb[1:] if it % 2 == 0 else pb[::-1] + pa[1:]
                 path = _shortcut(np.array(path), check, rng)
                 qs = densify(path)
-                return PathResult(True, qs, "", "rrtconnect")
+                bad = next((k for k in range(1, len(qs)) if check(qs[k])), None)  # the final, dense check
+                if bad is None:
+                    return PathResult(True, qs, "", "rrtconnect")
+                return PathResult(False, qs[:bad], f"RRT-Connect's path fails the dense re-check at sample {bad}",
+                                  "rrtconnect")
     return PathResult(False, np.array([qa]), f"no collision-free joint path found by RRT-Connect in {max_iter} "
                                              "iterations", "rrtconnect")
 
