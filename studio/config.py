@@ -136,16 +136,29 @@ def yaml_load(text: str):
     return yaml.load(text, Loader=_SafeLoader)
 
 
-def _read_yaml(path: Path) -> dict:
+def read_yaml_mapping(path: Path, kind: str = "config", error=ConfigError) -> dict:
+    """A YAML file whose top level is a mapping; ``error`` (a StudioError class) says what is wrong."""
     try:
         data = yaml_load(Path(path).read_text()) or {}
     except FileNotFoundError:
-        raise ConfigError(f"config file not found: {path}") from None
+        raise error(f"{kind} file not found: {path}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+        raise error(f"{path}: not valid YAML: {exc}") from None
     if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
+        raise error(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
     return data
+
+
+def validate_model(model_cls, data: dict, source, valid_hint: str = "", error=ConfigError):
+    """``model_cls.model_validate(data)``; errors become ``error`` with one line per problem, and
+    unknown keys get ``valid_hint`` (what the valid keys are) appended."""
+    try:
+        return model_cls.model_validate(data)
+    except ValidationError as exc:
+        msg = format_pydantic_error(str(source), exc)
+        if "unknown key" in msg and valid_hint:
+            msg += f" ({valid_hint})"
+        raise error(msg) from None
 
 
 _CONFIG_CACHE: dict = {}
@@ -164,12 +177,9 @@ def load_planner_config(path: str | Path | None = None, **overrides) -> PlannerC
 
 
 def _parse_config(p: Path, overrides: dict, read: bool) -> PlannerConfig:
-    data = _read_yaml(p) if read else {}
+    data = read_yaml_mapping(p) if read else {}
     data.update(overrides)
-    try:
-        return PlannerConfig.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(format_pydantic_error(str(p), exc)) from None
+    return validate_model(PlannerConfig, data, p)
 
 
 def gripper_names() -> list[str]:
@@ -183,7 +193,4 @@ def load_gripper(name_or_path: str | Path) -> GripperSpec:
         p = grippers_dir() / f"{name_or_path}.yaml"
         if not p.exists():
             raise UnknownNameError("gripper", str(name_or_path), gripper_names())
-    try:
-        return GripperSpec.model_validate(_read_yaml(p))
-    except ValidationError as exc:
-        raise ConfigError(format_pydantic_error(str(p), exc)) from None
+    return validate_model(GripperSpec, read_yaml_mapping(p), p)

@@ -16,10 +16,10 @@ from typing import Annotated, Literal
 import numpy as np
 import trimesh
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from .config import PlannerConfig, load_planner_config, yaml_load
-from .errors import AnnotationError, MeshError, StudioError, UnknownNameError, format_pydantic_error
+from .config import PlannerConfig, load_planner_config, read_yaml_mapping, validate_model
+from .errors import AnnotationError, MeshError, StudioError, UnknownNameError
 from .geometry import points_in_obb, rpy_to_matrix, unit
 from .meshio import MESH_SUFFIXES, read_mesh_file
 from .paths import inside, objects_dir
@@ -204,19 +204,9 @@ def _load_annotated(path: Path, config: PlannerConfig) -> ObjectModel:
 
 
 def _parse_annotated(path: Path, config: PlannerConfig) -> ObjectModel:
-    try:
-        data = yaml_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise AnnotationError(f"{path}: not valid YAML: {exc}") from None
-    if not isinstance(data, dict):
-        raise AnnotationError(f"{path}: expected a mapping with keys {', '.join(Annotation.model_fields)}")
-    try:
-        ann = Annotation.model_validate(data)
-    except ValidationError as exc:
-        msg = format_pydantic_error(str(path), exc)
-        if "unknown key" in msg:
-            msg += f" (valid keys: {', '.join(Annotation.model_fields)}; part keys: {', '.join(PartSpec.model_fields)})"
-        raise AnnotationError(msg) from None
+    data = read_yaml_mapping(path, "annotation", AnnotationError)
+    ann = validate_model(Annotation, data, path, f"valid keys: {', '.join(Annotation.model_fields)}; "
+                                                 f"part keys: {', '.join(PartSpec.model_fields)}", AnnotationError)
     folder = path.parent.resolve()
     mesh_path = folder / ann.mesh
     mesh, refused = read_mesh_file(mesh_path, folder, max_faces=config.limits.max_faces,

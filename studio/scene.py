@@ -14,13 +14,12 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
-from .config import yaml_load
-from .errors import ConfigError, StudioError, UnknownNameError, format_pydantic_error
-from .geometry import make_T, rpy_to_matrix, transform_points, unit
-from .objects import ObjectModel, list_objects, load_object
+from .config import read_yaml_mapping, validate_model
+from .errors import ConfigError, StudioError, UnknownNameError
+from .geometry import make_T, rpy_to_matrix, transform_points
+from .objects import ObjectModel, load_object
 from .paths import configs_dir, inside
 
 F = Annotated[float, Field(allow_inf_nan=False)]
@@ -272,22 +271,10 @@ def load_scene(name_or_path="default") -> Scene:
         path = scenes_dir() / f"{s}.yaml"
     else:
         raise UnknownNameError("scene", s, scene_names())
-    try:
-        raw = yaml_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"scene file not found: {path}") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{path}: not valid YAML: {e}") from None
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level")
-    try:
-        spec = SceneSpec.model_validate(raw)
-    except ValidationError as e:
-        msg = format_pydantic_error(str(path), e)
-        if "unknown key" in msg:
-            msg += (f" (valid keys: {', '.join(SceneSpec.model_fields)}; objects: "
-                    f"{', '.join(SceneObjectSpec.model_fields)}; human: {', '.join(HumanSpec.model_fields)})")
-        raise ConfigError(msg) from None
+    raw = read_yaml_mapping(path, "scene")
+    spec = validate_model(SceneSpec, raw, path,
+                          f"valid keys: {', '.join(SceneSpec.model_fields)}; objects: "
+                          f"{', '.join(SceneObjectSpec.model_fields)}; human: {', '.join(HumanSpec.model_fields)}")
     return build_scene(spec, path.parent, path)
 
 

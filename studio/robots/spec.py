@@ -11,11 +11,9 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..config import yaml_load
-from ..errors import ConfigError, format_pydantic_error
+from ..config import read_yaml_mapping, validate_model
 from ..geometry import make_T, rpy_to_matrix
 
 F = Annotated[float, Field(allow_inf_nan=False)]
@@ -134,18 +132,6 @@ class RobotSpec(_Strict):
 
 def read_robot_spec(path: Path) -> RobotSpec:
     """Parse and validate a robot.yaml; errors say which key is wrong and what is valid."""
-    try:
-        raw = yaml_load(Path(path).read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"robot file not found: {path}") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{path}: not valid YAML: {e}") from None
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level")
-    try:
-        return RobotSpec.model_validate(raw)
-    except ValidationError as e:
-        msg = format_pydantic_error(str(path), e)
-        if "unknown key" in msg:
-            msg += f" (valid keys: {', '.join(RobotSpec.model_fields)}; arm keys: {', '.join(ArmSpec.model_fields)})"
-        raise ConfigError(msg) from None
+    raw = read_yaml_mapping(Path(path), "robot")
+    return validate_model(RobotSpec, raw, path, f"valid keys: {', '.join(RobotSpec.model_fields)}; "
+                                                f"arm keys: {', '.join(ArmSpec.model_fields)}")
