@@ -92,22 +92,25 @@ def points_in_obb(pts: np.ndarray, T_frame_box: np.ndarray, size: np.ndarray,
 
 def obb_overlap(cA: np.ndarray, RA: np.ndarray, hA: np.ndarray, cB: np.ndarray, RB: np.ndarray,
                 hB: np.ndarray) -> np.ndarray:
-    """Separating-axis test of N boxes A against one box B; True (N,) where they overlap.
+    """Separating-axis test of N boxes A against boxes B; True (N,) where the pair overlaps.
 
-    cA (N, 3) centres, RA (N, 3, 3) rotations (columns = box axes), hA (N, 3) half sizes;
-    cB (3,), RB (3, 3), hB (3,) for the single box B.
+    cA (N, 3) centres, RA (N, 3, 3) rotations (columns = box axes), hA (N, 3) half sizes; B is
+    either one box — cB (3,), RB (3, 3), hB (3,) — or N boxes paired with A's, shapes as for A.
     """
     N = len(cA)
+    cB = np.broadcast_to(cB, (N, 3))
+    RB = np.broadcast_to(RB, (N, 3, 3))
+    hB = np.broadcast_to(hB, (N, 3))
     a = np.transpose(RA, (0, 2, 1))  # (N, 3 axes, 3)
-    b = np.broadcast_to(RB.T[None], (N, 3, 3))
+    b = np.transpose(RB, (0, 2, 1))
     cross = np.cross(a[:, :, None, :], b[:, None, :, :]).reshape(N, 9, 3)
     axes = np.concatenate([a, b, cross], axis=1)  # (N, 15, 3)
     norm = np.linalg.norm(axes, axis=2)
     valid = norm > 1e-9
     axes = axes / np.where(valid, norm, 1.0)[..., None]
-    dist = np.abs(np.einsum("nkj,nj->nk", axes, cB[None] - cA))
+    dist = np.abs(np.einsum("nkj,nj->nk", axes, cB - cA))
     ra = np.einsum("nki,ni->nk", np.abs(np.einsum("nkj,nij->nki", axes, a)), hA)
-    rb = np.abs(np.einsum("nkj,ij->nki", axes, RB.T)) @ hB
+    rb = np.einsum("nki,ni->nk", np.abs(np.einsum("nkj,nij->nki", axes, b)), hB)
     separated = valid & (dist > ra + rb)
     return ~separated.any(axis=1)
 

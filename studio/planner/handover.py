@@ -148,8 +148,6 @@ class _Ctx:
         self.plane = support_plane_at_rest(obj, T_obj, table_top) if table_top is not None else None
         h = scene.human
         self.d_world = unit(np.array([*(h.position[:2] - h.region.center[:2]), 0.0]))
-        self.cands: dict = {}
-        self.debug = False
 
     def tick(self, key, t0):
         self.timing[key] = self.timing.get(key, 0.0) + time.perf_counter() - t0
@@ -236,6 +234,18 @@ def _arm_ok(robot, arm, Ts: np.ndarray, slack: float = -0.1) -> np.ndarray:
     return (dist <= 0.98 * r) & (facing > slack)
 
 
+def _present(ctx, arm, ori, pos, T_obj_tcp, q_seed, check):
+    """The first presentation position (in ``pos`` order) at which ``arm`` holds the object in
+    orientation ``ori`` collision-free: (q, T_world_object, '') or (None, None, why)."""
+    why = "no presentation position reachable"
+    for p in pos:
+        T_o = object_pose(ctx.obj, ori.R_world_object, p)
+        q, why = _ik_free(ctx, arm, T_o @ T_obj_tcp, q_seed, check, tries=1)
+        if q is not None:
+            return q, T_o, ""
+    return None, None, why
+
+
 def _backed(T, dist):
     """T moved back along its approach axis (−z) by dist."""
     out = T.copy()
@@ -256,6 +266,12 @@ def _segment(ctx, kind, arm, qs, opening, t0, planner):
     Ts = np.array([robot.fk(arm, q) for q in qs])
     grip = np.broadcast_to(np.asarray(opening, float), (len(qs),)).copy() if np.ndim(opening) == 0 else np.asarray(opening)
     return Segment(kind, arm, t, np.asarray(qs), grip, Ts, planner)
+
+
+def _hold(robot, kind, arm, q, g_from, g_to, t0, duration=0.5, n=6):
+    """The arm stays at q while its gripper goes from g_from to g_to [m] (grip, release)."""
+    return Segment(kind, arm, t0 + np.linspace(0, duration, n), np.repeat(q[None], n, axis=0),
+                   np.linspace(g_from, g_to, n), np.repeat(robot.fk(arm, q)[None], n, axis=0), "hold")
 
 
 def _connect(ctx, arm, qa, qb, check, cart=None):
@@ -377,13 +393,7 @@ def _try_direct(ctx, arm, cands, scored, i, ori, pos, q_home, counts, died):
     counts["lift"] += 1
     carry_ck = ctx.carry(arm, T_tcp_obj, ignore=())
     chk_carry = _check_fn(ctx, carry_ck, arm, q_home, width)
-    q_hand, T_hand, why = None, None, "no presentation position reachable"
-    for p in pos:
-        T_o = object_pose(ctx.obj, ori.R_world_object, p)
-        q, why = _ik_free(ctx, arm, T_o @ T_obj_tcp, q_lift, chk_carry, tries=1)
-        if q is not None:
-            q_hand, T_hand = q, T_o
-            break
+    q_hand, T_hand, why = _present(ctx, arm, ori, pos, T_obj_tcp, q_lift, chk_carry)
     if q_hand is None:
         died["presentation unreachable"] = died.get("presentation unreachable", 0) + 1
         return {"ok": False, "status": "unreachable" if "reach" in why else ("collision" if "collision" in why else "ik_fail"),
@@ -425,10 +435,7 @@ def _direct_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, q_hand, T_pre, T_p
         segs.append(seg)
         t = seg.t[-1]
         q_cur = r.q[-1]
-    # grip: close in place
-    qs = np.repeat(q_cur[None], 6, axis=0)
-    seg = Segment("grip", arm, t + np.linspace(0, 0.5, 6), qs, np.linspace(opening, width, 6),
-                  np.repeat(robot.fk(arm, q_cur)[None], 6, axis=0), "hold")
+    seg = _hold(robot, "grip", arm, q_cur, opening, width, t)
     segs.append(seg)
     t = seg.t[-1]
     r = cartesian_path(robot, arm, interpolate_poses(robot.fk(arm, q_cur), _raised(robot.fk(arm, q_cur), LIFT)),
@@ -601,7 +608,6 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
         rank = s1.total[i1s][:, None] + np.array([x[0] for x in uniq[:MAX_SET]])[None] + 2.0 * np.minimum(sep, 0.15)
         order = np.argsort(-rank, axis=None, kind="stable")
         found = None
-        q_mid2_cache = {}
         tries = finishes = 0
         for flat in order:
             a, b = np.unravel_index(flat, clash.shape)
@@ -615,15 +621,11 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
             q_full[robot.arm_info(a1).idx] = q_mid1
             ck1 = ctx.carry(a1, np.linalg.inv(c1.Ts_object_tcp[i1]), ignore=())
             chk2 = _check_fn(ctx, ck1, a2, q_full, float(c2.openings[i2]))
-            key = (i1, i2)
             tries += 1
             q2, why = _ik_free(ctx, a2, T_mid_tcp2, robot.home(a2), chk2, tries=4)
-            q_mid2_cache[key] = q2
             if q2 is None:
                 key2 = "hand 2 at mid-air: " + ("no IK" if why.startswith("IK") else "collision")
                 died[key2] = died.get(key2, 0) + 1
-                if ctx.debug:
-                    print("  h2 fail", why[:200])
                 if tries >= MAX_PAIR_TRIES:
                     break
                 continue
@@ -681,27 +683,8 @@ def _gripper_clash(c1, i1, g1, c2, i2, g2) -> np.ndarray:
             Ra = np.repeat(R1, n2, axis=0)
             cb = np.tile(w2[:, b], (n1, 1))
             Rb = np.tile(R2, (n1, 1, 1))
-            clash |= _obb_pairs(ca, Ra, h1[a], cb, Rb, h2[b]).reshape(n1, n2)
+            clash |= obb_overlap(ca, Ra, np.broadcast_to(h1[a], (len(ca), 3)), cb, Rb, h2[b]).reshape(n1, n2)
     return clash
-
-
-def _obb_pairs(ca, Ra, ha, cb, Rb, hb) -> np.ndarray:
-    """Separating-axis test for M box pairs (centres (M, 3), rotations (M, 3, 3), half sizes (3,))."""
-    M = len(ca)
-    axes = [Ra[:, :, k] for k in range(3)] + [Rb[:, :, k] for k in range(3)]
-    for i in range(3):
-        for j in range(3):
-            axes.append(np.cross(Ra[:, :, i], Rb[:, :, j]))
-    d = cb - ca
-    sep = np.zeros(M, bool)
-    for ax in axes:
-        n = np.linalg.norm(ax, axis=1)
-        ok = n > 1e-9
-        u = np.where(ok[:, None], ax / np.maximum(n, 1e-12)[:, None], 0.0)
-        ra = np.abs(np.einsum("mj,mjk->mk", u, Ra)) @ ha
-        rb = np.abs(np.einsum("mj,mjk->mk", u, Rb)) @ hb
-        sep |= ok & (np.abs(np.einsum("mj,mj->m", u, d)) > ra + rb)
-    return ~sep
 
 
 def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
@@ -745,13 +728,7 @@ def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
     q_after = q_home.copy()
     q_after[robot.arm_info(a1).idx] = q_ret
     chk_present = _check_fn(ctx, ck2, a2, q_after, w2)
-    q_hand, T_hand = None, None
-    for p in pos:
-        T_o = object_pose(ctx.obj, ori.R_world_object, p)
-        q, why = _ik_free(ctx, a2, T_o @ T2, q_mid2, chk_present, tries=1)
-        if q is not None:
-            q_hand, T_hand = q, T_o
-            break
+    q_hand, T_hand, why = _present(ctx, a2, ori, pos, T2, q_mid2, chk_present)
     if q_hand is None:
         return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) cannot present it ({ori.label}): {why}"}
     # segments
@@ -796,11 +773,9 @@ def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
         segs.append(seg)
         t = seg.t[-1]
     qg = segs[-1].q[-1]
-    segs.append(Segment("grip", a2, t + np.linspace(0, 0.5, 6), np.repeat(qg[None], 6, axis=0), np.linspace(o2, w2, 6),
-                        np.repeat(robot.fk(a2, qg)[None], 6, axis=0), "hold"))
+    segs.append(_hold(robot, "grip", a2, qg, o2, w2, t))
     t = segs[-1].t[-1]
-    segs.append(Segment("release", a1, t + np.linspace(0, 0.5, 6), np.repeat(q_mid1[None], 6, axis=0),
-                        np.linspace(w1, o1, 6), np.repeat(robot.fk(a1, q_mid1)[None], 6, axis=0), "hold"))
+    segs.append(_hold(robot, "release", a1, q_mid1, w1, o1, t))
     t = segs[-1].t[-1]
     q_full_mid[robot.arm_info(a2).idx] = qg
     chk_ret = _check_fn(ctx, ck2, a1, q_full_mid, o1)

@@ -115,7 +115,7 @@ class DLSSolver:
         self.n = len(self.lower)
         self.table = SeedTable(model, frame_id, self.lower, self.upper, table_size)
         self.n_near = n_near
-        self.stall, self.max_step, self.use_jlog, self.pin_below = 4, 0.5, False, PIN_BELOW
+        self.stall, self.max_step, self.pin_below = 4, 0.5, PIN_BELOW
         self.table_first = True
         self.rng = np.random.default_rng(1)
 
@@ -175,8 +175,6 @@ class DLSSolver:
                     if since >= stall:
                         break
                 J = gfj(m, data, fid, LOCAL)
-                if self.use_jlog:
-                    J = pin.Jlog6(dM.inverse()) @ J
                 _, x, info = dposv(J @ J.T, e)  # undamped first; damped only when singular
                 dq = J.T @ x if info == 0 else _dls(J, e, lam2, eye6)
                 if use_posture:
