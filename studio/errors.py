@@ -42,13 +42,20 @@ class PathEscapeError(StudioError, PermissionError):
     """A file reference that points outside the folder it must stay in."""
 
 
-def format_pydantic_error(source: str, exc) -> str:
-    """One readable line per pydantic error: ``source: field.path: message``."""
+MAX_ERROR_LINES = 12
+
+
+def format_pydantic_error(source: str, exc, max_lines: int = MAX_ERROR_LINES) -> str:
+    """One readable line per pydantic error: ``source: field.path: message``; past ``max_lines``
+    the rest is counted, not listed (a wrong kind of document would give thousands)."""
     lines = []
-    for err in exc.errors():
+    errors = exc.errors()
+    for err in errors[:max_lines]:
         loc = ".".join(str(p) for p in err.get("loc", ())) or "(root)"
         msg = err.get("msg", "invalid")
         if err.get("type") == "extra_forbidden":
             msg = "unknown key"
         lines.append(f"{source}: {loc}: {msg}")
+    if len(errors) > max_lines:
+        lines.append(f"… and {len(errors) - max_lines} more problems")
     return "; ".join(lines)

@@ -160,6 +160,11 @@ def test_plan_json_round_trips_and_replays(tmp_path, mug_plan):
     assert r.exit_code == 1 and "FK differs" in r.output
     r = CliRunner().invoke(app, ["validate", str(path)])
     assert r.exit_code == 0 and "replayed through FK" in r.output
+    # the wrong kind of document (a grasps JSON) gets a short, counted error, not thousands of lines
+    grasps_json = tmp_path / "grasps.json"
+    assert CliRunner().invoke(app, ["grasps", "mug", "--json", str(grasps_json)]).exit_code == 0
+    r = CliRunner().invoke(app, ["validate", str(grasps_json)])
+    assert r.exit_code == 2 and "more problems" in r.output and r.output.count("Field required") <= 12
 
 
 def test_same_seed_gives_byte_identical_json_across_runs():
