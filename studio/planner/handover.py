@@ -39,8 +39,10 @@ LIFT = 0.10  # m: straight up after the grip
 RETREAT = 0.10  # m: H2G2's first hand backs off this far after letting go
 MAX_DIRECT_TRIALS = 40  # (grasp, orientation) pairs tried in full per arm
 MAX_SET = 40  # H2G2: best grasps of each set taken into the pair search
+MAX_PICK = 40  # H2G2: grasps of set 1 found reachable at the pick (3x as many tried at most)
 MAX_PAIR_TRIES = 40  # hand-2 IK attempts per mid-air pose (counts, not seconds: plans stay deterministic)
 MAX_FINISH_TRIES = 3  # pairs per mid-air pose taken through the full exchange
+RRT_BUDGETS = (300, 1500)  # RRT-Connect iterations: a quick pass, then (only if a search ran out) a full one
 
 
 @dataclass(frozen=True)
@@ -143,6 +145,8 @@ class _Ctx:
         self.base_ck = CollisionChecker(robot, [])
         self.pick_ck = CollisionChecker(robot, self.world_all, self_pairs_from=self.base_ck)
         self._carry: dict = {}
+        self.memo: dict = {}  # results reused within this call (see _pick_segments)
+        self.rrt_iters, self.rrt_exhausted = RRT_BUDGETS[-1], False  # see _passes
         self.geo = _coal_mesh(obj)
         table_top = scene.table.center[2] + scene.table.size[2] / 2 if scene.table is not None else None
         self.plane = support_plane_at_rest(obj, T_obj, table_top) if table_top is not None else None
@@ -209,12 +213,7 @@ def _ik_free(ctx, arm, T, seed_q, check, timeout=0.004, tries=3):
         return res.q, ""
     if "out of reach" in why or tries <= 0:
         return None, why
-    import pinocchio as pin
-
-    _, _, solver = robot._solver(arm)
-    Tr = robot._base_inv @ T
-    near = solver.table.nearest(pin.SE3(Tr[:3, :3], Tr[:3, 3]), 48)[0]
-    for q0 in near[:: max(1, len(near) // tries)][:tries]:
+    for q0 in _table_seeds(ctx, arm, T, tries):
         res = robot.ik(arm, T, q_seed=q0, timeout=timeout)
         if res.success:
             w = check(res.q)
@@ -222,6 +221,48 @@ def _ik_free(ctx, arm, T, seed_q, check, timeout=0.004, tries=3):
                 return res.q, ""
             why = w
     return None, why
+
+
+def _reach_pick(ctx, arm, T_pick, check, tries=3, timeout=0.004):
+    """(q_pick, q_pre, why) for a grasp at rest: IK at the pick and at the pre-grasp PRE_GRASP back
+    from it, both collision-free under ``check``. IK branches are tried from home, then from ``tries``
+    seed-table poses near the pick; the first branch whose pre-grasp lies on a free straight joint
+    line from home wins, else the first branch found. (A branch that is far round, a shoulder turned
+    160°, is often unreachable from home at all: every pose that used it paid a failed RRT search.)"""
+    robot = ctx.robot
+    qh = robot.home(arm)
+    T_pre = _backed(T_pick, PRE_GRASP)
+    first, why = None, ""
+    for q0 in [qh, *_table_seeds(ctx, arm, T_pick, tries)]:
+        res = robot.ik(arm, T_pick, q_seed=q0, timeout=timeout)
+        w = "IK: " + res.reason if not res.success else check(res.q)
+        if w:
+            why = why or w
+            if "out of reach" in w:
+                break
+            continue
+        q_pre, w = _ik_free(ctx, arm, T_pre, res.q, check, tries=0)
+        if q_pre is None:
+            why = f"the pre-grasp pose {PRE_GRASP * 100:.0f} cm back: {w}"
+            continue
+        if joint_path(qh, q_pre, check).ok:
+            return res.q, q_pre, ""
+        first = first or (res.q, q_pre)
+    if first is not None:
+        return first[0], first[1], ""
+    return None, None, why
+
+
+def _table_seeds(ctx, arm, T, n):
+    """n joint vectors from the arm's IK seed table whose poses are near T, spread over the 48 nearest."""
+    if n <= 0:
+        return []
+    import pinocchio as pin
+
+    _, _, solver = ctx.robot._solver(arm)
+    Tr = ctx.robot._base_inv @ T
+    near = solver.table.nearest(pin.SE3(Tr[:3, :3], Tr[:3, 3]), 48)[0]
+    return list(near[:: max(1, len(near) // n)][:n])
 
 
 def _arm_ok(robot, arm, Ts: np.ndarray, slack: float = -0.1) -> np.ndarray:
@@ -234,13 +275,13 @@ def _arm_ok(robot, arm, Ts: np.ndarray, slack: float = -0.1) -> np.ndarray:
     return (dist <= 0.98 * r) & (facing > slack)
 
 
-def _present(ctx, arm, ori, pos, T_obj_tcp, q_seed, check):
+def _present(ctx, arm, ori, pos, T_obj_tcp, q_seed, check, tries=1):
     """The first presentation position (in ``pos`` order) at which ``arm`` holds the object in
     orientation ``ori`` collision-free: (q, T_world_object, '') or (None, None, why)."""
     why = "no presentation position reachable"
     for p in pos:
         T_o = object_pose(ctx.obj, ori.R_world_object, p)
-        q, why = _ik_free(ctx, arm, T_o @ T_obj_tcp, q_seed, check, tries=1)
+        q, why = _ik_free(ctx, arm, T_o @ T_obj_tcp, q_seed, check, tries=tries)
         if q is not None:
             return q, T_o, ""
     return None, None, why
@@ -287,7 +328,31 @@ def _connect(ctx, arm, qa, qb, check, cart=None):
     if r.ok:
         return r
     lo, hi = ctx.robot.joint_limits(arm)
-    return rrt_path(qa, qb, lo, hi, check, seed=ctx.seed)
+    r = rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=ctx.rrt_iters)
+    if not r.ok and r.iterations >= ctx.rrt_iters:
+        ctx.rrt_exhausted = True
+    return r
+
+
+def _passes(ctx, search, name) -> dict:
+    """Run a mode's search with a small RRT-Connect budget first, then, only when it failed and some
+    search ran out of iterations, again with the full budget. 90 % of the joint paths that the
+    fallback finds at all take < 200 iterations (median 22), while each failed search costs the full
+    budget; most failures are final ones (a goal the arm cannot reach from home), so they are paid
+    cheaply first. Same seed, same result: a search that succeeds within the small budget returns the
+    same path under the large one. The funnel reports the last pass."""
+    start = len(ctx.funnel)
+    out = None
+    for k, budget in enumerate(RRT_BUDGETS):
+        ctx.rrt_iters, ctx.rrt_exhausted = budget, False
+        t0 = time.perf_counter()
+        out = search(ctx)
+        if out["ok"] or not ctx.rrt_exhausted or k == len(RRT_BUDGETS) - 1:
+            return out
+        ctx.tick(f"{name}: quick pass (RRT-Connect {budget} iterations)", t0)
+        del ctx.funnel[start:]
+        ctx.memo = {key: v for key, v in ctx.memo.items() if v[0] is not None}  # failed picks are retried
+    return out
 
 
 def _scores(scored, i):
@@ -368,19 +433,19 @@ def _try_direct(ctx, arm, cands, scored, i, ori, pos, q_home, counts, died):
     width = float(cands.widths[i])
     T_pick = ctx.T_obj @ T_obj_tcp
     chk_open = _check_fn(ctx, ctx.pick_ck, arm, q_home, opening)
-    q_pick, why = _ik_free(ctx, arm, T_pick, robot.home(arm), chk_open)
+    q_pick, q_pre, why = _reach_pick(ctx, arm, T_pick, chk_open)
     if q_pick is None:
-        key = "pick out of reach" if "out of reach" in why else ("pick in collision" if "collision" in why else "pick: no IK")
+        if why.startswith("the pre-grasp"):
+            key = "pre-grasp blocked"
+        else:
+            key = "pick out of reach" if "out of reach" in why else ("pick in collision" if "collision" in why
+                                                                     else "pick: no IK")
+            why = f"the pick pose: {why}"
         died[key] = died.get(key, 0) + 1
-        return {"ok": False, "status": "unreachable" if "reach" in key else ("collision" if "collision" in key else "ik_fail"),
-                "reason": f"{arm}: the pick pose: {why}"}
+        return {"ok": False, "status": "unreachable" if "reach" in key else ("collision" if "collision" in why else "ik_fail"),
+                "reason": f"{arm}: {why}"}
     counts["pick"] += 1
     T_pre = _backed(T_pick, PRE_GRASP)
-    q_pre, why = _ik_free(ctx, arm, T_pre, q_pick, chk_open)
-    if q_pre is None:
-        died["pre-grasp blocked"] = died.get("pre-grasp blocked", 0) + 1
-        return {"ok": False, "status": "collision" if "collision" in why else "ik_fail",
-                "reason": f"{arm}: the pre-grasp pose {PRE_GRASP * 100:.0f} cm back: {why}"}
     T_tcp_obj = np.linalg.inv(T_obj_tcp)
     lift_ck = ctx.carry(arm, T_tcp_obj, ignore=("table",))
     chk_lift = _check_fn(ctx, lift_ck, arm, q_home, width)
@@ -413,49 +478,72 @@ def _try_direct(ctx, arm, cands, scored, i, ori, pos, q_home, counts, died):
 
 def _direct_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, q_hand, T_pre, T_pick, T_lift, T_hand_tcp,
                      opening, width, chk_open, chk_lift, chk_carry):
+    """The six segments of one arm: the pick part (cached per grasp, see ``_pick_segments``), then
+    the carry to ``q_hand``."""
+    t1 = time.perf_counter()
+    segs, why = _pick_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, T_pre, T_pick, opening, width,
+                               chk_open, chk_lift)
+    if segs is None:
+        ctx.tick("motion", t1)
+        return None, why
+    robot = ctx.robot
+    q_end = segs[-1].q[-1]
+    r = _connect(ctx, arm, q_end, q_hand, chk_carry, (robot.fk(arm, q_end), T_hand_tcp))
+    ctx.tick("motion", t1)
+    if not r.ok:
+        return None, f"handover: {r.reason}"
+    return (*segs, _segment(ctx, "handover", arm, r.q, width, segs[-1].t[-1], r.planner)), ""
+
+
+def _pick_key(arm, T_pick, q_pre, q_pick, q_lift, opening, width):
+    return ("pick", arm, T_pick.tobytes(), q_pre.tobytes(), q_pick.tobytes(), q_lift.tobytes(), opening, width)
+
+
+def _pick_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, T_pre, T_pick, opening, width, chk_open, chk_lift):
+    """move, approach, decide_grasp_site, grip and lift for one grasp at rest. They depend only on
+    the grasp and its IK solutions, not on where the object goes next, so they are computed once per
+    planning call and reused by every presentation and mid-air pose that uses the grasp — a blocked
+    pick fails once, not once per pose. Same inputs, same seed: the same result as recomputing."""
+    key = _pick_key(arm, T_pick, q_pre, q_pick, q_lift, opening, width)
+    if key in ctx.memo:
+        return ctx.memo[key]
     robot = ctx.robot
     qh = q_home[robot.arm_info(arm).idx]
-    t1 = time.perf_counter()
     segs, t = [], 0.0
     T_near = _backed(T_pick, NEAR)
-    plan = [("move", qh, q_pre, chk_open, opening, None),
-            ("approach", q_pre, None, chk_open, opening, (T_pre, T_near)),
-            ("decide_grasp_site", None, q_pick, chk_open, opening, (T_near, T_pick))]
+    plan = [("move", qh, q_pre, None), ("approach", q_pre, None, (T_pre, T_near)),
+            ("decide_grasp_site", None, q_pick, (T_near, T_pick))]
     q_cur = qh
-    for kind, qa, qb, chk, grip, cart in plan:
+    out = None
+    for kind, qa, qb, cart in plan:
         qa = q_cur if qa is None else qa
         if qb is None:  # approach: Cartesian to the near pose, joints follow
-            r = cartesian_path(robot, arm, interpolate_poses(*cart), qa, chk)
+            r = cartesian_path(robot, arm, interpolate_poses(*cart), qa, chk_open)
         else:
-            r = _connect(ctx, arm, qa, qb, chk, cart)
+            r = _connect(ctx, arm, qa, qb, chk_open, cart)
         if not r.ok:
-            ctx.tick("motion", t1)
-            return None, f"{kind}: {r.reason}"
-        seg = _segment(ctx, kind, arm, r.q, grip, t, r.planner)
+            out = (None, f"{kind}: {r.reason}")
+            break
+        seg = _segment(ctx, kind, arm, r.q, opening, t, r.planner)
         segs.append(seg)
         t = seg.t[-1]
         q_cur = r.q[-1]
-    seg = _hold(robot, "grip", arm, q_cur, opening, width, t)
-    segs.append(seg)
-    t = seg.t[-1]
-    r = cartesian_path(robot, arm, interpolate_poses(robot.fk(arm, q_cur), _raised(robot.fk(arm, q_cur), LIFT)),
-                       q_cur, chk_lift)
-    if not r.ok:  # the warm-started IK drifted to a blocked branch: go to the checked lift pose instead
-        r2 = joint_path(q_cur, q_lift, chk_lift)
-        r = r2 if r2.ok else r
-    if not r.ok:
-        ctx.tick("motion", t1)
-        return None, f"lift: {r.reason}"
-    seg = _segment(ctx, "lift", arm, r.q, width, t, r.planner)
-    segs.append(seg)
-    t = seg.t[-1]
-    r = _connect(ctx, arm, r.q[-1], q_hand, chk_carry, (robot.fk(arm, r.q[-1]), T_hand_tcp))
-    if not r.ok:
-        ctx.tick("motion", t1)
-        return None, f"handover: {r.reason}"
-    segs.append(_segment(ctx, "handover", arm, r.q, width, t, r.planner))
-    ctx.tick("motion", t1)
-    return tuple(segs), ""
+    if out is None:
+        seg = _hold(robot, "grip", arm, q_cur, opening, width, t)
+        segs.append(seg)
+        t = seg.t[-1]
+        r = cartesian_path(robot, arm, interpolate_poses(robot.fk(arm, q_cur), _raised(robot.fk(arm, q_cur), LIFT)),
+                           q_cur, chk_lift)
+        if not r.ok:  # the warm-started IK drifted to a blocked branch: go to the checked lift pose instead
+            r2 = joint_path(q_cur, q_lift, chk_lift)
+            r = r2 if r2.ok else r
+        if not r.ok:
+            out = (None, f"lift: {r.reason}")
+        else:
+            segs.append(_segment(ctx, "lift", arm, r.q, width, t, r.planner))
+            out = (tuple(segs), "")
+    ctx.memo[key] = out
+    return out
 
 
 # ---- H2G2 ---------------------------------------------------------------------------------------
@@ -519,16 +607,13 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
     for i in s1.order:
         if not ok1[i]:
             continue
-        if len(pick) >= MAX_SET or attempts >= 3 * MAX_SET:
+        if len(pick) >= MAX_PICK or attempts >= 3 * MAX_PICK:
             break
         attempts += 1
         T_pick = ctx.T_obj @ c1.Ts_object_tcp[i]
         chk = _check_fn(ctx, ctx.pick_ck, a1, q_home, float(c1.openings[i]))
-        q_pick, _ = _ik_free(ctx, a1, T_pick, robot.home(a1), chk, tries=1)
+        q_pick, q_pre, _ = _reach_pick(ctx, a1, T_pick, chk, tries=1, timeout=0.002)
         if q_pick is None:
-            continue
-        q_pre, _ = _ik_free(ctx, a1, _backed(T_pick, PRE_GRASP), q_pick, chk, tries=1)
-        if q_pre is None:
             continue
         lift_ck = ctx.carry(a1, np.linalg.inv(c1.Ts_object_tcp[i]), ignore=("table",))
         q_lift, _ = _ik_free(ctx, a1, _raised(T_pick, LIFT), q_pick, _check_fn(ctx, lift_ck, a1, q_home,
@@ -562,6 +647,14 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
         died = {}
         # set 1 at mid-air: hand 1 holds the object there
         mid1 = []
+        pick = [p for p in pick if ctx.memo.get(_pick_key(a1, ctx.T_obj @ c1.Ts_object_tcp[p[0]], *p[1:],
+                                                          float(c1.openings[p[0]]), float(c1.widths[p[0]])),
+                                                (1,))[0] is not None]  # drop picks whose motion failed
+        if not pick:
+            ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} mid-air pose {m}", "counts": st, "entered": len(c1),
+                               "survived": 0, "died": {"every pick's motion is blocked": 1},
+                               "time": time.perf_counter() - tm})
+            break
         for i, q_pre, q_pick, q_lift in pick:
             T_tcp_obj = np.linalg.inv(c1.Ts_object_tcp[i])
             ck = ctx.carry(a1, T_tcp_obj, ignore=())
@@ -622,12 +715,12 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
             ck1 = ctx.carry(a1, np.linalg.inv(c1.Ts_object_tcp[i1]), ignore=())
             chk2 = _check_fn(ctx, ck1, a2, q_full, float(c2.openings[i2]))
             tries += 1
-            q2, why = _ik_free(ctx, a2, T_mid_tcp2, robot.home(a2), chk2, tries=4)
+            q2, why = _ik_free(ctx, a2, T_mid_tcp2, robot.home(a2), chk2, tries=2)
             if q2 is None:
                 key2 = "hand 2 at mid-air: " + ("no IK" if why.startswith("IK") else "collision")
                 died[key2] = died.get(key2, 0) + 1
-                if tries >= MAX_PAIR_TRIES:
-                    break
+                if tries >= MAX_PAIR_TRIES or (tries >= MAX_PAIR_TRIES // 3 and not st["pairs_robot"]):
+                    break  # (the best third of the pairs all failed: hand 2 can hardly work at this pose)
                 continue
             st["pairs_robot"] += 1
             cand = (i1, q_pre1, q_pick1, q_lift1, q_mid1, i2, j, q2)
@@ -635,7 +728,7 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
             if out["ok"]:
                 found = out
                 break
-            key3 = out["reason"].split(":")[0][:60]
+            key3 = ":".join(out["reason"].split(":")[:2])[:60]
             died[key3] = died.get(key3, 0) + 1
             best = out
             finishes += 1
@@ -851,13 +944,13 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
                                     f"payload ({g.payload:.2f} kg)", "direct", "payload rule: too heavy for one hand",
                                     **base, funnel=tuple(ctx.funnel), timing=ctx.timing), t_start)
     if mode in ("auto", "direct"):
-        out = _direct(ctx)
+        out = _passes(ctx, _direct, "direct")
         if out["ok"] or mode == "direct":
             rule = ("forced: mode='direct'" if mode == "direct" else
                     "direct: a single grasp satisfies GC5 at the pick and at the presentation")
             return _finish(_plan(out, "direct", rule, base, ctx), t_start)
         direct_reason = out["reason"]
-    out = _h2g2(ctx)
+    out = _passes(ctx, _h2g2, "h2g2")
     rule = "forced: mode='h2g2'" if mode == "h2g2" else \
         f"h2g2: no direct grasp satisfies GC5 at both the pick and the presentation ({direct_reason})"
     return _finish(_plan(out, "h2g2", rule, base, ctx), t_start)

@@ -37,12 +37,13 @@ class Segment:
 
 @dataclass(frozen=True)
 class PathResult:
-    """ok; q (K, n); reason (why not); planner used."""
+    """ok; q (K, n); reason (why not); planner used; iterations (RRT-Connect's, when it ran)."""
 
     ok: bool
     q: np.ndarray
     reason: str = ""
     planner: str = ""
+    iterations: int = 0
 
 
 def interpolate_poses(Ta: np.ndarray, Tb: np.ndarray) -> np.ndarray:
@@ -109,10 +110,12 @@ def _edge_free(qa, qb, check, step: float = JOINT_STEP) -> bool:
     return True
 
 
-def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, step: float = 0.3) -> PathResult:
+def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, step: float = 0.3,
+             coarse: bool = True) -> PathResult:
     """RRT-Connect in the arm's joint space (a straight segment was blocked): edges checked every
     2 × JOINT_STEP while the trees grow, then the shortcut path densified to JOINT_STEP and every
-    sample checked again.
+    sample checked again; when that dense check fails, the search runs again with edges checked
+    every JOINT_STEP.
 
     Written here rather than taken from OMPL: OMPL's random stream can be seeded only once per
     process, so its paths depend on what ran before in the process, and plans must be
@@ -136,7 +139,7 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, s
     def extend(tree, q):
         i = nearest(tree, q)
         q_new = steer(tree[0][i], q)
-        if not _edge_free(tree[0][i], q_new, check, step=2 * JOINT_STEP):  # coarse while growing
+        if not _edge_free(tree[0][i], q_new, check, step=(2 if coarse else 1) * JOINT_STEP):  # coarse while growing
             return None
         tree[0].append(q_new)
         tree[1].append(i)
@@ -167,11 +170,13 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, s
                 qs = densify(path)
                 bad = next((k for k in range(1, len(qs)) if check(qs[k])), None)  # the final, dense check
                 if bad is None:
-                    return PathResult(True, qs, "", "rrtconnect")
+                    return PathResult(True, qs, "", "rrtconnect", it)
+                if coarse:  # a corner the coarse edge checks missed: search again, checking edges finely
+                    return rrt_path(qa, qb, lower, upper, check, seed, max_iter, step, coarse=False)
                 return PathResult(False, qs[:bad], f"RRT-Connect's path fails the dense re-check at sample {bad}",
                                   "rrtconnect")
     return PathResult(False, np.array([qa]), f"no collision-free joint path found by RRT-Connect in {max_iter} "
-                                             "iterations", "rrtconnect")
+                                             "iterations", "rrtconnect", max_iter)
 
 
 def _shortcut(path: np.ndarray, check, rng, tries: int = 60) -> np.ndarray:
