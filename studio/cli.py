@@ -273,6 +273,26 @@ def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstud
 
 
 @app.command()
+def api(host: Optional[str] = typer.Option(None, help="interface (default 127.0.0.1, or HSTUDIO_HOST)"),
+        port: Optional[int] = typer.Option(None, help="port (default 8000, or HSTUDIO_PORT)"),
+        data_dir: Optional[Path] = typer.Option(None, help="data folder (default ./hstudio-data, or HSTUDIO_DATA_DIR)"),
+        workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)")) -> None:
+    """Serve the REST API alone (uvicorn). Settings also come from HSTUDIO_* variables (docs/api.md)."""
+    import uvicorn
+
+    from .api import Settings, create_app
+
+    over = {k: v for k, v in dict(host=host, port=port, data_dir=data_dir, workers=workers).items() if v is not None}
+    try:
+        settings = Settings(**over)
+    except Exception as exc:  # noqa: BLE001 - pydantic's message names the bad setting
+        _fail(StudioError(str(exc)))
+    console.print(f"Handover Studio API on [bold]http://{settings.host}:{settings.port}/api/v1[/] "
+                  f"(docs: http://{settings.host}:{settings.port}/docs; data: {settings.data_dir.resolve()})")
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning")
+
+
+@app.command()
 def version() -> None:
     """Print the version."""
     from . import __version__

@@ -56,3 +56,44 @@ def grasps_document(obj, scored: ScoredGrasps, *, top: int | None = None, includ
 
 def write_json(path: Path, doc: dict) -> None:
     atomic_write_text(Path(path), json.dumps(doc, indent=1, allow_nan=False))
+
+
+def _box(b) -> dict:
+    return {"name": b.name, "center": _r(b.center), "R": _r(b.R), "size": _r(b.size)}
+
+
+def robot_document(robot) -> dict:
+    """A robot as plain data: kind, base, and per arm its joints, limits, home, TCP frame and gripper."""
+    arms = {}
+    for a in robot.arms:
+        info = robot.arm_info(a)
+        lo, hi = robot.joint_limits(a)
+        g = info.gripper
+        arms[a] = {"joints": list(info.joints), "dof": int(info.dof), "lower": _r(lo), "upper": _r(hi),
+                   "velocity": _r(info.velocity), "acceleration": _r(info.acceleration), "home": _r(info.home),
+                   "tcp_frame": info.tcp_frame, "T_world_tcp_home": _r(robot.fk(a, info.home)),
+                   "reach": {"center": _r(robot.reach_sphere(a)[0]), "radius": round(float(robot.reach_sphere(a)[1]), 6)},
+                   "gripper": {"name": g.name, "max_opening": round(float(g.max_opening), 6),
+                               "min_opening": round(float(g.min_opening), 6), "payload": round(float(g.payload), 6)}}
+    return {"name": robot.name, "kind": robot.spec.kind, "description": robot.spec.description,
+            "T_world_base": _r(robot.base), "arms": arms}
+
+
+def scene_document(scene) -> dict:
+    """A scene as plain data: robot name, table, obstacles, objects (name, pose) and the receiver."""
+    h = scene.human
+    return {"name": scene.name, "description": scene.description, "robot": scene.robot.name,
+            "table": None if scene.table is None else _box(scene.table),
+            "obstacles": [_box(b) for b in scene.obstacles],
+            "objects": [{"name": o.name, "model": o.model.name, "T_world_object": _r(o.T_world_object)}
+                        for o in scene.objects],
+            "human": {"position": _r(h.position), "facing": _r(h.facing), "height": round(float(h.height), 6),
+                      "handedness": h.handedness, "hand": _r(h.hand), "region": _box(h.region)}}
+
+
+def object_document(obj) -> dict:
+    """An object's annotation as plain data, plus mesh statistics."""
+    m = obj.mesh
+    return {"name": obj.name, "annotation": obj.annotation_dict(), "faces": int(len(m.faces)),
+            "vertices": int(len(m.vertices)), "extents": _r(m.extents), "watertight": bool(m.is_watertight),
+            "mass": round(float(obj.mass), 6), "warnings": list(obj.warnings)}

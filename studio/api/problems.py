@@ -1,0 +1,163 @@
+"""RFC 9457 problem+json for every error, and the request body limit (Content-Length and chunked)."""
+
+from __future__ import annotations
+
+import json
+import logging
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from pydantic import BaseModel
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from ..errors import PathEscapeError, StudioError, UnknownNameError
+
+log = logging.getLogger("studio.api")
+PROBLEM = "application/problem+json"
+TITLES = {400: "Bad request", 404: "Not found", 405: "Method not allowed", 409: "Conflict",
+          413: "Content too large", 415: "Unsupported media type", 422: "Unprocessable content",
+          429: "Too many requests", 500: "Internal server error", 503: "Service unavailable"}
+
+
+class Problem(BaseModel):
+    """An RFC 9457 problem detail."""
+
+    type: str = "about:blank"
+    title: str
+    status: int
+    detail: str = ""
+    instance: str | None = None
+    errors: list[dict] | None = None
+
+
+def problem(status: int, detail: str, *, title: str | None = None, headers: dict | None = None,
+            instance: str | None = None, errors: list | None = None) -> JSONResponse:
+    body = {"type": "about:blank", "title": title or TITLES.get(status, "Error"), "status": status,
+            "detail": detail[:2000]}
+    if instance:
+        body["instance"] = instance
+    if errors is not None:
+        body["errors"] = errors
+    return JSONResponse(body, status_code=status, media_type=PROBLEM, headers=headers)
+
+
+def responses(*codes: int) -> dict:
+    """OpenAPI ``responses`` entries: each listed status documented as a problem+json."""
+    return {c: {"model": Problem, "description": TITLES.get(c, "Error"), "content": {PROBLEM: {}}} for c in codes}
+
+
+class ApiError(Exception):
+    """Raised by routes for a problem response (status, detail, optional headers)."""
+
+    def __init__(self, status: int, detail: str, headers: dict | None = None):
+        self.status, self.detail, self.headers = status, detail, headers
+
+
+def install(app: FastAPI) -> None:
+    @app.exception_handler(ApiError)
+    async def _api(request: Request, exc: ApiError):
+        return problem(exc.status, exc.detail, headers=exc.headers, instance=request.url.path)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(request: Request, exc: StarletteHTTPException):
+        if isinstance(exc.__cause__, _TooLarge):  # FastAPI wraps body-read errors in a 400
+            return problem(413, str(exc.__cause__), instance=request.url.path[:200])
+        detail = exc.detail if isinstance(exc.detail, str) else TITLES.get(exc.status_code, "error")
+        if exc.status_code == 404 and detail == "Not Found":
+            detail = f"no route {request.url.path[:200]}; see /docs for the API"
+        return problem(exc.status_code, detail, headers=getattr(exc, "headers", None), instance=request.url.path[:200])
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(request: Request, exc: RequestValidationError):
+        errors = []
+        for e in exc.errors()[:12]:  # never echo the input back: location, message and type only
+            errors.append({"loc": [str(p)[:64] for p in e.get("loc", ())], "msg": str(e.get("msg", ""))[:300],
+                           "type": str(e.get("type", ""))})
+        more = len(exc.errors()) - len(errors)
+        detail = "; ".join(f"{'.'.join(x['loc'])}: {x['msg']}" for x in errors) + (f"; … and {more} more" if more > 0 else "")
+        return problem(422, detail or "invalid request", errors=errors, instance=request.url.path[:200])
+
+    @app.exception_handler(UnknownNameError)
+    async def _unknown(request: Request, exc: UnknownNameError):
+        return problem(404, str(exc), instance=request.url.path[:200])
+
+    @app.exception_handler(PathEscapeError)
+    async def _escape(request: Request, exc: PathEscapeError):
+        return problem(422, f"refused: {exc}", instance=request.url.path[:200])
+
+    @app.exception_handler(StudioError)
+    async def _studio(request: Request, exc: StudioError):
+        from ..jobs import PoolUnavailable, QueueFull
+        from ..store import ConflictError, NotFoundError
+
+        if isinstance(exc, QueueFull):
+            return problem(429, str(exc), headers={"Retry-After": str(exc.retry_after)}, instance=request.url.path)
+        if isinstance(exc, PoolUnavailable):
+            return problem(503, str(exc), headers={"Retry-After": "5"}, instance=request.url.path)
+        if isinstance(exc, NotFoundError):
+            return problem(404, str(exc), instance=request.url.path[:200])
+        if isinstance(exc, ConflictError):
+            return problem(409, str(exc), instance=request.url.path[:200])
+        return problem(422, str(exc), instance=request.url.path[:200])
+
+    @app.exception_handler(Exception)
+    async def _internal(request: Request, exc: Exception):
+        log.exception("unhandled error on %s", request.url.path)
+        return problem(500, "the server hit an unexpected error; it is logged on the server",
+                       instance=request.url.path[:200])
+
+
+class BodyLimit:
+    """ASGI middleware: refuse bodies over ``limit`` bytes with 413 — by Content-Length up front, and
+    by counting the bytes of chunked (or lying) bodies as they arrive."""
+
+    def __init__(self, app, limit: int):
+        self.app, self.limit = app, limit
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        headers = dict(scope.get("headers") or [])
+        cl = headers.get(b"content-length")
+        if cl is not None:
+            try:
+                n = int(cl)
+            except ValueError:
+                return await self._reject(send, 400, "Content-Length is not a number")
+            if n > self.limit:
+                return await self._reject(send, 413, f"the body is {n} bytes; the limit is {self.limit} bytes")
+        seen = 0
+        started = False
+
+        async def counting_receive():
+            nonlocal seen
+            msg = await receive()
+            if msg["type"] == "http.request":
+                seen += len(msg.get("body", b""))
+                if seen > self.limit:
+                    raise _TooLarge(f"the body is over the limit of {self.limit} bytes")
+            return msg
+
+        async def tracking_send(msg):
+            nonlocal started
+            if msg["type"] == "http.response.start":
+                started = True
+            await send(msg)
+
+        try:
+            await self.app(scope, counting_receive, tracking_send)
+        except _TooLarge:
+            if not started:
+                await self._reject(send, 413, f"the body is over the limit of {self.limit} bytes")
+
+    async def _reject(self, send, status: int, detail: str):
+        body = json.dumps({"type": "about:blank", "title": TITLES[status], "status": status, "detail": detail}).encode()
+        await send({"type": "http.response.start", "status": status,
+                    "headers": [(b"content-type", PROBLEM.encode()), (b"content-length", str(len(body)).encode()),
+                                (b"connection", b"close")]})
+        await send({"type": "http.response.body", "body": body})
+
+
+class _TooLarge(Exception):
+    pass

@@ -1,0 +1,25 @@
+"""API settings: defaults, overridden by environment variables ``HSTUDIO_<NAME>`` (docs/api.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Every field can be set as an environment variable: ``HSTUDIO_PORT=9000``,
+    ``HSTUDIO_CORS_ORIGINS='["http://localhost:3000"]'``."""
+
+    model_config = SettingsConfigDict(env_prefix="HSTUDIO_", extra="forbid")
+
+    host: str = Field("127.0.0.1", description="interface to bind; 127.0.0.1 unless you mean to expose it")
+    port: int = Field(8000, ge=0, le=65535, description="API port (0: any free port)")
+    data_dir: Path = Field(Path("hstudio-data"), description="uploads, zones, plans and jobs live here")
+    max_body_bytes: int = Field(50_000_000, ge=1, description="request body limit (Content-Length and chunked)")
+    max_faces: int = Field(500_000, ge=1, description="uploaded meshes with more faces are refused")
+    workers: int = Field(2, ge=1, le=64, description="planner worker processes")
+    queue_size: int = Field(16, ge=0, description="plan jobs waiting beyond the running ones; then 429")
+    cors_origins: list[str] = Field(default_factory=list, description="origins allowed by CORS (none by default)")
+    max_grasp_rows: int = Field(2000, ge=1, description="most grasp candidates returned by POST /grasps")

@@ -1,0 +1,168 @@
+"""Plan jobs: planning runs in a pool of worker processes behind a bounded queue, and every job and
+its finished plan are kept in the data folder (``studio.store``), so a client that disconnects or a
+server that restarts loses nothing: jobs found unfinished at start-up are run again.
+
+Used by the REST API and the 3D studio alike; it knows nothing about HTTP.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import threading
+import time
+import uuid
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+
+from .errors import StudioError
+from .store import DataStore, Zone
+
+STATES = ("queued", "running", "done", "error")
+
+
+class QueueFull(StudioError):
+    """The bounded queue is full: try again after ``retry_after`` seconds."""
+
+    def __init__(self, pending: int, limit: int, retry_after: int):
+        self.pending, self.limit, self.retry_after = pending, limit, retry_after
+        super().__init__(f"{pending} plan jobs are queued or running (limit {limit}); "
+                         f"retry in about {retry_after} s")
+
+
+class PoolUnavailable(StudioError):
+    """The worker pool is shutting down or broken."""
+
+
+def _warm() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import studio.planner  # noqa: F401  (pinocchio, coal, toppra: imported once per worker)
+
+
+def run_plan_job(root: str, job_id: str, request: dict) -> dict:
+    """In a worker process: plan ``request`` and write plans/<job_id>.json atomically. Returns a
+    summary; bad input (a StudioError) is returned as {'error': message}, not raised."""
+    from .planner import plan_handover
+    from .planner.plan_json import write_plan
+
+    store = DataStore(Path(root))
+    rec = store.read_job(job_id)
+    store.write_job(job_id, {**rec, "state": "running", "started": time.time()})
+    try:
+        zones = request.get("human_zones")
+        zones = store.zones(request["object"]) if zones is None else [Zone.from_dict(z) for z in zones]
+        plan = plan_handover(store.object_ref(request["object"]), request.get("robot"), request.get("scene") or "default",
+                             mode=request.get("mode", "auto"), human_zones=[z.as_part() for z in zones],
+                             seed=int(request.get("seed", 0)))
+        write_plan(store.plan_path(job_id), plan)
+        return {"status": plan.status, "reason": plan.reason, "mode": plan.mode}
+    except StudioError as exc:
+        return {"error": str(exc)[:2000]}
+
+
+class PlanJobs:
+    """A process pool with a bounded queue of plan jobs, persisted in ``store``.
+
+    ``submit(request) -> id`` raises ``QueueFull`` past ``workers + queue_size`` unfinished jobs;
+    ``get(id)`` returns the job record ({id, state, request, created, status, reason, error…}).
+    """
+
+    def __init__(self, store: DataStore, workers: int = 2, queue_size: int = 16, start_method: str | None = None,
+                 resume: bool = True):
+        self.store, self.workers, self.queue_size = store, max(1, int(workers)), max(0, int(queue_size))
+        method = start_method or ("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+        self._ctx = mp.get_context(method)
+        self._lock = threading.Lock()
+        self._active: dict[str, Future] = {}
+        self._durations: list[float] = []
+        self._closed = False
+        self._pool = self._new_pool()
+        if resume:
+            self._resume()
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(self.workers, mp_context=self._ctx, initializer=_warm)
+
+    @property
+    def limit(self) -> int:
+        return self.workers + self.queue_size
+
+    def pending(self) -> int:
+        with self._lock:
+            return len(self._active)
+
+    def _retry_after(self, pending: int) -> int:
+        """Seconds until a slot is likely free: the mean job time so far times the queue depth per worker."""
+        recent = self._durations[-20:]
+        mean = sum(recent) / len(recent) if recent else 2.0
+        return max(1, math.ceil(mean * max(1, pending - self.limit + 1) / self.workers))
+
+    def submit(self, request: dict) -> str:
+        self.store.object_ref(request["object"])  # unknown names fail now, not in a worker
+        job_id = uuid.uuid4().hex
+        with self._lock:
+            if self._closed:
+                raise PoolUnavailable("the planner is shutting down; retry in a few seconds")
+            if len(self._active) >= self.limit:
+                raise QueueFull(len(self._active), self.limit, self._retry_after(len(self._active)))
+            self.store.write_job(job_id, {"id": job_id, "state": "queued", "request": request,
+                                          "created": time.time()})
+            self._start(job_id, request)
+        return job_id
+
+    def _start(self, job_id: str, request: dict) -> None:
+        t0 = time.perf_counter()
+        try:
+            fut = self._pool.submit(run_plan_job, str(self.store.root), job_id, request)
+        except (BrokenProcessPool, RuntimeError):
+            self._pool = self._new_pool()  # a worker died (OOM, kill): a fresh pool, the job is not lost
+            fut = self._pool.submit(run_plan_job, str(self.store.root), job_id, request)
+        self._active[job_id] = fut
+        fut.add_done_callback(lambda f, j=job_id, r=request, t=t0: self._done(j, r, f, t))
+
+    def _done(self, job_id: str, request: dict, fut: Future, t0: float) -> None:
+        try:
+            out = fut.result()
+        except BrokenProcessPool:
+            out = {"error": "the worker process died while planning (out of memory or killed)"}
+        except Exception as exc:  # noqa: BLE001 - a bug in the planner: the job records it, the server lives
+            out = {"error": f"internal error while planning: {type(exc).__name__}"}
+        try:
+            rec = self.store.read_job(job_id)
+        except Exception:  # noqa: BLE001
+            rec = {"id": job_id, "request": request}
+        state = "error" if "error" in out else "done"
+        self.store.write_job(job_id, {**rec, **out, "state": state, "finished": time.time()})
+        with self._lock:
+            self._active.pop(job_id, None)
+            self._durations.append(time.perf_counter() - t0)
+
+    def _resume(self) -> None:
+        """Run again the jobs a previous server left queued or running."""
+        for rec in self.store.jobs():
+            if rec.get("state") in ("queued", "running") and "request" in rec:
+                with self._lock:
+                    self._start(rec["id"], rec["request"])
+
+    def get(self, job_id: str) -> dict:
+        return self.store.read_job(job_id)
+
+    def wait(self, job_id: str, timeout: float = 120.0) -> dict:
+        """Block until the job is done or failed (tests, the CLI)."""
+        t_end = time.monotonic() + timeout
+        while time.monotonic() < t_end:
+            rec = self.get(job_id)
+            if rec["state"] in ("done", "error"):
+                with self._lock:
+                    fut = self._active.get(job_id)
+                if fut is None or fut.done():
+                    return self.get(job_id)
+            time.sleep(0.02)
+        raise TimeoutError(f"plan job {job_id} not finished after {timeout} s")
+
+    def shutdown(self, wait: bool = False) -> None:
+        with self._lock:
+            self._closed = True
+        self._pool.shutdown(wait=wait, cancel_futures=not wait)

@@ -1,0 +1,270 @@
+"""The studio's data folder: uploaded objects, human zones, stored plans and plan jobs.
+
+Everything a browser session or an API client makes is kept here, written atomically, so that a
+restart or a disconnect loses nothing::
+
+    <data>/objects/<name>/object.yaml, mesh.<ext>    uploaded objects (an annotation and its mesh)
+    <data>/zones/<object>.json                       human grasp zones per object (library or upload)
+    <data>/plans/<id>.json                           finished plans (the plan JSON document)
+    <data>/jobs/<id>.json                            plan jobs: request, state, error
+
+Uploads are parsed from bytes with no file resolver (nothing outside the upload is opened) and
+validated before anything is written. Names are restricted to ``[a-z0-9_-]`` so that no name can
+reach outside its folder.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+import time
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .config import PlannerConfig, load_planner_config, yaml_load
+from .errors import AnnotationError, MeshError, StudioError, UnknownNameError, format_pydantic_error
+from .objects import Annotation, ObjectModel, Part, atomic_write_text, list_objects, load_object
+from .paths import objects_dir
+
+NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
+JOB_ID_RE = re.compile(r"^[0-9a-f]{32}$")
+UPLOAD_SUFFIXES = ("stl", "obj", "ply", "off", "glb", "gltf", "3mf")
+ZONE_SHAPES = ("box", "sphere")
+MAX_INFLATE_RATIO = 200  # archive bombs: refuse a zip whose content is > 200x its size…
+MAX_INFLATED_BYTES = 200_000_000  # …or over 200 MB inflated
+
+
+class ConflictError(StudioError):
+    """A name that is taken (a library object, or an upload of the same name)."""
+
+
+class NotFoundError(StudioError, LookupError):
+    """Something that does not exist in the data folder (a plan id, an object)."""
+
+
+@dataclass(frozen=True)
+class Zone:
+    """A human grasp zone in the object frame: a box (size (3,) full extents) or a sphere (radius)."""
+
+    name: str
+    shape: str
+    center: tuple
+    size: tuple = (0.0, 0.0, 0.0)
+    radius: float = 0.0
+    rpy: tuple = (0.0, 0.0, 0.0)
+
+    def as_part(self) -> Part:
+        """GC5 reads zones as boxes; a sphere counts as its bounding cube."""
+        from .geometry import rpy_to_matrix
+
+        size = np.full(3, 2 * self.radius) if self.shape == "sphere" else np.asarray(self.size, float)
+        return Part(self.name, "receiver", np.asarray(self.center, float), size, rpy_to_matrix(self.rpy))
+
+    def to_dict(self) -> dict:
+        d = {"name": self.name, "shape": self.shape, "center": [float(c) for c in self.center],
+             "rpy": [float(a) for a in self.rpy]}
+        if self.shape == "sphere":
+            d["radius"] = float(self.radius)
+        else:
+            d["size"] = [float(s) for s in self.size]
+        return d
+
+    @staticmethod
+    def from_dict(d: dict) -> "Zone":
+        shape = d.get("shape", "box")
+        if shape not in ZONE_SHAPES:
+            raise StudioError(f"zone {d.get('name')!r}: unknown shape {shape!r}; valid: {', '.join(ZONE_SHAPES)}")
+        vals = [*d["center"], *d.get("size", (0, 0, 0)), d.get("radius", 0.0), *d.get("rpy", (0, 0, 0))]
+        if not np.all(np.isfinite(np.asarray(vals, float))):
+            raise StudioError(f"zone {d.get('name')!r}: every number must be finite")
+        if shape == "sphere" and not d.get("radius", 0) > 0:
+            raise StudioError(f"zone {d.get('name')!r}: a sphere needs a radius > 0 [m]")
+        if shape == "box" and not (len(d.get("size", ())) == 3 and min(d["size"]) > 0):
+            raise StudioError(f"zone {d.get('name')!r}: a box needs size [x, y, z] > 0 [m]")
+        return Zone(str(d["name"]), shape, tuple(map(float, d["center"])), tuple(map(float, d.get("size", (0, 0, 0)))),
+                    float(d.get("radius", 0.0)), tuple(map(float, d.get("rpy", (0, 0, 0)))))
+
+
+def check_name(name: str, what: str = "name") -> str:
+    if not isinstance(name, str) or not NAME_RE.match(name):
+        raise StudioError(f"invalid {what} {str(name)[:80]!r}: use 1-64 characters a-z, 0-9, '_' or '-', "
+                          "starting with a letter or digit")
+    return name
+
+
+def guard_archive(data: bytes, file_type: str, source: str) -> None:
+    """Refuse zip-based uploads (3MF) that would inflate past MAX_INFLATED_BYTES or more than
+    MAX_INFLATE_RATIO times their size — checked from the zip directory, before inflating anything."""
+    if file_type != "3mf" and not data[:4] == b"PK\x03\x04":
+        return
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as z:
+            total = sum(i.file_size for i in z.infolist())
+    except zipfile.BadZipFile as e:
+        raise MeshError(f"{source}: not a valid zip archive ({e})") from None
+    if total > MAX_INFLATED_BYTES or total > MAX_INFLATE_RATIO * max(len(data), 1):
+        raise MeshError(f"{source}: the archive would inflate to {total} bytes from {len(data)} "
+                        f"(limits: {MAX_INFLATED_BYTES} bytes, {MAX_INFLATE_RATIO}x); refused before inflating")
+
+
+class DataStore:
+    """The data folder (see the module docstring). Safe to use from several threads and processes:
+    every write is a temp file + fsync + rename."""
+
+    def __init__(self, root: Path, config: PlannerConfig | None = None):
+        self.root = Path(root).resolve()
+        self.config = config or load_planner_config()
+        for sub in ("objects", "zones", "plans", "jobs"):
+            (self.root / sub).mkdir(parents=True, exist_ok=True)
+
+    # ---- objects ----------------------------------------------------------------------------
+    def object_names(self) -> list[str]:
+        """Library objects first, then uploads."""
+        return list_objects() + self.uploaded_names()
+
+    def uploaded_names(self) -> list[str]:
+        return sorted(p.parent.name for p in (self.root / "objects").glob("*/object.yaml"))
+
+    def is_uploaded(self, name: str) -> bool:
+        return NAME_RE.match(name or "") is not None and (self.root / "objects" / name / "object.yaml").is_file()
+
+    def object_ref(self, name: str) -> str:
+        """What load_object takes for ``name``: the library name or the upload's object.yaml path."""
+        if name in list_objects():
+            return name
+        if self.is_uploaded(name):
+            return str(self.root / "objects" / name / "object.yaml")
+        raise UnknownNameError("object", str(name)[:80], self.object_names())
+
+    def load(self, name: str) -> ObjectModel:
+        return load_object(self.object_ref(name), config=self.config)
+
+    def mesh_path(self, name: str) -> Path:
+        obj = self.load(name)
+        return Path(obj.folder) / obj.mesh_file
+
+    def upload_object(self, mesh_bytes: bytes, filename: str, annotation_text: str | None = None,
+                      name: str | None = None, units: str = "m") -> ObjectModel:
+        """Validate and store an uploaded mesh (plus optional object.yaml text). Nothing is written
+        unless the object loads; returns the loaded object."""
+        from .meshio import mesh_from_bytes
+
+        suffix = Path(filename or "").suffix.lower().lstrip(".")
+        if suffix not in UPLOAD_SUFFIXES:
+            raise MeshError(f"unsupported mesh file {str(filename)[:80]!r}; valid suffixes: "
+                            f"{', '.join(UPLOAD_SUFFIXES)}")
+        if len(mesh_bytes) > self.config.limits.max_file_bytes:
+            raise MeshError(f"{filename}: {len(mesh_bytes)} bytes is over the limit of {self.config.limits.max_file_bytes}")
+        guard_archive(mesh_bytes, suffix, filename)
+        mesh_from_bytes(mesh_bytes, suffix, resolver=None, max_faces=self.config.limits.max_faces,
+                        source=filename)  # validates; raises MeshError
+        if annotation_text is not None:
+            try:
+                data = yaml_load(annotation_text)
+            except yaml.YAMLError as e:
+                raise AnnotationError(f"object.yaml: not valid YAML: {str(e)[:300]}") from None
+            if not isinstance(data, dict):
+                raise AnnotationError("object.yaml: the document must be a mapping (name, mesh, parts…)")
+        else:
+            data = {"name": name or Path(filename).stem.lower(), "mesh": filename, "units": units}
+        data = dict(data)
+        data["name"] = check_name(str(name or data.get("name", "")).lower(), "object name")
+        data["mesh"] = f"mesh.{suffix}"
+        from pydantic import ValidationError
+
+        try:
+            Annotation.model_validate(data)
+        except ValidationError as e:
+            raise AnnotationError(format_pydantic_error("object.yaml", e)) from None
+        if data["name"] in list_objects():
+            raise ConflictError(f"{data['name']!r} is a library object; upload under another name")
+        folder = self.root / "objects" / data["name"]
+        if folder.exists():
+            raise ConflictError(f"an uploaded object named {data['name']!r} exists already; delete it first "
+                                "or choose another name")
+        tmp = self.root / "objects" / f".{data['name']}.{time.time_ns()}.tmp"
+        tmp.mkdir()
+        try:
+            (tmp / data["mesh"]).write_bytes(mesh_bytes)
+            (tmp / "object.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+            load_object(tmp / "object.yaml", config=self.config)  # the full check: scale, parts
+            tmp.rename(folder)
+        except BaseException:
+            for f in tmp.glob("*"):
+                f.unlink()
+            tmp.rmdir()
+            raise
+        return load_object(folder / "object.yaml", config=self.config)
+
+    def delete_object(self, name: str) -> None:
+        if not self.is_uploaded(name):
+            if name in list_objects():
+                raise ConflictError(f"{name!r} is a library object; only uploads can be deleted")
+            raise UnknownNameError("uploaded object", str(name)[:80], self.uploaded_names())
+        folder = self.root / "objects" / name
+        for f in folder.glob("*"):
+            f.unlink()
+        folder.rmdir()
+        (self.root / "zones" / f"{name}.json").unlink(missing_ok=True)
+
+    # ---- zones ------------------------------------------------------------------------------
+    def zones(self, name: str) -> list[Zone]:
+        self.object_ref(name)
+        p = self.root / "zones" / f"{name}.json"
+        if not p.is_file():
+            return []
+        return [Zone.from_dict(d) for d in json.loads(p.read_text())]
+
+    def set_zones(self, name: str, zones: list[Zone]) -> list[Zone]:
+        self.object_ref(name)
+        names = [z.name for z in zones]
+        if len(set(names)) != len(names):
+            raise StudioError("zone names must be unique; repeated: "
+                              + ", ".join(sorted({n for n in names if names.count(n) > 1})))
+        atomic_write_text(self.root / "zones" / f"{name}.json",
+                          json.dumps([z.to_dict() for z in zones], indent=1, allow_nan=False))
+        return zones
+
+    # ---- plans and jobs ---------------------------------------------------------------------
+    def _id(self, job_id: str) -> str:
+        if not isinstance(job_id, str) or not JOB_ID_RE.match(job_id):
+            raise NotFoundError(f"no plan {str(job_id)[:40]!r}: plan ids are 32 hexadecimal characters")
+        return job_id
+
+    def plan_path(self, job_id: str) -> Path:
+        return self.root / "plans" / f"{self._id(job_id)}.json"
+
+    def job_path(self, job_id: str) -> Path:
+        return self.root / "jobs" / f"{self._id(job_id)}.json"
+
+    def write_job(self, job_id: str, record: dict) -> None:
+        atomic_write_text(self.job_path(job_id), json.dumps(record, allow_nan=False))
+
+    def read_job(self, job_id: str) -> dict:
+        p = self.job_path(job_id)
+        if not p.is_file():
+            raise NotFoundError(f"no plan job {job_id!r}")
+        rec = json.loads(p.read_text())
+        if rec.get("state") != "done" and self.plan_path(job_id).is_file():
+            rec["state"] = "done"  # the worker wrote the plan; the record had not caught up
+        return rec
+
+    def jobs(self) -> list[dict]:
+        out = []
+        for p in (self.root / "jobs").glob("*.json"):
+            try:
+                out.append(self.read_job(p.stem))
+            except (NotFoundError, ValueError):
+                continue
+        return sorted(out, key=lambda r: r.get("created", 0), reverse=True)
+
+    def plan_text(self, job_id: str) -> str:
+        p = self.plan_path(job_id)
+        if not p.is_file():
+            raise NotFoundError(f"no stored plan {job_id!r}")
+        return p.read_text()

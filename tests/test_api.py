@@ -1,0 +1,219 @@
+"""Every REST route through FastAPI's TestClient: statuses, problem+json errors, the plan job flow,
+export/import, persistence across an app restart."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import time
+
+import numpy as np
+import pytest
+import trimesh
+from fastapi.testclient import TestClient
+
+from studio.api import Settings, create_app
+from studio.planner.plan_json import SCHEMA_VERSION, load_plan, validate_plan
+
+API = "/api/v1"
+
+
+def box_stl(size=(0.05, 0.04, 0.1)) -> bytes:
+    return trimesh.creation.box(extents=size).export(file_type="stl")
+
+
+def wait_done(c, jid, timeout=180):
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        j = c.get(f"{API}/plans/{jid}").json()
+        if j["state"] in ("done", "error"):
+            return j
+        time.sleep(0.1)
+    raise AssertionError(f"job {jid} not done in {timeout} s")
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("api-data")
+
+
+@pytest.fixture(scope="module")
+def client(data_dir):
+    with TestClient(create_app(Settings(data_dir=data_dir, workers=1, queue_size=8))) as c:
+        yield c
+
+
+def assert_problem(r, status):
+    assert r.status_code == status, r.text
+    assert r.headers["content-type"].startswith("application/problem+json")
+    body = r.json()
+    assert body["status"] == status and body["title"] and body["detail"]
+    assert "Traceback" not in r.text
+    return body
+
+
+def test_health(client):
+    r = client.get(f"{API}/health")
+    assert r.status_code == 200 and r.json()["status"] == "ok"
+
+
+def test_objects_list_get_mesh(client):
+    names = [o["name"] for o in client.get(f"{API}/objects").json()]
+    assert "mug" in names and "kitchen_knife" in names
+    mug = client.get(f"{API}/objects/mug").json()
+    assert mug["annotation"]["etiquette"]["keep_upright"] is True
+    assert any(p["role"] == "receiver" for p in mug["annotation"]["parts"])
+    r = client.get(f"{API}/objects/mug/mesh")
+    assert r.status_code == 200
+    from studio.paths import objects_dir
+
+    assert r.content == (objects_dir() / "mug" / mug["annotation"]["mesh"]).read_bytes()
+    mesh = trimesh.load(io.BytesIO(r.content), file_type=mug["annotation"]["mesh"].rsplit(".", 1)[-1])
+    assert abs(len(mesh.faces) - mug["faces"]) <= 0.01 * mug["faces"]  # (degenerate faces are dropped on load)
+    body = assert_problem(client.get(f"{API}/objects/teapot"), 404)
+    assert "mug" in body["detail"]  # says what is valid
+
+
+def test_upload_zones_grasps_delete(client, data_dir):
+    files = {"mesh": ("block.stl", box_stl(), "application/octet-stream")}
+    r = client.post(f"{API}/objects", files=files, data={"name": "block"})
+    assert r.status_code == 201, r.text
+    assert r.json()["faces"] == 12
+    assert (data_dir / "objects" / "block" / "object.yaml").is_file()
+    assert "block" in [o["name"] for o in client.get(f"{API}/objects").json()]
+    assert_problem(client.post(f"{API}/objects", files=files, data={"name": "block"}), 409)
+    assert_problem(client.post(f"{API}/objects", files=files, data={"name": "mug"}), 409)
+    assert_problem(client.post(f"{API}/objects", files={"mesh": ("x.exe", b"MZ", "application/octet-stream")}), 415)
+    assert_problem(client.post(f"{API}/objects", json={"mesh": "x"}), 415)
+    # zones: set, read back, used by grasps (the receiver's site moves into the zone)
+    zone = {"name": "top", "shape": "box", "center": [0, 0, 0.04], "size": [0.06, 0.05, 0.02]}
+    r = client.put(f"{API}/objects/block/zones", json={"zones": [zone]})
+    assert r.status_code == 200, r.text
+    assert client.get(f"{API}/objects/block/zones").json()["zones"][0]["name"] == "top"
+    assert_problem(client.put(f"{API}/objects/block/zones", json={"zones": [zone, zone]}), 422)
+    assert_problem(client.put(f"{API}/objects/block/zones", json={"zones": [{**zone, "size": [0, 1, 1]}]}), 422)
+    g = client.post(f"{API}/grasps", json={"object": "block", "top": 5})
+    assert g.status_code == 200, g.text
+    doc = g.json()
+    assert doc["candidates"] > 0 and len(doc["grasps"]) <= 5
+    for row in doc["grasps"]:
+        assert set(row["scores"]) == {"shape", "collision", "functionality", "safety", "manners", "total"}
+        assert all(math.isfinite(v) for v in row["scores"].values())
+    assert doc["funnel"]
+    assert client.delete(f"{API}/objects/block").status_code == 204
+    assert_problem(client.get(f"{API}/objects/block"), 404)
+    assert_problem(client.delete(f"{API}/objects/mug"), 409)
+
+
+def test_upload_with_annotation(client):
+    ann = ("name: tall_block\nmesh: whatever.stl\nunits: m\netiquette: {keep_upright: true}\n"
+           "parts:\n  - {name: grip, role: receiver, center: [0, 0, 0.03], size: [0.05, 0.04, 0.04]}\n")
+    r = client.post(f"{API}/objects", files={"mesh": ("b.stl", box_stl(), "application/octet-stream"),
+                                             "annotation": ("object.yaml", ann.encode(), "text/yaml")})
+    assert r.status_code == 201, r.text
+    doc = r.json()
+    assert doc["name"] == "tall_block" and doc["annotation"]["mesh"] == "mesh.stl"
+    assert doc["annotation"]["etiquette"]["keep_upright"] is True
+    bad = ann.replace("role: receiver", "role: teapot")
+    body = assert_problem(client.post(f"{API}/objects", files={
+        "mesh": ("b.stl", box_stl(), "application/octet-stream"), "annotation": ("object.yaml", bad.encode(), "text/yaml")},
+        data={"name": "other_block"}), 422)
+    assert "role" in body["detail"]
+    client.delete(f"{API}/objects/tall_block")
+
+
+def test_grasp_weights_rerank_and_strict_types(client):
+    a = client.post(f"{API}/grasps", json={"object": "kitchen_knife", "top": 50}).json()
+    b = client.post(f"{API}/grasps", json={"object": "kitchen_knife", "top": 50,
+                                           "weights": {"shape": 0, "collision": 0, "functionality": 0,
+                                                       "safety": 1, "manners": 0}}).json()
+    safety = [g["scores"]["safety"] for g in b["grasps"] if g["feasible"]]
+    assert safety == sorted(safety, reverse=True)  # ranked by safety alone
+    assert [g["id"] for g in a["grasps"]] != [g["id"] for g in b["grasps"]]
+    assert_problem(client.post(f"{API}/grasps", json={"object": "mug", "top": True}), 422)  # no bool as int
+    assert_problem(client.post(f"{API}/grasps", json={"object": "mug", "top": "3"}), 422)
+    assert_problem(client.post(f"{API}/grasps", json={"object": "mug", "extra": 1}), 422)
+    assert_problem(client.post(f"{API}/grasps", json={"object": "mug", "gripper": "../../etc/passwd"}), 422)
+    assert_problem(client.post(f"{API}/grasps", content=b"{not json", headers={"content-type": "application/json"}), 422)
+    assert_problem(client.post(f"{API}/grasps", content=b"object=mug",
+                               headers={"content-type": "application/x-www-form-urlencoded"}), 415)
+    r = client.post(f"{API}/grasps", content=b'{"object": "mug", "top": NaN}', headers={"content-type": "application/json"})
+    assert r.status_code == 422
+
+
+def test_robots_scenes_schema(client):
+    assert {"humanoid", "baxter", "panda"} <= set(client.get(f"{API}/robots").json())
+    h = client.get(f"{API}/robots/humanoid").json()
+    assert set(h["arms"]) == {"left", "right"} and h["arms"]["left"]["dof"] == 7
+    assert_problem(client.get(f"{API}/robots/r2d2"), 404)
+    sc = client.get(f"{API}/scenes/default").json()
+    assert sc["robot"] == "humanoid" and sc["human"]["handedness"] in ("left", "right")
+    assert "default" in client.get(f"{API}/scenes").json()
+    assert_problem(client.get(f"{API}/scenes/moon"), 404)
+    schema = client.get(f"{API}/schema/plan").json()
+    assert {"segments", "grasps", "schema_version"} <= set(schema["properties"])
+    assert_problem(client.get(f"{API}/no/such/route"), 404)
+
+
+def test_plan_job_export_import(client, tmp_path):
+    r = client.post(f"{API}/plans", json={"object": "mug", "mode": "direct", "seed": 3})
+    assert r.status_code == 202, r.text
+    jid = r.json()["id"]
+    assert r.headers["location"] == f"{API}/plans/{jid}"
+    j = wait_done(client, jid)
+    assert j["state"] == "done" and j["status"] == "ok", j
+    plan = j["plan"]
+    assert plan["mode"] == "direct" and plan["seed"] == 3
+    assert [s["kind"] for s in plan["segments"]] == ["move", "approach", "decide_grasp_site", "grip", "lift", "handover"]
+    assert jid in [p["id"] for p in client.get(f"{API}/plans").json()]
+    e = client.get(f"{API}/plans/{jid}/export")
+    assert e.status_code == 200 and "attachment" in e.headers["content-disposition"]
+    doc = load_plan(e.text)
+    assert validate_plan(doc) == []
+    imp = client.post(f"{API}/plans/import", content=e.content, headers={"content-type": "application/json"})
+    assert imp.status_code == 201, imp.text
+    again = client.get(f"{API}/plans/{imp.json()['id']}/export").json()
+    assert again["segments"] == json.loads(e.text)["segments"]
+    # refused: unknown major version, tampered FK, wrong kind of document
+    newer = {**e.json(), "schema_version": "2.0"}
+    body = assert_problem(client.post(f"{API}/plans/import", json=newer), 422)
+    assert "2.0" in body["detail"] and SCHEMA_VERSION.split(".")[0] in body["detail"]
+    tampered = e.json()
+    tampered["segments"][0]["q"][3][0] += 0.2
+    assert "FK" in assert_problem(client.post(f"{API}/plans/import", json=tampered), 422)["detail"]
+    assert_problem(client.post(f"{API}/plans/import", json={"schema_version": "1.0", "hello": 1}), 422)
+    assert_problem(client.get(f"{API}/plans/{'0' * 32}"), 404)
+    assert_problem(client.get(f"{API}/plans/../../etc"), 404)
+    assert_problem(client.post(f"{API}/plans", json={"object": "teapot"}), 404)
+    assert_problem(client.post(f"{API}/plans", json={"object": "mug", "robot": "r2d2"}), 404)
+    assert_problem(client.post(f"{API}/plans", json={"object": "mug", "mode": "telepathy"}), 422)
+    assert_problem(client.post(f"{API}/plans", json={"object": "mug", "seed": 1.5}), 422)
+
+
+def test_restart_loses_nothing(tmp_path):
+    """A job queued when the server stops is run by the next server on the same data folder."""
+    settings = Settings(data_dir=tmp_path, workers=1)
+    with TestClient(create_app(settings)) as c:
+        up = c.post(f"{API}/objects", files={"mesh": ("cube.stl", box_stl((0.05, 0.05, 0.05)), "application/octet-stream")})
+        assert up.status_code == 201
+        done = c.post(f"{API}/plans", json={"object": "mug", "mode": "direct"}).json()["id"]
+        wait_done(c, done)
+    # a job record left 'queued' by a server that died before running it
+    rec = {"id": "f" * 32, "state": "queued", "request": {"object": "cup", "mode": "direct", "seed": 0,
+                                                          "robot": None, "scene": "default", "human_zones": None},
+           "created": time.time()}
+    (tmp_path / "jobs" / f"{'f' * 32}.json").write_text(json.dumps(rec))
+    with TestClient(create_app(settings)) as c:
+        assert "cube" in [o["name"] for o in c.get(f"{API}/objects").json()]
+        assert c.get(f"{API}/plans/{done}").json()["status"] == "ok"
+        j = wait_done(c, "f" * 32)
+        assert j["state"] == "done" and j["plan"]["object"]["name"] == "cup"
+
+
+def test_no_nan_anywhere(client):
+    r = client.post(f"{API}/grasps", json={"object": "bottle", "top": 200})
+    text = r.text
+    assert "NaN" not in text and "Infinity" not in text
+    arr = np.array([g["T_object_tcp"] for g in r.json()["grasps"]])
+    assert np.all(np.isfinite(arr))
