@@ -76,7 +76,24 @@ def mesh_from_bytes(data: bytes, file_type: str, *, resolver: Resolver | None = 
     except Exception as exc:  # parsers raise anything on corrupt input
         raise MeshError(f"{source}: could not parse as {ft.upper()}: {type(exc).__name__}: {exc}"[:500]) from None
     vertices, faces = _arrays(loaded, source)
+    if ft == "ply":
+        _check_ply_counts(data, len(vertices), len(faces), source)
     return validate_arrays(vertices, faces, max_faces=max_faces, source=source)
+
+
+def _check_ply_counts(data: bytes, n_vertices: int, n_faces: int, source: str) -> None:
+    """A PLY header declares its element counts; a file holding fewer is truncated (trimesh would
+    silently load what is there)."""
+    head = data[:4096].split(b"end_header", 1)[0].decode("ascii", errors="replace")
+    declared = {}
+    for line in head.splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[0] == "element" and parts[2].isdigit():
+            declared[parts[1]] = int(parts[2])
+    for what, got in (("vertex", n_vertices), ("face", n_faces)):
+        if what in declared and got < declared[what]:  # (more faces is fine: quads are split in two)
+            raise MeshError(f"{source}: the PLY header declares {declared[what]} {what} elements but the file "
+                            f"holds {got}; the file is truncated or corrupt")
 
 
 def _arrays(loaded, source: str) -> tuple[np.ndarray, np.ndarray]:

@@ -63,10 +63,22 @@ def install(app: FastAPI) -> None:
     async def _http(request: Request, exc: StarletteHTTPException):
         if isinstance(exc.__cause__, _TooLarge):  # FastAPI wraps body-read errors in a 400
             return problem(413, str(exc.__cause__), instance=request.url.path[:200])
+        if exc.status_code == 400 and exc.detail == "There was an error parsing the body":
+            return problem(422, "the body could not be parsed: send UTF-8 JSON (or multipart/form-data for uploads)",
+                           instance=request.url.path[:200])
         detail = exc.detail if isinstance(exc.detail, str) else TITLES.get(exc.status_code, "error")
+        headers = getattr(exc, "headers", None)
         if exc.status_code == 404 and detail == "Not Found":
             detail = f"no route {request.url.path[:200]}; see /docs for the API"
-        return problem(exc.status_code, detail, headers=getattr(exc, "headers", None), instance=request.url.path[:200])
+        if exc.status_code == 405:  # Starlette names only the first route's methods: list every route's on this path
+            routes = [r for r in request.app.routes if getattr(r, "methods", None)]
+            same = [r for r in routes if r.path == request.url.path]  # a static path shadows /{id} routes
+            methods = set()
+            for r in same or [r for r in routes if r.path_regex.match(request.url.path)]:
+                methods |= set(r.methods)
+            headers = {"Allow": ", ".join(sorted(methods))}
+            detail = f"{request.method} is not allowed on {request.url.path[:200]}; allowed: {headers['Allow']}"
+        return problem(exc.status_code, detail, headers=headers, instance=request.url.path[:200])
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError):

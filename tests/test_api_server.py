@@ -1,0 +1,120 @@
+"""A real uvicorn server on loopback: the body limit holds for Content-Length and chunked bodies, and
+a burst of plan jobs at 4x the worker count loses none while /health stays fast."""
+
+from __future__ import annotations
+
+import socket
+import statistics
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import httpx
+import numpy as np
+import pytest
+import uvicorn
+
+from studio.api import Settings, create_app
+
+API = "/api/v1"
+WORKERS = 2
+LIMIT = 1_000_000
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    port = _free_port()
+    app = create_app(Settings(data_dir=tmp_path_factory.mktemp("srv"), workers=WORKERS, queue_size=4 * WORKERS,
+                              max_body_bytes=LIMIT))
+    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    th = threading.Thread(target=srv.run, daemon=True)
+    th.start()
+    t_end = time.monotonic() + 30
+    while not srv.started:
+        assert time.monotonic() < t_end, "uvicorn did not start"
+        time.sleep(0.05)
+    yield f"http://127.0.0.1:{port}"
+    srv.should_exit = True
+    th.join(timeout=30)
+
+
+def test_binds_loopback_by_default():
+    assert Settings().host == "127.0.0.1"
+
+
+def test_body_limit_content_length(server):
+    r = httpx.post(f"{server}{API}/grasps", content=b"x" * (LIMIT + 1), headers={"content-type": "application/json"})
+    assert r.status_code == 413
+    assert r.headers["content-type"].startswith("application/problem+json")
+    assert str(LIMIT) in r.json()["detail"]
+
+
+def test_body_limit_chunked(server):
+    def chunks(total):
+        yield b'--xyz\r\nContent-Disposition: form-data; name="mesh"; filename="big.stl"\r\n\r\n'
+        sent = 0
+        while sent < total:
+            yield b"0" * 65536
+            sent += 65536
+
+    # no Content-Length: httpx sends a generator as Transfer-Encoding: chunked
+    with httpx.Client() as c:
+        r = c.post(f"{server}{API}/objects", content=chunks(3 * LIMIT),
+                   headers={"content-type": "multipart/form-data; boundary=xyz"})
+    assert r.status_code == 413, r.text
+    assert "limit" in r.json()["detail"]
+    # a chunked body under the limit goes through to validation
+    with httpx.Client() as c:
+        small = c.post(f"{server}{API}/grasps", content=iter([b'{"object": ', b'"nope"}']),
+                       headers={"content-type": "application/json"})
+    assert small.status_code == 404 and "valid" in small.json()["detail"]
+
+
+def test_burst_of_plans_loses_none_and_health_stays_fast(server):
+    objects = ["mug", "cup", "book", "hammer", "scissors", "tv_remote", "mug", "cup"]
+    assert len(objects) == 4 * WORKERS
+    lat: list[float] = []
+    stop = threading.Event()
+
+    def poll_health():
+        with httpx.Client() as c:
+            while not stop.is_set():
+                t = time.perf_counter()
+                r = c.get(f"{server}{API}/health")
+                lat.append(time.perf_counter() - t)
+                assert r.status_code == 200
+                time.sleep(0.02)
+
+    poller = threading.Thread(target=poll_health, daemon=True)
+    poller.start()
+    with ThreadPoolExecutor(len(objects)) as ex:
+        subs = list(ex.map(lambda o: httpx.post(f"{server}{API}/plans", json={"object": o, "mode": "direct"},
+                                                timeout=30), objects))
+    assert [s.status_code for s in subs] == [202] * len(objects), [s.text for s in subs if s.status_code != 202]
+    ids = [s.json()["id"] for s in subs]
+    assert len(set(ids)) == len(ids)
+    t_end = time.monotonic() + 240
+    states = {}
+    with httpx.Client() as c:
+        while time.monotonic() < t_end:
+            states = {i: c.get(f"{server}{API}/plans/{i}").json() for i in ids}
+            if all(s["state"] in ("done", "error") for s in states.values()):
+                break
+            time.sleep(0.25)
+    stop.set()
+    poller.join(timeout=5)
+    assert all(s["state"] == "done" for s in states.values()), {i: s["state"] for i, s in states.items()}
+    assert [states[i]["plan"]["object"]["name"] for i in ids] == objects  # each job its own plan
+    listed = {p["id"] for p in httpx.get(f"{server}{API}/plans").json()}
+    assert set(ids) <= listed
+    assert len(lat) > 20
+    p99 = float(np.percentile(lat, 99))
+    print(f"/health over {len(lat)} polls during the burst: median {statistics.median(lat) * 1000:.1f} ms, "
+          f"p99 {p99 * 1000:.1f} ms")
+    assert p99 < 0.1
