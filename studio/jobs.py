@@ -41,21 +41,41 @@ def _warm() -> None:
     import studio.planner  # noqa: F401  (pinocchio, coal, toppra: imported once per worker)
 
 
+def plan_request(store: DataStore, request: dict):
+    """Plan one request: {object, robot, scene, mode, seed, human_zones (zone dicts or None: the
+    object's stored zones), T_world_object (4x4, optional: where the object is), human (optional:
+    {xy, facing_deg})}. The API's jobs and the studio's run this."""
+    from .objects import load_object
+    from .planner import plan_handover
+    from .scene import load_scene, scene_with
+
+    name = request["object"]
+    ref = store.object_ref(name)
+    zones = request.get("human_zones")
+    zones = store.zones(name) if zones is None else [Zone.from_dict(z) for z in zones]
+    scene = load_scene(request.get("scene") or "default")
+    obj = ref
+    T, human = request.get("T_world_object"), request.get("human") or {}
+    if T is not None or human:
+        model = load_object(ref, config=store.config)
+        in_scene = any(o.name == name for o in scene.objects)
+        scene = scene_with(scene, human_xy=human.get("xy"), human_facing_deg=human.get("facing_deg"),
+                           object_name=name if in_scene else model.name, object_model=model, T_world_object=T)
+        obj = name if in_scene else (model.name if T is not None else model)
+    return plan_handover(obj, request.get("robot"), scene, mode=request.get("mode", "auto"),
+                         human_zones=[z.as_part() for z in zones], seed=int(request.get("seed", 0)))
+
+
 def run_plan_job(root: str, job_id: str, request: dict) -> dict:
     """In a worker process: plan ``request`` and write plans/<job_id>.json atomically. Returns a
     summary; bad input (a StudioError) is returned as {'error': message}, not raised."""
-    from .planner import plan_handover
     from .planner.plan_json import write_plan
 
     store = DataStore(Path(root))
     rec = store.read_job(job_id)
     store.write_job(job_id, {**rec, "state": "running", "started": time.time()})
     try:
-        zones = request.get("human_zones")
-        zones = store.zones(request["object"]) if zones is None else [Zone.from_dict(z) for z in zones]
-        plan = plan_handover(store.object_ref(request["object"]), request.get("robot"), request.get("scene") or "default",
-                             mode=request.get("mode", "auto"), human_zones=[z.as_part() for z in zones],
-                             seed=int(request.get("seed", 0)))
+        plan = plan_request(store, request)
         write_plan(store.plan_path(job_id), plan)
         return {"status": plan.status, "reason": plan.reason, "mode": plan.mode}
     except StudioError as exc:

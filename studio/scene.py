@@ -352,3 +352,44 @@ def _check_placement(scene: str, name: str, obj: ObjectModel, T: np.ndarray, tab
         raise StudioError(f"scene {scene}: object {name!r} is {pen * 1e3:.0f} mm inside the table; its lowest "
                           f"point must be at or above the top (z = {top:.3f} m), e.g. place it with 'xy' "
                           "to rest it on the table")
+
+
+def scene_with(scene: Scene, *, human_xy=None, human_facing_deg: float | None = None,
+               object_name: str | None = None, object_model: ObjectModel | None = None,
+               T_world_object=None) -> Scene:
+    """The scene with the person moved (floor position (2,), facing yaw [deg]) and/or one object
+    placed at ``T_world_object`` (4, 4): a scene object of that name is moved; another object
+    (``object_model``) is added under ``object_name``, and scene objects overlapping it are removed.
+    The studio's drag handles and the API's pose overrides go through here."""
+    from dataclasses import replace
+
+    h = scene.human
+    if human_xy is not None or human_facing_deg is not None:
+        xy = h.position[:2] if human_xy is None else np.asarray(human_xy, float).reshape(2)
+        yaw = float(np.degrees(np.arctan2(h.facing[1], h.facing[0]))) if human_facing_deg is None else float(human_facing_deg)
+        if not (np.all(np.isfinite(xy)) and np.isfinite(yaw)):
+            raise StudioError("the person's position and facing must be finite numbers")
+        h = make_human(HumanSpec(position=(float(xy[0]), float(xy[1])), facing=yaw, height=h.height,
+                                 handedness=h.handedness))
+    objects = scene.objects
+    if T_world_object is not None:
+        T = np.asarray(T_world_object, float)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)) or abs(np.linalg.det(T[:3, :3]) - 1) > 1e-3:
+            raise StudioError("T_world_object must be a finite 4x4 rigid transform (rotation with det 1)")
+        if any(o.name == object_name for o in objects):
+            objects = tuple(SceneObject(o.name, o.model, T) if o.name == object_name else o for o in objects)
+        else:
+            if object_model is None:
+                raise StudioError(f"{object_name!r} is not in the scene; give its model to add it")
+            objects = tuple(o for o in objects if not _overlap_xy(o, object_model, T)) + \
+                (SceneObject(object_name, object_model, T),)
+    return replace(scene, human=h, objects=objects, cache={})
+
+
+def _overlap_xy(o: SceneObject, model: ObjectModel, T: np.ndarray, margin: float = 0.02) -> bool:
+    from .geometry import transform_points
+
+    a = transform_points(T, model.mesh.vertices)
+    b = transform_points(o.T_world_object, o.model.mesh.vertices)
+    lo, hi = np.maximum(a.min(0), b.min(0)), np.minimum(a.max(0), b.max(0))
+    return bool(np.all(hi[:2] > lo[:2] - margin))

@@ -217,3 +217,20 @@ def test_no_nan_anywhere(client):
     assert "NaN" not in text and "Infinity" not in text
     arr = np.array([g["T_object_tcp"] for g in r.json()["grasps"]])
     assert np.all(np.isfinite(arr))
+
+
+def test_queue_bound_answers_429_with_retry_after(tmp_path):
+    with TestClient(create_app(Settings(data_dir=tmp_path, workers=1, queue_size=0))) as c:
+        codes, accepted = [], []
+        for obj in ("mug", "cup", "book"):
+            r = c.post(f"{API}/plans", json={"object": obj, "mode": "direct"})
+            codes.append(r.status_code)
+            if r.status_code == 202:
+                accepted.append(r.json()["id"])
+            else:
+                body = assert_problem(r, 429)
+                assert int(r.headers["retry-after"]) >= 1 and "limit 1" in body["detail"]
+        assert codes[0] == 202 and 429 in codes
+        for jid in accepted:  # what was accepted is not lost
+            assert wait_done(c, jid)["state"] == "done"
+        assert c.post(f"{API}/plans", json={"object": "cup", "mode": "direct"}).status_code == 202  # room again

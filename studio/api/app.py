@@ -70,6 +70,12 @@ class GraspRequest(_Strict):
     human_zones: Optional[Annotated[list[ZoneIn], Field(max_length=64)]] = None
 
 
+class HumanPose(_Strict):
+    xy: Optional[Annotated[list[Annotated[float, Field(ge=-20, le=20, allow_inf_nan=False)]],
+                           Field(min_length=2, max_length=2)]] = None
+    facing_deg: Optional[Annotated[float, Field(ge=-360, le=360, allow_inf_nan=False)]] = None
+
+
 class PlanRequest(_Strict):
     object: Annotated[str, Field(min_length=1, max_length=64)]
     robot: Optional[Annotated[str, Field(min_length=1, max_length=64)]] = None
@@ -77,6 +83,10 @@ class PlanRequest(_Strict):
     mode: Literal["auto", "direct", "h2g2"] = "auto"
     human_zones: Optional[Annotated[list[ZoneIn], Field(max_length=64)]] = None
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+    T_world_object: Optional[Annotated[list[Annotated[list[Finite], Field(min_length=4, max_length=4)]],
+                                       Field(min_length=4, max_length=4)]] = Field(
+        None, description="where the object is (4x4, metres); default: its scene pose or the default spot")
+    human: Optional[HumanPose] = Field(None, description="move the receiver (default: the scene's)")
 
 
 class Health(BaseModel):

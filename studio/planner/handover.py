@@ -98,7 +98,7 @@ class HandoverPlan:
 
 
 # ---- set-up -------------------------------------------------------------------------------------
-def _place_default(scene, obj: ObjectModel) -> np.ndarray:
+def default_pose(scene, obj: ObjectModel) -> np.ndarray:
     """T_world_object at the scene's default spot: the table's near half, centred, resting on the
     top — upright (as modelled) when keep_upright, else in its most stable resting pose."""
     if scene.table is None:
@@ -907,7 +907,7 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
     says what happened; raises StudioError only for misuse (unknown names, bad files).
     """
     from ..robots import Robot, load_robot
-    from ..scene import Scene, SceneObject, load_scene
+    from ..scene import Scene, load_scene, scene_with
 
     t_start = time.perf_counter()
     if mode not in MODES:
@@ -927,9 +927,8 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
     else:
         model = load_object(obj, config=config)
         name = model.name if not any(o.name == model.name for o in sc.objects) else f"{model.name}_planned"
-        T_obj = _place_default(sc, model)
-        sc = replace(sc, objects=tuple(o for o in sc.objects if not _overlaps(o, model, T_obj)) +
-                     (SceneObject(name, model, T_obj),), cache={})
+        T_obj = default_pose(sc, model)
+        sc = scene_with(sc, object_name=name, object_model=model, T_world_object=T_obj)
     h = sc.human
     T_world_human = make_T(np.column_stack([h.facing, np.cross([0, 0, 1.0], h.facing), [0, 0, 1.0]]), h.position)
     arm_joints = {a: list(rb.arm_info(a).joints) for a in rb.arms}
@@ -954,16 +953,6 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
     rule = "forced: mode='h2g2'" if mode == "h2g2" else \
         f"h2g2: no direct grasp satisfies GC5 at both the pick and the presentation ({direct_reason})"
     return _finish(_plan(out, "h2g2", rule, base, ctx), t_start)
-
-
-def _overlaps(o, model, T) -> bool:
-    """Does scene object o overlap the default spot of the new object (then it is moved aside)?"""
-    from ..geometry import transform_points
-
-    a = transform_points(T, model.mesh.vertices)
-    b = transform_points(o.T_world_object, o.model.mesh.vertices)
-    lo, hi = np.maximum(a.min(0), b.min(0)), np.minimum(a.max(0), b.max(0))
-    return bool(np.all(hi[:2] > lo[:2] - 0.02))
 
 
 def _plan(out, mode, rule, base, ctx) -> HandoverPlan:
