@@ -293,6 +293,37 @@ def api(host: Optional[str] = typer.Option(None, help="interface (default 127.0.
 
 
 @app.command()
+def serve(host: Optional[str] = typer.Option(None, help="interface for both servers (default 127.0.0.1)"),
+          port: int = typer.Option(8080, help="3D studio port"),
+          api_port: Optional[int] = typer.Option(None, help="REST API and web pages port (default 8000)"),
+          data_dir: Optional[Path] = typer.Option(None, help="data folder (default ./hstudio-data)"),
+          workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)")) -> None:
+    """Start the 3D studio and the REST API in one process (default robot, scene and objects)."""
+    import time
+
+    from .api import Settings
+    from .viewer.server import Studio
+
+    over = {k: v for k, v in dict(host=host, port=api_port, data_dir=data_dir, workers=workers).items() if v is not None}
+    try:
+        settings = Settings(**over)
+        studio = Studio(settings, port=port)
+        api_url = studio.start_api()
+    except (StudioError, RuntimeError, OSError) as exc:
+        _fail(StudioError(str(exc)))
+    except Exception as exc:  # noqa: BLE001 - pydantic's message names the bad setting
+        _fail(StudioError(str(exc)))
+    console.print(f"[bold green]Handover Studio[/]\n  3D studio:  [bold]{studio.url}[/]\n"
+                  f"  web pages:  {api_url}/\n  REST API:   {api_url}/api/v1  (docs: {api_url}/docs)\n"
+                  f"  data:       {settings.data_dir.resolve()}\nCtrl+C stops.")
+    try:
+        while True:
+            time.sleep(1)
+    except KeyboardInterrupt:
+        studio.stop()
+
+
+@app.command()
 def version() -> None:
     """Print the version."""
     from . import __version__

@@ -390,6 +390,31 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                                 "mode": parsed.mode})
         return job_out(store().read_job(jid), False)
 
+    # ---- web pages (web/: no build step) -------------------------------------------------------
+    from fastapi.responses import RedirectResponse
+    from fastapi.staticfiles import StaticFiles
+
+    from ..paths import data_root
+
+    web = data_root() / "web"
+    app.mount("/web", StaticFiles(directory=web), name="web")
+
+    @app.get("/", include_in_schema=False)
+    def landing():
+        return FileResponse(web / "index.html", media_type="text/html")
+
+    @app.get("/plans/{plan_id}", include_in_schema=False)
+    def report(plan_id: str):
+        store().read_job(plan_id)  # 404 for unknown ids
+        return FileResponse(web / "report.html", media_type="text/html")
+
+    @app.get("/studio", include_in_schema=False)
+    def studio_link():
+        url = getattr(app.state, "studio_url", None)
+        if not url:
+            raise ApiError(404, "the 3D studio is not running in this process: start it with `hstudio serve`")
+        return RedirectResponse(url, status_code=307)
+
     @app.get(f"{PREFIX}/schema/plan", tags=["plans"], responses=responses(500))
     def plan_schema() -> dict:
         """The plan JSON Schema (also in docs/plan.schema.json)."""
