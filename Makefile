@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 FULL   := $(VENV)/.installed-full-stamp
 
-.PHONY: install run test bench objects clean
+.PHONY: install run api test bench objects chromium clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -20,18 +20,31 @@ $(FULL): $(STAMP)
 
 install: $(STAMP)
 
+# the 3D studio (http://127.0.0.1:8080) and the REST API with the web pages (http://127.0.0.1:8000)
 run: $(STAMP)
-	$(BIN)/hstudio grasps mug
+	$(BIN)/hstudio serve
 
-test: $(FULL)
+api: $(STAMP)
+	$(BIN)/hstudio api
+
+# the browser tests drive Debian's Chromium with playwright (never `playwright install`)
+chromium:
+	@test -x /usr/bin/chromium || command -v chromium >/dev/null || { \
+	  echo "installing Debian's chromium for the browser tests"; \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null || \
+	  { apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null; } || \
+	  { echo "could not install chromium: run 'apt-get install -y chromium' as root"; exit 1; }; }
+
+test: $(FULL) chromium
 	$(BIN)/python -m pytest -q -n 2
 
 bench: $(FULL)
 	$(BIN)/python bench/grasps.py
 	$(BIN)/python bench/ik.py
+	$(BIN)/python bench/plan.py
 
 objects: $(STAMP)
 	$(BIN)/python objects/generate.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache artifacts
+	rm -rf $(VENV) .pytest_cache artifacts hstudio-data

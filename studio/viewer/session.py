@@ -58,6 +58,9 @@ class Session:
         self._marker_T = np.zeros((0, 4, 4))
         self._uploaded: tuple[bytes, str] | None = None
         self._build_gui()
+        client.camera.position = (0.95, -1.35, 1.55)
+        client.camera.look_at = (0.45, 0.02, 0.9)
+        client.camera.up_direction = (0.0, 0.0, 1.0)
         self._set_object(self.object_name)
         self._draw_static()
         self._draw_robot(self.q, {})
@@ -120,7 +123,9 @@ class Session:
         self.bt_zone_del.on_click(lambda _: self._guard(self._delete_zone))
         self.bt_zone_save.on_click(lambda _: self._guard(self._save_zones))
         self.bt_plan.on_click(lambda _: self._guard(self.plan))
-        self.sl_t.on_update(lambda _: self._guard(lambda: self.set_time(self.sl_t.value, from_slider=True)))
+        self._t_from_code = False
+        self.sl_t.on_update(lambda _: None if self._t_from_code else
+                            self._guard(lambda: self.set_time(self.sl_t.value, from_slider=True)))
         self.bt_play.on_click(lambda _: self._guard(self._toggle_play))
         self.dd_seg.on_update(lambda _: self._guard(self._on_segment))
         self.bt_export.on_click(lambda _: self._guard(self.export))
@@ -142,16 +147,6 @@ class Session:
         self.client.add_notification(title, body[:600], color="red" if error else "blue", auto_close_seconds=8.0)
 
     # ---- scene --------------------------------------------------------------------------------
-    @property
-    def scene(self):
-        from ..scene import scene_with
-
-        sc = self.base_scene
-        sc = scene_with(sc, human_xy=self.human_xy, human_facing_deg=self.human_facing,
-                        object_name=self.obj.name if not self._in_scene else self.object_name,
-                        object_model=self.obj, T_world_object=self.T_obj)
-        return sc
-
     def _set_object(self, name: str):
         from ..planner.handover import default_pose
 
@@ -224,6 +219,11 @@ class Session:
         if "static" not in self._handles:
             sc.set_up_direction("+z")
             sc.configure_environment_map(hdri=None)  # no HDRI: nothing fetched, fast in software GL
+            sc.enable_default_lights(False)
+            sc.add_light_ambient("/lights/ambient", intensity=1.6)
+            # three.js directional lights shine from their position towards the origin
+            sc.add_light_directional("/lights/key", intensity=1.8, cast_shadow=False, position=(1.0, -0.8, 2.5))
+            sc.add_light_directional("/lights/fill", intensity=0.7, cast_shadow=False, position=(-1.0, 1.0, 1.5))
             sc.add_grid("/floor", width=4, height=4, cell_size=0.25, position=(0.5, 0, 0))
             self._handles["static"] = True
         if s.table is not None:
@@ -262,11 +262,16 @@ class Session:
         h = scene_with(self.base_scene, human_xy=self.human_xy, human_facing_deg=self.human_facing).human
         sc = self.client.scene
         yaw_R = np.column_stack([h.facing, np.cross([0, 0, 1.0], h.facing), [0, 0, 1.0]])
-        body_h = 0.82 * h.height
-        sc.add_box("/human/body", color=(120, 160, 200), dimensions=(0.22, 0.40, body_h),
-                   position=h.position + [0, 0, body_h / 2], wxyz=_wxyz(yaw_R), opacity=0.8)
-        sc.add_icosphere("/human/head", radius=0.11, color=(230, 200, 170),
-                         position=h.position + [0, 0, 0.93 * h.height])
+        H = h.height
+        torso = (0.52 * H, 0.82 * H)
+        sc.add_box("/human/torso", color=(90, 130, 190), dimensions=(0.20, 0.36, torso[1] - torso[0]),
+                   position=h.position + [0, 0, sum(torso) / 2], wxyz=_wxyz(yaw_R), opacity=0.6)
+        sc.add_box("/human/legs", color=(70, 80, 100), dimensions=(0.16, 0.30, torso[0]),
+                   position=h.position + [0, 0, torso[0] / 2], wxyz=_wxyz(yaw_R), opacity=0.6)
+        sc.add_icosphere("/human/head", radius=0.095, color=(230, 200, 170), position=h.position + [0, 0, 0.92 * H],
+                         opacity=0.8)
+        for k, sh in enumerate(h.shoulders):  # upper arms hanging, forearm of the receiving side reaching out
+            sc.add_icosphere(f"/human/shoulder{k}", radius=0.05, color=(90, 130, 190), position=sh, opacity=0.6)
         sc.add_icosphere("/human/hand", radius=0.04, color=(230, 180, 150), position=h.hand)
         r = h.region
         sc.add_box("/human/region", color=(60, 200, 120), dimensions=tuple(r.size), position=tuple(r.center),
@@ -625,7 +630,11 @@ class Session:
             h.position, h.wxyz = T_obj[:3, 3], _wxyz(T_obj[:3, :3])
         self.current_segment = k
         if not from_slider:
-            self.sl_t.value = round(self.t, 2)
+            self._t_from_code = True
+            try:
+                self.sl_t.value = round(self.t, 2)
+            finally:
+                self._t_from_code = False
 
     def _toggle_play(self):
         if self.playing:
@@ -673,7 +682,7 @@ class Session:
         if self.doc is None:
             raise StudioError("no plan to export: plan first, or import one")
         self.client.send_file_download(f"plan-{self.doc.object.name}-{self.doc.mode}.json",
-                                       (self.doc.model_dump_json(indent=1) + "\n").encode())
+                                       (self.doc.model_dump_json(indent=1) + "\n").encode(), save_immediately=True)
 
     def _on_import(self):
         f = self.up_plan.value
