@@ -201,6 +201,35 @@ class DataStore:
             raise
         return load_object(folder / "object.yaml", config=self.config)
 
+    def annotate(self, name: str, annotation_text: str) -> ObjectModel:
+        """Replace an upload's object.yaml (its mesh stays). The new annotation is checked by loading
+        it first; on any error the old one is kept."""
+        if not self.is_uploaded(name):
+            raise UnknownNameError("uploaded object", str(name)[:80], self.uploaded_names())
+        folder = self.root / "objects" / name
+        old = yaml_load((folder / "object.yaml").read_text())
+        try:
+            data = yaml_load(annotation_text)
+        except yaml.YAMLError as e:
+            raise AnnotationError(f"object.yaml: not valid YAML: {str(e)[:300]}") from None
+        if not isinstance(data, dict):
+            raise AnnotationError("object.yaml: the document must be a mapping (name, mesh, parts…)")
+        data = {**data, "name": name, "mesh": old["mesh"]}
+        from pydantic import ValidationError
+
+        try:
+            Annotation.model_validate(data)
+        except ValidationError as e:
+            raise AnnotationError(format_pydantic_error("object.yaml", e)) from None
+        check = folder / f".check-{time.time_ns()}.yaml"
+        try:
+            check.write_text(yaml.safe_dump(data, sort_keys=False))
+            load_object(check, config=self.config)
+        finally:
+            check.unlink(missing_ok=True)
+        atomic_write_text(folder / "object.yaml", yaml.safe_dump(data, sort_keys=False))
+        return load_object(folder / "object.yaml", config=self.config)
+
     def delete_object(self, name: str) -> None:
         if not self.is_uploaded(name):
             if name in list_objects():

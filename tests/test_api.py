@@ -234,3 +234,21 @@ def test_queue_bound_answers_429_with_retry_after(tmp_path):
         for jid in accepted:  # what was accepted is not lost
             assert wait_done(c, jid)["state"] == "done"
         assert c.post(f"{API}/plans", json={"object": "cup", "mode": "direct"}).status_code == 202  # room again
+
+
+def test_settings_from_environment_and_cors(monkeypatch, tmp_path):
+    monkeypatch.setenv("HSTUDIO_PORT", "9123")
+    monkeypatch.setenv("HSTUDIO_WORKERS", "3")
+    monkeypatch.setenv("HSTUDIO_CORS_ORIGINS", '["http://localhost:3000"]')
+    monkeypatch.setenv("HSTUDIO_DATA_DIR", str(tmp_path))
+    s = Settings()
+    assert (s.port, s.workers, s.cors_origins, s.host) == (9123, 3, ["http://localhost:3000"], "127.0.0.1")
+    monkeypatch.setenv("HSTUDIO_WORKERS", "many")
+    with pytest.raises(Exception, match="workers"):
+        Settings()
+    monkeypatch.setenv("HSTUDIO_WORKERS", "1")
+    with TestClient(create_app(Settings())) as c:
+        ok = c.get(f"{API}/health", headers={"origin": "http://localhost:3000"})
+        assert ok.headers.get("access-control-allow-origin") == "http://localhost:3000"
+        other = c.get(f"{API}/health", headers={"origin": "http://evil.example"})
+        assert "access-control-allow-origin" not in other.headers

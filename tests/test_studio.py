@@ -169,8 +169,10 @@ def test_zone_click_records_a_zone_at_the_clicked_point(studio, browser):
     err = np.linalg.norm(np.asarray(z.center) - target)
     assert err < 0.01, f"zone {err * 1000:.1f} mm from the clicked point"
     shot(page, "studio-zone")
-    # delete it, add it again, save it into the object's zones
+    # resize it with the slider, delete it, add it again, save it into the object's zones
     s.dd_zones.value = z.name
+    s.sl_zone_size.value = 5.0
+    assert abs(s.zones[0].radius - 0.025) < 1e-9 and np.allclose(s.zones[0].center, z.center)
     page.get_by_role("button", name="Delete zone").click()
     wait_for(lambda: len(s.zones) == 0, timeout=10, what="the zone to go")
     click_world(page, target_world)
@@ -283,4 +285,31 @@ def test_landing_and_report_pages(studio, browser):
     shot(page, "report")
     r = httpx.get(f"{api}/studio", follow_redirects=False)
     assert r.status_code == 307 and r.headers["location"] == studio.url
+    page.close()
+
+
+def test_upload_a_mesh_and_its_annotation_from_the_browser(studio, browser, tmp_path):
+    import trimesh
+
+    page, s = open_page(studio, browser)
+    mesh = tmp_path / "Blue Block.stl"
+    trimesh.creation.box(extents=(0.05, 0.04, 0.1)).export(mesh)
+    page.locator("input[type=file]").nth(0).set_input_files(str(mesh))
+    wait_for(lambda: s.object_name.startswith("blue_block"), timeout=20, what="the uploaded object")
+    name = s.object_name
+    assert name in studio.store.uploaded_names() and name in s.dd_object.options
+    assert len(s.obj.mesh.faces) == 12
+    ann = tmp_path / "object.yaml"
+    ann.write_text("name: ignored\nmesh: x.stl\netiquette: {keep_upright: true}\n"
+                   "parts:\n  - {name: top, role: receiver, center: [0, 0, 0.03], size: [0.05, 0.04, 0.04]}\n")
+    page.locator("input[type=file]").nth(1).set_input_files(str(ann))
+    wait_for(lambda: s.obj.keep_upright and len(s.obj.parts) == 1, timeout=20, what="the annotation")
+    assert s.object_name == name
+    page.get_by_role("button", name="Compute grasps").click()
+    wait_for(lambda: s.scored is not None and len(s.shown) > 0, what="grasps on the upload")
+    # a bad annotation is refused and the mesh stays
+    ann.write_text("name: x\nmesh: x.stl\nparts: [{name: a, role: teapot, center: [0, 0, 0], size: [1, 1, 1]}]\n")
+    page.locator("input[type=file]").nth(1).set_input_files(str(ann))
+    wait_for(lambda: page.get_by_text("Not possible").count() > 0, timeout=20, what="the error notification")
+    assert name in studio.store.uploaded_names()
     page.close()

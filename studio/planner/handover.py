@@ -42,6 +42,7 @@ MAX_SET = 40  # H2G2: best grasps of each set taken into the pair search
 MAX_PICK = 40  # H2G2: grasps of set 1 found reachable at the pick (3x as many tried at most)
 MAX_PAIR_TRIES = 40  # hand-2 IK attempts per mid-air pose (counts, not seconds: plans stay deterministic)
 MAX_FINISH_TRIES = 3  # pairs per mid-air pose taken through the full exchange
+MIDAIR_SCALE_MAX = 1.3  # long arms: mid-air poses also at up to this many times the humanoid's distances
 RRT_BUDGETS = (300, 1500)  # RRT-Connect iterations: a quick pass, then (only if a search ran out) a full one
 
 
@@ -147,6 +148,7 @@ class _Ctx:
         self._carry: dict = {}
         self.memo: dict = {}  # results reused within this call (see _pick_segments)
         self.rrt_iters, self.rrt_exhausted = RRT_BUDGETS[-1], False  # see _passes
+        self.rrt_exhaust_count, self.exhausted_at, self.retry = 0, set(), None
         self.geo = _coal_mesh(obj)
         table_top = scene.table.center[2] + scene.table.size[2] / 2 if scene.table is not None else None
         self.plane = support_plane_at_rest(obj, T_obj, table_top) if table_top is not None else None
@@ -331,6 +333,7 @@ def _connect(ctx, arm, qa, qb, check, cart=None):
     r = rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=ctx.rrt_iters)
     if not r.ok and r.iterations >= ctx.rrt_iters:
         ctx.rrt_exhausted = True
+        ctx.rrt_exhaust_count += 1
     return r
 
 
@@ -340,7 +343,9 @@ def _passes(ctx, search, name) -> dict:
     fallback finds at all take < 200 iterations (median 22), while each failed search costs the full
     budget; most failures are final ones (a goal the arm cannot reach from home), so they are paid
     cheaply first. Same seed, same result: a search that succeeds within the small budget returns the
-    same path under the large one. The funnel reports the last pass."""
+    same path under the large one. In H2G2 the full pass revisits only the mid-air poses where a
+    search ran out (the others failed for good), and set 1 is computed once. The funnel reports the
+    last pass for each pose."""
     start = len(ctx.funnel)
     out = None
     for k, budget in enumerate(RRT_BUDGETS):
@@ -350,9 +355,19 @@ def _passes(ctx, search, name) -> dict:
         if out["ok"] or not ctx.rrt_exhausted or k == len(RRT_BUDGETS) - 1:
             return out
         ctx.tick(f"{name}: quick pass (RRT-Connect {budget} iterations)", t0)
-        del ctx.funnel[start:]
+        if ctx.exhausted_at:  # H2G2: only the mid-air poses where a search ran out are tried again
+            ctx.retry = set(ctx.exhausted_at)
+            names = {_pose_stage(*key) for key in ctx.retry}
+            ctx.funnel[start:] = [f for f in ctx.funnel[start:] if f["stage"] not in names]
+            ctx.exhausted_at = set()
+        else:
+            del ctx.funnel[start:]
         ctx.memo = {key: v for key, v in ctx.memo.items() if v[0] is not None}  # failed picks are retried
     return out
+
+
+def _pose_stage(a1, a2, m) -> str:
+    return f"h2g2 {a1}->{a2} mid-air pose {m}"
 
 
 def _scores(scored, i):
@@ -550,7 +565,8 @@ def _pick_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, T_pre, T_pick, openi
 def midair_poses(ctx) -> list[np.ndarray]:
     """Mid-air object poses between the arms: on the robot's midline 0.36–0.44 m ahead of and
     0.05–0.15 m below the shoulders (where a two-arm reachability map of the humanoid peaks), in four
-    object orientations (as at rest, turned 90° about z, x and y)."""
+    object orientations (as at rest, turned 90° about z, x and y); for longer arms (Baxter) also
+    1.3× further ahead, where their hands meet without folding against the body."""
     robot = ctx.robot
     centres = np.array([robot.reach_sphere(a)[0] for a in robot.arms])
     mid = centres.mean(axis=0)
@@ -560,10 +576,13 @@ def midair_poses(ctx) -> list[np.ndarray]:
     Ry = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]])
     out = []
     Rz = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
-    for f, dz in ((0.40, -0.10), (0.36, -0.15), (0.44, -0.05)):
-        p = mid + f * fwd + np.array([0, 0, dz])
-        for R in (rest_R, Rz @ rest_R, Rx @ rest_R, Ry @ rest_R):
-            out.append(object_pose(ctx.obj, R, p))
+    # longer arms meet further out (Baxter's 1.4 m reach sphere): scaled from the humanoid's 0.73 m
+    scale = float(np.clip(np.mean([robot.reach_sphere(a)[1] for a in robot.arms]) / 0.734, 1.0, MIDAIR_SCALE_MAX))
+    for sc in ((1.0,) if scale <= 1.0 else (1.0, scale)):
+        for f, dz in ((0.40, -0.10), (0.36, -0.15), (0.44, -0.05)):
+            p = mid + f * sc * fwd + np.array([0, 0, dz])
+            for R in (rest_R, Rz @ rest_R, Rx @ rest_R, Ry @ rest_R):
+                out.append(object_pose(ctx.obj, R, p))
     return out
 
 
@@ -601,10 +620,11 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
     ctx.tick("gc5", t1)
     # set 1 at the pick (independent of the mid-air pose): reachable pick, pre-grasp and lift
     t1 = time.perf_counter()
-    pick = []
+    cached = ctx.memo.get(("set1", a1))
+    pick = [] if cached is None else list(cached[0])
     ok1 = s1.feasible & _arm_ok(robot, a1, ctx.T_obj @ c1.Ts_object_tcp)
     attempts = 0
-    for i in s1.order:
+    for i in s1.order if cached is None else ():
         if not ok1[i]:
             continue
         if len(pick) >= MAX_PICK or attempts >= 3 * MAX_PICK:
@@ -621,6 +641,7 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
         if q_lift is None:
             continue
         pick.append((int(i), q_pre, q_pick, q_lift))
+    ctx.memo[("set1", a1)] = (tuple(pick),)
     ctx.tick("h2g2 set 1 at the pick", t1)
     n1_feasible = int(s1.feasible.sum())
     if not pick:
@@ -638,7 +659,13 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
         feas2 |= s2.feasible
     promise = [min(int(_arm_ok(robot, a1, T @ pick_T).sum()), int(_arm_ok(robot, a2, T @ c2.Ts_object_tcp[feas2],
                                                                         slack=0.2).sum())) for T in poses]
+    last = None
     for m in sorted(range(len(poses)), key=lambda k: (-promise[k], k)):
+        if last is not None and ctx.rrt_exhaust_count > last[1]:
+            ctx.exhausted_at.add(last[0])
+        last = ((a1, a2, m), ctx.rrt_exhaust_count)
+        if ctx.retry is not None and (a1, a2, m) not in ctx.retry:
+            continue  # the quick pass found this pose failing for good
         T_mid = poses[m]
         tm = time.perf_counter()
         st = {"set1_candidates": len(c1), "set1_gc5": n1_feasible, "set1_pick": len(pick), "set1_midair": 0,
@@ -651,7 +678,7 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
                                                           float(c1.openings[p[0]]), float(c1.widths[p[0]])),
                                                 (1,))[0] is not None]  # drop picks whose motion failed
         if not pick:
-            ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} mid-air pose {m}", "counts": st, "entered": len(c1),
+            ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1),
                                "survived": 0, "died": {"every pick's motion is blocked": 1},
                                "time": time.perf_counter() - tm})
             break
@@ -665,7 +692,7 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
         st["set1_midair"] = len(mid1)
         if not mid1:
             died["hand 1 cannot hold it there"] = 1
-            ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} mid-air pose {m}", "counts": st, "entered": len(c1), "survived": 0,
+            ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1), "survived": 0,
                                "died": died, "time": time.perf_counter() - tm})
             continue
         # set 2: full GC5 at some presentation orientation, reachable at mid-air (object held by hand 1)
@@ -689,7 +716,7 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
         i2s = np.array([x[1] for x in uniq[:MAX_SET]], int)
         if not len(i2s):
             died["no grasp of hand 2 satisfies GC5"] = 1
-            ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} mid-air pose {m}", "counts": st, "entered": len(c1), "survived": 0,
+            ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1), "survived": 0,
                                "died": died, "time": time.perf_counter() - tm})
             continue
         clash = _gripper_clash(c1, i1s, g1, c2, i2s, g2)  # (n1, n2)
@@ -708,6 +735,9 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
                 continue
             i1, q_pre1, q_pick1, q_lift1, q_mid1 = mid1[a]
             _, i2, j = uniq[b]
+            if ("present_fail", a2, i2, j) in ctx.memo:  # its presentation failed from another mid-air pose
+                died["hand 2 cannot present it (seen before)"] = died.get("hand 2 cannot present it (seen before)", 0) + 1
+                continue
             T_mid_tcp2 = T_mid @ c2.Ts_object_tcp[i2]
             # hand 2 at mid-air, hand 1 holding: the full robot check (arms, grippers, object)
             q_full = q_home.copy()
@@ -737,17 +767,19 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
         st["set2_midair"] = st["pairs_robot"]
         if found is None:
             died.setdefault("no collision-free pair", 1)
-            ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} mid-air pose {m}", "counts": st, "entered": len(c1), "survived": 0,
+            ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1), "survived": 0,
                                "died": died, "time": time.perf_counter() - tm})
             continue
         out = found
         st["pairs_present"] = 1
-        ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} mid-air pose {m}", "counts": st, "entered": len(c1),
+        ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1),
                            "survived": int(out["ok"]), "died": died, "time": time.perf_counter() - tm})
         if out["ok"]:
             out["T_world_object_midair"] = T_mid
             return out
         best = out
+    if last is not None and ctx.rrt_exhaust_count > last[1]:
+        ctx.exhausted_at.add(last[0])
     if best is not None:
         return {**best, "progress": 3}  # a pair was found; the exchange failed
     return {"ok": False, "status": "regrasp_fail", "progress": 1,
@@ -823,6 +855,8 @@ def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
     chk_present = _check_fn(ctx, ck2, a2, q_after, w2)
     q_hand, T_hand, why = _present(ctx, a2, ori, pos, T2, q_mid2, chk_present)
     if q_hand is None:
+        # the presentation pose does not depend on the mid-air pose: other poses skip this grasp
+        ctx.memo[("present_fail", a2, i2, j)] = (False,)  # (kept across passes: no search involved)
         return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) cannot present it ({ori.label}): {why}"}
     # segments
     t1 = time.perf_counter()

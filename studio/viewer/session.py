@@ -120,6 +120,7 @@ class Session:
         for s in self.sl_w.values():
             s.on_update(lambda _: self._guard(self._reweight))
         self.cb_zone.on_update(lambda _: self._guard(self._on_zone_mode))
+        self.sl_zone_size.on_update(lambda _: self._guard(self._resize_zone))
         self.bt_zone_del.on_click(lambda _: self._guard(self._delete_zone))
         self.bt_zone_save.on_click(lambda _: self._guard(self._save_zones))
         self.bt_plan.on_click(lambda _: self._guard(self.plan))
@@ -201,15 +202,12 @@ class Session:
     def _on_upload_yaml(self):
         if self._uploaded is None:
             raise StudioError("upload the mesh first; the object.yaml then annotates it")
-        content, filename, name = self._uploaded
-        text = self.up_yaml.value.content.decode("utf-8", errors="strict")
-        self.store.delete_object(name)
+        name = self._uploaded[2]
         try:
-            obj = self.store.upload_object(content, filename, text, name=name)
-        except StudioError:
-            self.store.upload_object(content, filename, None, name=name)  # loses nothing: restore the mesh
-            raise
-        self.dd_object.options = self.store.object_names()
+            text = self.up_yaml.value.content.decode("utf-8")
+        except UnicodeDecodeError:
+            raise StudioError("object.yaml must be UTF-8 text") from None
+        obj = self.store.annotate(name, text)  # checked before it replaces the old one
         self._set_object(obj.name)
         self.notify("Annotated", f"{obj.name}: {len(obj.parts)} parts")
 
@@ -489,6 +487,20 @@ class Session:
                            wxyz=_wxyz(self.T_obj[:3, :3]), opacity=0.5)
         self._handles["zones"] = [z.name for z in self.zones]
         self.dd_zones.options = [z.name for z in self.zones] or ["(none)"]
+
+    def _resize_zone(self):
+        """The size slider resizes the zone selected in the list (and sets the size of new ones)."""
+        size = float(self.sl_zone_size.value) / 100
+        out = []
+        for z in self.zones:
+            if z.name == self.dd_zones.value:
+                z = Zone(z.name, z.shape, z.center, size=(size, size, size) if z.shape == "box" else (0.0, 0.0, 0.0),
+                         radius=size / 2 if z.shape == "sphere" else 0.0, rpy=z.rpy)
+            out.append(z)
+        if out != self.zones:
+            self.zones = out
+            self._draw_zones()
+            self._clear_plan()
 
     def _delete_zone(self):
         self.zones = [z for z in self.zones if z.name != self.dd_zones.value]

@@ -1,0 +1,65 @@
+#!/usr/bin/env python
+"""Regenerate docs/studio.png: the studio with the mug's scored grasp sites and a plan mid-handover.
+
+    .venv/bin/python docs/screenshot.py        (needs Debian's chromium; make test installs it)
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+
+def main() -> None:
+    from playwright.sync_api import sync_playwright
+
+    from studio.api import Settings
+    from studio.viewer.server import Studio
+    from tests.browser import launch
+
+    studio = Studio(Settings(data_dir=tempfile.mkdtemp(prefix="hstudio-shot-"), port=0, workers=1), port=0)
+    studio.start_api()
+    try:
+        with sync_playwright() as pw:
+            b = launch(pw)
+            page = b.new_page(viewport={"width": 1500, "height": 900})
+            page.goto(studio.url)
+            page.wait_for_function("() => !document.body.innerText.includes('Connecting')", timeout=60000)
+            while not studio.sessions:
+                time.sleep(0.1)
+            s = next(iter(studio.sessions.values()))
+            page.get_by_role("button", name="Compute grasps").click()
+            while s.scored is None:
+                time.sleep(0.1)
+            s.sl_top.value = 60
+            page.get_by_role("button", name="Plan", exact=True).click()
+            t_end = time.monotonic() + 120
+            while s.doc is None and time.monotonic() < t_end:
+                time.sleep(0.2)
+            k = next(i for i, seg in enumerate(s.doc.segments) if seg.kind == "handover")
+            seg = s.doc.segments[k]
+            s.set_time(seg.t[0] + 0.55 * (seg.t[-1] - seg.t[0]))
+            s.client.camera.position = (0.72, -1.0, 1.42)
+            s.client.camera.look_at = (0.47, 0.1, 0.98)
+            time.sleep(3.0)
+            for btn in page.locator("button[aria-label='Close']").all() + page.locator(".mantine-Notification-closeButton").all():
+                try:
+                    btn.click(timeout=500)
+                except Exception:  # noqa: BLE001 - the software-GL notice may already be gone
+                    pass
+            time.sleep(0.5)
+            out = ROOT / "docs" / "studio.png"
+            page.screenshot(path=str(out))
+            print(f"wrote {out}: {s.doc.mode} {s.doc.status}, t = {s.t:.2f} s of {s.replay.duration:.2f} s")
+            b.close()
+    finally:
+        studio.stop()
+
+
+if __name__ == "__main__":
+    main()
