@@ -108,8 +108,20 @@ def test_connects_and_draws_the_scene(studio, browser):
     page.close()
 
 
+def choose(page, current, option):
+    """Pick an option of the viser dropdown (a Mantine combobox) now showing ``current``, by clicks."""
+    box_id = page.evaluate("(v) => [...document.querySelectorAll('input[role=combobox]')].find(e => e.value === v).id",
+                           current)
+    page.locator(f"[id='{box_id}']").click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
 def test_grasps_markers_and_clicking_one_shows_its_scores(studio, browser):
     page, s = open_page(studio, browser)
+    choose(page, "mug", "cup")
+    wait_for(lambda: s.object_name == "cup", timeout=10, what="the cup to be chosen")
+    choose(page, "cup", "mug")
+    wait_for(lambda: s.object_name == "mug", timeout=10, what="the mug to be chosen")
     page.get_by_role("button", name="Compute grasps").click()
     wait_for(lambda: s.scored is not None and len(s.shown) > 0, what="grasp markers")
     assert len(s.shown) == min(40, int(s.scored.feasible.sum()))
@@ -308,8 +320,33 @@ def test_upload_a_mesh_and_its_annotation_from_the_browser(studio, browser, tmp_
     page.get_by_role("button", name="Compute grasps").click()
     wait_for(lambda: s.scored is not None and len(s.shown) > 0, what="grasps on the upload")
     # a bad annotation is refused and the mesh stays
-    ann.write_text("name: x\nmesh: x.stl\nparts: [{name: a, role: teapot, center: [0, 0, 0], size: [1, 1, 1]}]\n")
-    page.locator("input[type=file]").nth(1).set_input_files(str(ann))
-    wait_for(lambda: page.get_by_text("Not possible").count() > 0, timeout=20, what="the error notification")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nmesh: x.stl\nparts: [{name: a, role: teapot, center: [0, 0, 0], size: [1, 1, 1]}]\n")
+    page.locator("input[type=file]").nth(1).set_input_files(str(bad))
+    wait_for(lambda: "role" in s.last_error, timeout=20, what="the refusal")
+    wait_for(lambda: page.get_by_text("Not possible").count() > 0, timeout=10, what="the error notification")
     assert name in studio.store.uploaded_names()
+    assert studio.store.load(name).keep_upright  # the earlier annotation is kept
+    page.close()
+
+
+def test_dragging_the_person_and_the_object_replans_from_there(studio, browser):
+    page, s = open_page(studio, browser)
+    s.cb_drag.value = True
+    names = wait_for(lambda: (lambda n: n if "/drag/human" in n and "/drag/object" in n else None)(
+        page.evaluate("() => Object.keys(window.__viserMutable.nodeRefFromName)")), timeout=10, what="drag handles")
+    assert names
+    T = s.T_obj.copy()
+    T[1, 3] -= 0.06
+    from viser import transforms as vtf
+
+    s.move_object(T[:3, 3], vtf.SO3.from_matrix(T[:3, :3]).wxyz)  # what the handle's callback does
+    s.move_human([1.0, 0.05], 185.0)
+    req = s.plan_request()
+    assert np.allclose(req["T_world_object"], T) and req["human"] == {"xy": [1.0, 0.05], "facing_deg": 185.0}
+    s.dd_mode.value = "direct"
+    page.get_by_role("button", name="Plan", exact=True).click()
+    wait_for(lambda: s.doc is not None, timeout=180, what="the plan from the moved poses")
+    assert np.allclose(s.doc.object.T_world_object_initial, T, atol=1e-9)
+    assert np.allclose(np.asarray(s.doc.human.T_world_human)[:2, 3], [1.0, 0.05])
     page.close()

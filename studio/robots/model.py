@@ -422,6 +422,7 @@ def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
             links = sorted({f.name for f in model.frames if f.type == pin.FrameType.BODY})
             raise UnknownNameError(f"link of {spec.name}", link, links)
     shapes = []
+    display: dict = {}  # shape name -> (vertices, faces) of the URDF mesh, for drawing
     from_urdf = collision_shapes(urdf_path, set(link_groups) - set(spec.shapes), packages, root)
     for s in from_urdf:
         f = model.frames[model.getFrameId(s.link)]
@@ -438,6 +439,8 @@ def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
             geo = coal.Convex.convexHull(pts, False, None)
         k = sum(1 for x in shapes if x[0].startswith(s.link + "/"))
         shapes.append((f"{s.link}/{k}", f.parentJoint, f.placement * _se3(s.origin), geo, link_groups[s.link]))
+        if s.display is not None:
+            display[f"{s.link}/{k}"] = s.display
     for link, lst in spec.shapes.items():
         f = model.frames[model.getFrameId(link)]
         for k, s in enumerate(lst):
@@ -456,7 +459,7 @@ def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
         pairs = [(f"{e.get('link1')}/", f"{e.get('link2')}/")
                  for e in ET.parse(srdf_path).getroot().iter("disable_collisions")]
         spec = spec.model_copy(update={"allow_contact": list(spec.allow_contact) + pairs})
-    return Robot(spec, folder, model, arms, shapes, meta={"urdf": str(urdf_path)})
+    return Robot(spec, folder, model, arms, shapes, meta={"urdf": str(urdf_path), "display": display})
 
 
 _CACHE: dict[str, Robot] = {}

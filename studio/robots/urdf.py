@@ -62,12 +62,14 @@ def resolve_mesh_uri(uri: str, urdf_path: Path, packages: dict[str, Path], root:
 @dataclass(frozen=True)
 class URDFShape:
     """One collision element: kind box|sphere|cylinder|mesh; params (size (3,) / radius, length /
-    vertices (V, 3) of the mesh's convex hull); origin (4, 4) in the link frame."""
+    vertices (V, 3) of the mesh's convex hull); origin (4, 4) in the link frame; display: the mesh
+    itself, (vertices (V, 3), faces (F, 3)) scaled, for drawing (None for primitives)."""
 
     link: str
     kind: str
     params: tuple
     origin: np.ndarray
+    display: tuple | None = None
 
 
 def _origin(el) -> np.ndarray:
@@ -111,6 +113,8 @@ def collision_shapes(urdf_path: Path, links: set[str], packages: dict[str, Path]
                 except Exception as e:  # noqa: BLE001 - any reader failure is a bad robot file
                     raise MeshError(f"{urdf_path.name}: link {name!r}: cannot read collision mesh {path.name}: {e}; "
                                     "give the link primitive shapes in robot.yaml 'shapes:'") from None
-                hull = trimesh.convex.convex_hull(np.asarray(m.vertices) * scale)
-                out.append(URDFShape(name, "mesh", (np.asarray(hull.vertices, float),), T))
+                V = np.asarray(m.vertices, float) * scale
+                hull = trimesh.convex.convex_hull(V)
+                out.append(URDFShape(name, "mesh", (np.asarray(hull.vertices, float),), T,
+                                     (V, np.asarray(m.faces, np.int64))))
     return out

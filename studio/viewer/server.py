@@ -52,8 +52,12 @@ class Studio:
 
         with self._cache_lock:
             if robot.name not in self._meshes:
-                self._meshes[robot.name] = [(name, shape_mesh(geom), group) for name, _, _, geom, group in robot.shapes
-                                            if "/gripper/" not in name]
+                import trimesh
+
+                display = robot.meta.get("display", {})  # URDF robots: their meshes, not the hulls checked
+                self._meshes[robot.name] = [
+                    (name, trimesh.Trimesh(*display[name], process=False) if name in display else shape_mesh(geom), group)
+                    for name, _, _, geom, group in robot.shapes if "/gripper/" not in name]
             return self._meshes[robot.name]
 
     def robot_names(self):

@@ -53,6 +53,7 @@ class Session:
         self.t = 0.0
         self.q = self.robot.home()
         self.playing = False
+        self.last_error = ""  # the last refusal shown to the user
         self._handles: dict = {}
         self._robot_nodes: list = []
         self._marker_T = np.zeros((0, 4, 4))
@@ -139,6 +140,7 @@ class Session:
             with self.lock:
                 fn()
         except StudioError as exc:
+            self.last_error = str(exc)
             self.notify("Not possible", str(exc), error=True)
         except Exception as exc:  # noqa: BLE001 - a bug: say so, keep the session alive
             self.notify("Internal error", f"{type(exc).__name__}: {exc}"[:400], error=True)
@@ -217,7 +219,7 @@ class Session:
         if "static" not in self._handles:
             sc.set_up_direction("+z")
             sc.configure_environment_map(hdri=None)  # no HDRI: nothing fetched, fast in software GL
-            sc.enable_default_lights(False)
+            sc.configure_default_lights(False)
             sc.add_light_ambient("/lights/ambient", intensity=1.6)
             # three.js directional lights shine from their position towards the origin
             sc.add_light_directional("/lights/key", intensity=1.8, cast_shadow=False, position=(1.0, -0.8, 2.5))
