@@ -37,8 +37,18 @@ class PoolUnavailable(StudioError):
 
 
 def _warm() -> None:
+    """A new worker imports the planner and loads the default scene, its robot's IK seed tables and
+    the library objects once, so that its first plan is not 2-4 s slower than the next ones."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    import studio.planner  # noqa: F401  (pinocchio, coal, toppra: imported once per worker)
+    try:
+        import studio.planner  # noqa: F401  (pinocchio, coal, toppra)
+        from .scene import load_scene
+
+        sc = load_scene("default")
+        for arm in sc.robot.arms:
+            sc.robot._solver(arm)
+    except Exception:  # noqa: BLE001 - warming is best effort; a real error shows in the job
+        pass
 
 
 def plan_request(store: DataStore, request: dict):

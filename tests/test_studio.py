@@ -94,16 +94,20 @@ def shot(page, name):
 def test_connects_and_draws_the_scene(studio, browser):
     page, s = open_page(studio, browser)
     assert s.object_name == "mug" and s.robot.name == "humanoid"
-    names = page.evaluate("() => Object.keys(window.__viserMutable.nodeRefFromName)")
-    assert "/table" in names and "/human/region" in names and any(n.startswith("/robot/") for n in names)
-    time.sleep(2.0)
-    png = page.locator("canvas").first.screenshot()
+    def drawn():
+        names = page.evaluate("() => Object.keys(window.__viserMutable.nodeRefFromName)")
+        return "/table" in names and "/human/region" in names and any(n.startswith("/robot/") for n in names)
+
+    wait_for(drawn, timeout=30, what="table, person and robot in the browser's scene")
     from io import BytesIO
 
     from PIL import Image
 
-    img = np.asarray(Image.open(BytesIO(png)).convert("L"), float)
-    assert img.std() > 8, "the canvas looks blank"
+    def contrast():  # software GL under load may take a few seconds for the first frames
+        png = page.locator("canvas").first.screenshot()
+        return np.asarray(Image.open(BytesIO(png)).convert("L"), float).std() > 8
+
+    wait_for(contrast, timeout=30, what="a canvas that is not blank")
     shot(page, "studio-connected")
     page.close()
 

@@ -143,7 +143,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             if "jobs" in state:
                 state.pop("jobs").shutdown()
 
-    app = FastAPI(title="Handover Studio API", version=__version__, lifespan=lifespan,
+    app = FastAPI(title="Handover Studio API", version=__version__, lifespan=lifespan, docs_url=None,
                   description="Grasp sites with GC5 scores, and direct or H2G2 robot-to-human handover plans. "
                               "Errors are RFC 9457 problem+json. See docs/api.md.")
     install(app)
@@ -398,6 +398,23 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     web = data_root() / "web"
     app.mount("/web", StaticFiles(directory=web), name="web")
+
+    import swagger_ui_bundle
+    from fastapi.openapi.docs import get_swagger_ui_html
+
+    app.mount("/_swagger", StaticFiles(directory=swagger_ui_bundle.swagger_ui_path), name="swagger")
+
+    @app.get("/docs", include_in_schema=False)
+    def docs():
+        """Swagger UI from the installed swagger-ui-bundle: nothing is fetched from a CDN."""
+        return get_swagger_ui_html(openapi_url="/openapi.json", title="Handover Studio API",
+                                   swagger_js_url="/_swagger/swagger-ui-bundle.js",
+                                   swagger_css_url="/_swagger/swagger-ui.css",
+                                   swagger_favicon_url="/favicon.ico")
+
+    @app.get("/favicon.ico", include_in_schema=False)
+    def favicon():
+        return FileResponse(web / "favicon.svg", media_type="image/svg+xml")
 
     @app.get("/", include_in_schema=False)
     def landing():

@@ -382,13 +382,14 @@ def _direct(ctx) -> dict:
     oris = orientations(ctx.obj, ctx.d_world)
     pos = positions(ctx.scene.human)
     best_fail = ("no_grasp", "no grasp candidate")
-    counts = {"candidates": 0, "gc5_feasible": 0, "pick": 0, "lift": 0, "present": 0, "motion": 0}
+    # counts are summed over the arms tried (each arm has its own gripper's candidates)
+    counts = {"candidates_all_arms": 0, "gc5_feasible_reachable": 0, "pick": 0, "lift": 0, "present": 0, "motion": 0}
     died: dict[str, int] = {}
     arms = sorted(robot.arms, key=lambda a: np.linalg.norm(robot.reach_sphere(a)[0] - ctx.T_obj[:3, 3]))
     for arm in arms:
         g = robot.arm_info(arm).gripper
         cands = ctx.grasps(g, "table")
-        counts["candidates"] += len(cands)
+        counts["candidates_all_arms"] += len(cands)
         if not len(cands):
             died["no collision-free grasp at rest"] = died.get("no collision-free grasp at rest", 0) + 1
             continue
@@ -403,7 +404,7 @@ def _direct(ctx) -> dict:
             T_o = object_pose(ctx.obj, oris[j].R_world_object, pos[0])
             ok = s.feasible & pick_ok & _arm_ok(robot, arm, T_o @ cands.Ts_object_tcp)
             trials.extend((float(s.total[i]) + 0.2 * oris[j].etiquette, int(i), j) for i in np.flatnonzero(ok))
-        counts["gc5_feasible"] += len({i for _, i, _ in trials})
+        counts["gc5_feasible_reachable"] += len({i for _, i, _ in trials})
         if not trials:
             if not any(sc_.feasible.any() for sc_ in scored):
                 reasons = sorted(set(scored[0].reasons) - {""})
@@ -415,6 +416,10 @@ def _direct(ctx) -> dict:
             continue
         trials.sort(key=lambda x: (-x[0], x[1], x[2]))
         q_home = robot.home()
+        untried = len({i for _, i, _ in trials} - {i for _, i, _ in trials[:MAX_DIRECT_TRIALS]})
+        if untried:
+            key = f"not tried (beyond the best {MAX_DIRECT_TRIALS} grasp-orientation pairs of the arm)"
+            died[key] = died.get(key, 0) + untried
         for _, i, j in trials[:MAX_DIRECT_TRIALS]:
             out = _try_direct(ctx, arm, cands, scored[j], i, oris[j], pos, q_home, counts, died)
             if out["ok"]:
@@ -645,7 +650,7 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
     ctx.tick("h2g2 set 1 at the pick", t1)
     n1_feasible = int(s1.feasible.sum())
     if not pick:
-        ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} pick", "counts": {"set1_candidates": len(c1), "set1_gc5": n1_feasible,
+        ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} pick", "counts": {"set1_candidates": len(c1), "set1_gc5_without_functionality_manners": n1_feasible,
                            "set1_pick": 0}, "entered": len(c1), "survived": 0,
                            "died": {"no reachable, collision-free pick": 1}})
         return {"ok": False, "status": "regrasp_fail", "progress": 0,
@@ -668,7 +673,7 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
             continue  # the quick pass found this pose failing for good
         T_mid = poses[m]
         tm = time.perf_counter()
-        st = {"set1_candidates": len(c1), "set1_gc5": n1_feasible, "set1_pick": len(pick), "set1_midair": 0,
+        st = {"set1_candidates": len(c1), "set1_gc5_without_functionality_manners": n1_feasible, "set1_pick": len(pick), "set1_midair": 0,
               "set2_candidates": len(c2), "set2_gc5": 0, "set2_midair": 0, "pairs_boxes": 0, "pairs_robot": 0,
               "pairs_present": 0}
         died = {}

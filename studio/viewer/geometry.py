@@ -58,10 +58,13 @@ def shape_mesh(geom) -> trimesh.Trimesh:
     return trimesh.creation.icosphere(subdivisions=1, radius=0.01)
 
 
-def gripper_mesh(g, opening: float | None = None) -> trimesh.Trimesh:
-    """The gripper's fingers and palm as one mesh in the TCP frame (a grasp marker)."""
+def gripper_mesh(g, opening: float | None = None, slim: bool = False) -> trimesh.Trimesh:
+    """The gripper's fingers and palm as one mesh in the TCP frame; ``slim``: a grasp marker, with
+    thin fingers and palm (same centres) so that many of them do not hide the object."""
     parts = []
-    for _, T, size in gripper_shapes(g, opening):
+    for name, T, size in gripper_shapes(g, opening):
+        if slim:
+            size = (size[0] * 0.35, size[1] * (0.6 if name != "palm" else 1.0), size[2] * (1.0 if name != "palm" else 0.4))
         b = trimesh.creation.box(extents=size)
         b.apply_transform(T)
         parts.append(b)

@@ -296,10 +296,17 @@ class Session:
                 self._robot_nodes.append(h)
                 self._robot_names.append(name)
             self._grippers = {}
-            for a in r.arms:
+            from ..robots.model import gripper_shapes
+
+            for a in r.arms:  # the gripper: a TCP frame with its three boxes as children (moved together)
+                g = r.arm_info(a).gripper
                 frame = sc.add_frame(f"/robot/tcp_{a}", show_axes=False)
+                boxes = {}
+                for name, T, size in gripper_shapes(g):
+                    boxes[name] = sc.add_box(f"/robot/tcp_{a}/{name}", color=(60, 60, 60), dimensions=size,
+                                             position=T[:3, 3])
                 self._robot_nodes.append(frame)
-                self._grippers[a] = {}
+                self._grippers[a] = (frame, boxes)
             self._handles["robot_key"] = key
         poses = r.link_poses(q)
         with self.client.atomic():
@@ -307,14 +314,15 @@ class Session:
                 T = poses[name]
                 h.position, h.wxyz = T[:3, 3], _wxyz(T[:3, :3])
             tcps = r.fk_full(q)
+            from ..robots.model import gripper_shapes
+
             for a in r.arms:
                 g = r.arm_info(a).gripper
-                opening = openings.get(a, g.max_opening)
+                frame, boxes = self._grippers[a]
                 T = tcps[a]
-                m = gripper_mesh(g, opening)
-                hg = sc.add_mesh_simple(f"/robot/gripper_{a}", m.vertices, m.faces, color=(60, 60, 60),
-                                        position=T[:3, 3], wxyz=_wxyz(T[:3, :3]))
-                self._grippers[a] = hg
+                frame.position, frame.wxyz = T[:3, 3], _wxyz(T[:3, :3])
+                for name, Tb, _ in gripper_shapes(g, openings.get(a, g.max_opening)):
+                    boxes[name].position = Tb[:3, 3]
         self.q = np.asarray(q, float).copy()
 
     # ---- grasps -------------------------------------------------------------------------------
@@ -380,7 +388,7 @@ class Session:
         if not len(self.shown):
             return
         g = c.gripper
-        m = gripper_mesh(g, float(np.median(c.openings)))
+        m = gripper_mesh(g, float(np.median(c.openings)), slim=True)
         T = self.T_obj @ c.Ts_object_tcp[self.shown]
         self._marker_T = T
         h = sc.add_batched_meshes_simple("/grasps/markers", m.vertices, m.faces,
@@ -388,6 +396,7 @@ class Session:
                                          batched_positions=T[:, :3, 3],
                                          batched_colors=np.asarray(colours, np.uint8))
         h.on_click(lambda ev: self._guard(lambda: self._on_marker_click(ev)))
+        h.visible = self.doc is None and not self.cb_zone.value  # a plan on screen hides the candidates
         self._handles["markers"] = h
         self.html_legend.visible = True
 
@@ -397,7 +406,7 @@ class Session:
             return
         from ..grasps.candidates import REJECT_REASONS
 
-        m = gripper_mesh(c.gripper)
+        m = gripper_mesh(c.gripper, slim=True)
         T = self.T_obj @ c.rejected_Ts[:500]
         cols = []
         for k in c.rejected_reasons[:500]:
@@ -609,6 +618,7 @@ class Session:
                                 + f"\n\n**funnel**\n{funnel}")
         sc = self.client.scene
         sc.remove_by_name("/plan")
+        self._show_candidates(False)  # the grasp markers sit at the start pose: hidden while a plan is shown
         if self.replay is None:
             self.sl_t.disabled = self.bt_play.disabled = True
             self.bt_export.disabled = False
@@ -683,10 +693,22 @@ class Session:
         if v != "(all)" and self.doc is not None:
             self.set_time(float(self.doc.segments[int(v.split(":")[0])].t[0]))
 
+    def _show_candidates(self, on: bool):
+        for key in ("markers",):
+            h = self._handles.get(key)
+            if h is not None:
+                h.visible = on and not (hasattr(self, "cb_zone") and self.cb_zone.value)
+        if not on:
+            self.client.scene.remove_by_name("/grasps/selected")
+            self.client.scene.remove_by_name("/grasps/rejected")
+
     def _clear_plan(self):
+        had_plan = self.doc is not None
         self.doc = self.replay = None
         self.playing = False
         self.client.scene.remove_by_name("/plan")
+        if had_plan:
+            self._show_candidates(True)
         if hasattr(self, "sl_t"):
             self.sl_t.disabled = self.bt_play.disabled = self.bt_export.disabled = True
             self.md_plan.content = ""
