@@ -37,6 +37,7 @@ def main() -> None:
             while s.scored is None:
                 time.sleep(0.1)
             s.sl_top.value = 60
+            s.cb_keep.value = True  # the candidates stay on screen next to the plan
             page.get_by_role("button", name="Plan", exact=True).click()
             t_end = time.monotonic() + 120
             while s.doc is None and time.monotonic() < t_end:

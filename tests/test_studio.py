@@ -215,7 +215,25 @@ def test_plan_play_export(studio, browser, tmp_path):
     page.get_by_role("button", name="Play", exact=True).click()
     wait_for(lambda: s.t > 1.0, timeout=30, what="the timeline to advance")
     assert np.abs(s.q - q_home).max() > 0.05  # the arm moved
-    wait_for(lambda: not s.playing, timeout=60, what="the end of the motion")
+    shot(page, "studio-playing")
+    page.get_by_role("button", name="Pause", exact=True).click()
+    wait_for(lambda: not s.playing, timeout=10, what="the pause")
+    # the grippers ride on their TCP frames: in the browser each gripper frame is where FK puts the TCP
+    tcp = s.robot.fk_full(s.q)
+
+    def gripper_at_tcp():
+        for arm in s.robot.arms:
+            got = np.array(page.evaluate(
+                "(n) => { const m = window.__viserMutable, o = m.nodeRefFromName[n], root = m.nodeRefFromName[''];"
+                " const p = o.getWorldPosition(o.position.clone()); root.worldToLocal(p); return [p.x, p.y, p.z]; }",
+                f"/robot/tcp_{arm}"))
+            if np.linalg.norm(got - tcp[arm][:3, 3]) > 1e-3:
+                return False
+        return True
+
+    wait_for(gripper_at_tcp, timeout=10, what="the grippers on the arms' TCPs")
+    page.get_by_role("button", name="Play", exact=True).click()
+    wait_for(lambda: not s.playing and s.t >= s.replay.duration - 1e-6, timeout=60, what="the end of the motion")
     q_end, _, T_end, _ = s.replay.at(s.replay.duration)
     assert np.allclose(s.q, q_end)
     assert np.linalg.norm(T_end[:3, 3] - T0[:3, 3]) > 0.1  # the object travelled with the hand
@@ -299,6 +317,10 @@ def test_landing_and_report_pages(studio, browser):
     assert page.locator("#grasps tbody tr").count() == len(plan["grasps"])
     assert page.locator("#download").get_attribute("href") == f"/api/v1/plans/{jid}/export"
     shot(page, "report")
+    page.goto(f"{api}/docs")  # Swagger UI from the installed bundle: renders with no network
+    page.wait_for_selector(".opblock", timeout=30000)
+    assert page.locator(".opblock").count() >= 15
+    shot(page, "api-docs")
     r = httpx.get(f"{api}/studio", follow_redirects=False)
     assert r.status_code == 307 and r.headers["location"] == studio.url
     page.close()

@@ -399,14 +399,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     web = data_root() / "web"
     app.mount("/web", StaticFiles(directory=web), name="web")
 
-    import swagger_ui_bundle
+    from pathlib import Path
+
+    import fastapi_swagger
     from fastapi.openapi.docs import get_swagger_ui_html
 
-    app.mount("/_swagger", StaticFiles(directory=swagger_ui_bundle.swagger_ui_path), name="swagger")
+    app.mount("/_swagger", StaticFiles(directory=Path(fastapi_swagger.__file__).parent / "resources"), name="swagger")
 
     @app.get("/docs", include_in_schema=False)
     def docs():
-        """Swagger UI from the installed swagger-ui-bundle: nothing is fetched from a CDN."""
+        """Swagger UI 5 from the installed fastapi-swagger package: nothing is fetched from a CDN."""
         return get_swagger_ui_html(openapi_url="/openapi.json", title="Handover Studio API",
                                    swagger_js_url="/_swagger/swagger-ui-bundle.js",
                                    swagger_css_url="/_swagger/swagger-ui.css",

@@ -84,6 +84,8 @@ class Session:
             self.dd_colour = gui.add_dropdown("Colour by", COLOUR_BY, initial_value="total")
             self.sl_top = gui.add_slider("Top N", 1, 500, 1, 40)
             self.cb_infeasible = gui.add_checkbox("Show infeasible", False)
+            self.cb_keep = gui.add_checkbox("Keep them with a plan", False,
+                                            hint="grasp markers stay (at the start pose) while a plan is shown")
             self.sl_w = {t: gui.add_slider(f"w {t}", 0.0, 3.0, 0.1, 1.0) for t in TERMS}
             self.html_legend = gui.add_html("")
             self.md_grasp = gui.add_markdown("")
@@ -116,7 +118,7 @@ class Session:
         self.up_yaml.on_upload(lambda _: self._guard(self._on_upload_yaml))
         self.cb_drag.on_update(lambda _: self._guard(self._on_drag_toggle))
         self.bt_grasps.on_click(lambda _: self._guard(self.compute_grasps))
-        for w in (self.dd_colour, self.sl_top, self.cb_infeasible):
+        for w in (self.dd_colour, self.sl_top, self.cb_infeasible, self.cb_keep):
             w.on_update(lambda _: self._guard(self._draw_markers))
         for s in self.sl_w.values():
             s.on_update(lambda _: self._guard(self._reweight))
@@ -396,7 +398,7 @@ class Session:
                                          batched_positions=T[:, :3, 3],
                                          batched_colors=np.asarray(colours, np.uint8))
         h.on_click(lambda ev: self._guard(lambda: self._on_marker_click(ev)))
-        h.visible = self.doc is None and not self.cb_zone.value  # a plan on screen hides the candidates
+        h.visible = (self.doc is None or self.cb_keep.value) and not self.cb_zone.value  # a plan hides them
         self._handles["markers"] = h
         self.html_legend.visible = True
 
@@ -694,6 +696,7 @@ class Session:
             self.set_time(float(self.doc.segments[int(v.split(":")[0])].t[0]))
 
     def _show_candidates(self, on: bool):
+        on = on or self.cb_keep.value
         for key in ("markers",):
             h = self._handles.get(key)
             if h is not None:
