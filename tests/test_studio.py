@@ -268,10 +268,10 @@ def test_two_pages_do_not_affect_each_other(studio, browser):
     b.dd_object.value = "kitchen_knife"
     assert a.object_name == "mug" and b.object_name == "kitchen_knife"
     assert b.scored is None and len(b.shown) == 0
-    names_b = pb.evaluate("() => Object.keys(window.__viserMutable.nodeRefFromName)")
-    assert "/grasps/markers" not in names_b
-    names_a = pa.evaluate("() => Object.keys(window.__viserMutable.nodeRefFromName)")
-    assert "/grasps/markers" in names_a
+    wait_for(lambda: pa.evaluate("() => !!window.__viserMutable.nodeRefFromName['/grasps/markers']"), timeout=20,
+             what="markers in page A's scene")
+    time.sleep(1.0)  # had they been broadcast, page B would have them by now
+    assert not pb.evaluate("() => !!window.__viserMutable.nodeRefFromName['/grasps/markers']")
     b.sl_t.value = 0.0
     a.sl_top.value = 5
     assert len(b.shown) == 0 and len(a.shown) == 5
