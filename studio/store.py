@@ -29,7 +29,6 @@ import yaml
 from .config import PlannerConfig, load_planner_config, yaml_load
 from .errors import AnnotationError, MeshError, StudioError, UnknownNameError, format_pydantic_error
 from .objects import Annotation, ObjectModel, Part, atomic_write_text, list_objects, load_object
-from .paths import objects_dir
 
 NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
 JOB_ID_RE = re.compile(r"^[0-9a-f]{32}$")

@@ -11,7 +11,6 @@ from studio.config import load_planner_config
 from studio.gc5 import TERMS, score_grasps
 from studio.human import default_direction, human_grasp_site, make_zone
 
-from .conftest import write_object
 
 
 @pytest.fixture(scope="module")

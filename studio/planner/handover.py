@@ -447,7 +447,6 @@ def _stage(name, counts, died):
 
 
 def _try_direct(ctx, arm, cands, scored, i, ori, pos, q_home, counts, died):
-    robot = ctx.robot
     T_obj_tcp = cands.Ts_object_tcp[i]
     opening = float(cands.openings[i])
     width = float(cands.widths[i])

@@ -19,7 +19,7 @@ from ..errors import StudioError
 from ..gc5 import TERMS
 from ..store import Zone
 from .geometry import (ARM_COLOURS, REASON_COLOURS, Replay, gripper_mesh, legend_html, marker_boxes,
-                       ray_hits_boxes, reasons_html, shape_mesh, viridis)
+                       ray_hits_boxes, reasons_html, viridis)
 
 COLOUR_BY = ("total", *TERMS)
 MODES = ("auto", "direct", "h2g2")
