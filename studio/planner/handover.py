@@ -582,7 +582,7 @@ def midair_poses(ctx) -> list[np.ndarray]:
     Rz = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
     # longer arms meet further out (Baxter's 1.4 m reach sphere): scaled from the humanoid's 0.73 m
     scale = float(np.clip(np.mean([robot.reach_sphere(a)[1] for a in robot.arms]) / 0.734, 1.0, MIDAIR_SCALE_MAX))
-    for sc in ((1.0,) if scale <= 1.0 else (1.0, scale)):
+    for sc in ((1.0,) if scale < 1.1 else (1.0, scale)):  # (the humanoid itself is at 1.0005)
         for f, dz in ((0.40, -0.10), (0.36, -0.15), (0.44, -0.05)):
             p = mid + f * sc * fwd + np.array([0, 0, dz])
             for R in (rest_R, Rz @ rest_R, Rx @ rest_R, Ry @ rest_R):
