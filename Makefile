@@ -27,7 +27,7 @@ run: $(STAMP)
 api: $(STAMP)
 	$(BIN)/hstudio api
 
-# the browser tests drive Debian's Chromium with playwright (never `playwright install`)
+# the browser tests drive Debian's Chromium with playwright (playwright's own browser download is never used)
 chromium:
 	@test -x /usr/bin/chromium || command -v chromium >/dev/null || { \
 	  echo "installing Debian's chromium for the browser tests"; \

@@ -272,6 +272,16 @@ def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstud
                   f"{n} samples replayed through FK")
 
 
+def _settings(**flags):
+    """API settings from the flags that were given (the rest from HSTUDIO_* or the defaults)."""
+    from .api import Settings
+
+    try:
+        return Settings(**{k: v for k, v in flags.items() if v is not None})
+    except Exception as exc:  # noqa: BLE001 - pydantic's message names the bad setting
+        _fail(StudioError(str(exc)))
+
+
 @app.command()
 def api(host: Optional[str] = typer.Option(None, help="interface (default 127.0.0.1, or HSTUDIO_HOST)"),
         port: Optional[int] = typer.Option(None, help="port (default 8000, or HSTUDIO_PORT)"),
@@ -280,13 +290,9 @@ def api(host: Optional[str] = typer.Option(None, help="interface (default 127.0.
     """Serve the REST API alone (uvicorn). Settings also come from HSTUDIO_* variables (docs/api.md)."""
     import uvicorn
 
-    from .api import Settings, create_app
+    from .api import create_app
 
-    over = {k: v for k, v in dict(host=host, port=port, data_dir=data_dir, workers=workers).items() if v is not None}
-    try:
-        settings = Settings(**over)
-    except Exception as exc:  # noqa: BLE001 - pydantic's message names the bad setting
-        _fail(StudioError(str(exc)))
+    settings = _settings(host=host, port=port, data_dir=data_dir, workers=workers)
     console.print(f"Handover Studio API on [bold]http://{settings.host}:{settings.port}/api/v1[/] "
                   f"(docs: http://{settings.host}:{settings.port}/docs; data: {settings.data_dir.resolve()})")
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning")
@@ -301,17 +307,13 @@ def serve(host: Optional[str] = typer.Option(None, help="interface for both serv
     """Start the 3D studio and the REST API in one process (default robot, scene and objects)."""
     import time
 
-    from .api import Settings
     from .viewer.server import Studio
 
-    over = {k: v for k, v in dict(host=host, port=api_port, data_dir=data_dir, workers=workers).items() if v is not None}
+    settings = _settings(host=host, port=api_port, data_dir=data_dir, workers=workers)
     try:
-        settings = Settings(**over)
         studio = Studio(settings, port=port)
         api_url = studio.start_api()
     except (StudioError, RuntimeError, OSError) as exc:
-        _fail(StudioError(str(exc)))
-    except Exception as exc:  # noqa: BLE001 - pydantic's message names the bad setting
         _fail(StudioError(str(exc)))
     console.print(f"[bold green]Handover Studio[/]\n  3D studio:  [bold]{studio.url}[/]\n"
                   f"  web pages:  {api_url}/\n  REST API:   {api_url}/api/v1  (docs: {api_url}/docs)\n"

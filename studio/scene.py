@@ -354,6 +354,17 @@ def _check_placement(scene: str, name: str, obj: ObjectModel, T: np.ndarray, tab
                           "to rest it on the table")
 
 
+def scene_with_robot(scene: Scene, robot) -> Scene:
+    """The scene with another robot, placed where the scene puts its own (the scene's base pose,
+    corrected by the difference between the two robots' own base poses in their robot.yaml)."""
+    from dataclasses import replace
+
+    if robot.name == scene.robot.name and np.allclose(robot.base, scene.robot.base):
+        return scene
+    base = scene.robot.base @ np.linalg.inv(scene.robot.spec.base.matrix()) @ robot.spec.base.matrix()
+    return replace(scene, robot=robot.with_base(base), cache={})
+
+
 def scene_with(scene: Scene, *, human_xy=None, human_facing_deg: float | None = None,
                object_name: str | None = None, object_model: ObjectModel | None = None,
                T_world_object=None) -> Scene:

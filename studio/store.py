@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .config import PlannerConfig, load_planner_config, yaml_load
-from .errors import AnnotationError, MeshError, StudioError, UnknownNameError, format_pydantic_error
+from .config import PlannerConfig, load_planner_config, validate_model, yaml_load
+from .errors import AnnotationError, MeshError, StudioError, UnknownNameError
 from .objects import Annotation, ObjectModel, Part, atomic_write_text, list_objects, load_object
 
 NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
@@ -111,6 +111,21 @@ def guard_archive(data: bytes, file_type: str, source: str) -> None:
                         f"(limits: {MAX_INFLATED_BYTES} bytes, {MAX_INFLATE_RATIO}x); refused before inflating")
 
 
+def _annotation_mapping(text: str) -> dict:
+    """An uploaded object.yaml's text as a mapping, or AnnotationError saying what is wrong."""
+    try:
+        data = yaml_load(text)
+    except yaml.YAMLError as e:
+        raise AnnotationError(f"object.yaml: not valid YAML: {str(e)[:300]}") from None
+    if not isinstance(data, dict):
+        raise AnnotationError("object.yaml: the document must be a mapping (name, mesh, parts…)")
+    return data
+
+
+def _validate_annotation(data: dict) -> None:
+    validate_model(Annotation, data, "object.yaml", error=AnnotationError)
+
+
 class DataStore:
     """The data folder (see the module docstring). Safe to use from several threads and processes:
     every write is a temp file + fsync + rename."""
@@ -163,23 +178,13 @@ class DataStore:
         mesh_from_bytes(mesh_bytes, suffix, resolver=None, max_faces=self.config.limits.max_faces,
                         source=filename)  # validates; raises MeshError
         if annotation_text is not None:
-            try:
-                data = yaml_load(annotation_text)
-            except yaml.YAMLError as e:
-                raise AnnotationError(f"object.yaml: not valid YAML: {str(e)[:300]}") from None
-            if not isinstance(data, dict):
-                raise AnnotationError("object.yaml: the document must be a mapping (name, mesh, parts…)")
+            data = _annotation_mapping(annotation_text)
         else:
             data = {"name": name or Path(filename).stem.lower(), "mesh": filename, "units": units}
         data = dict(data)
         data["name"] = check_name(str(name or data.get("name", "")).lower(), "object name")
         data["mesh"] = f"mesh.{suffix}"
-        from pydantic import ValidationError
-
-        try:
-            Annotation.model_validate(data)
-        except ValidationError as e:
-            raise AnnotationError(format_pydantic_error("object.yaml", e)) from None
+        _validate_annotation(data)
         if data["name"] in list_objects():
             raise ConflictError(f"{data['name']!r} is a library object; upload under another name")
         folder = self.root / "objects" / data["name"]
@@ -207,19 +212,8 @@ class DataStore:
             raise UnknownNameError("uploaded object", str(name)[:80], self.uploaded_names())
         folder = self.root / "objects" / name
         old = yaml_load((folder / "object.yaml").read_text())
-        try:
-            data = yaml_load(annotation_text)
-        except yaml.YAMLError as e:
-            raise AnnotationError(f"object.yaml: not valid YAML: {str(e)[:300]}") from None
-        if not isinstance(data, dict):
-            raise AnnotationError("object.yaml: the document must be a mapping (name, mesh, parts…)")
-        data = {**data, "name": name, "mesh": old["mesh"]}
-        from pydantic import ValidationError
-
-        try:
-            Annotation.model_validate(data)
-        except ValidationError as e:
-            raise AnnotationError(format_pydantic_error("object.yaml", e)) from None
+        data = {**_annotation_mapping(annotation_text), "name": name, "mesh": old["mesh"]}
+        _validate_annotation(data)
         check = folder / f".check-{time.time_ns()}.yaml"
         try:
             check.write_text(yaml.safe_dump(data, sort_keys=False))

@@ -1,4 +1,4 @@
-"""Headless Debian Chromium through Python playwright (never `playwright install`)."""
+"""Headless Debian Chromium through Python playwright (playwright's own browser download is never used)."""
 
 from __future__ import annotations
 

@@ -945,7 +945,7 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
     says what happened; raises StudioError only for misuse (unknown names, bad files).
     """
     from ..robots import Robot, load_robot
-    from ..scene import Scene, load_scene, scene_with
+    from ..scene import Scene, load_scene, scene_with, scene_with_robot
 
     t_start = time.perf_counter()
     if mode not in MODES:
@@ -953,10 +953,7 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
     config = config or load_planner_config()
     sc = scene if isinstance(scene, Scene) else load_scene(scene or "default")
     if robot is not None:
-        r = robot if isinstance(robot, Robot) else load_robot(robot)
-        if r.name != sc.robot.name or not np.allclose(r.base, sc.robot.base):
-            base = sc.robot.base @ np.linalg.inv(sc.robot.spec.base.matrix()) @ r.spec.base.matrix()
-            sc = replace(sc, robot=r.with_base(base), cache={})
+        sc = scene_with_robot(sc, robot if isinstance(robot, Robot) else load_robot(robot))
     rb = sc.robot
     name, model, T_obj = None, None, None
     if isinstance(obj, str) and any(o.name == obj for o in sc.objects):

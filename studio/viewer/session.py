@@ -176,12 +176,9 @@ class Session:
     def _on_robot(self):
         from ..robots import load_robot
 
-        r = load_robot(self.dd_robot.value)
-        sc = self.studio.scene(self.scene_name)
-        base = sc.robot.base @ np.linalg.inv(sc.robot.spec.base.matrix()) @ r.spec.base.matrix()
-        from dataclasses import replace
+        from ..scene import scene_with_robot
 
-        self.base_scene = replace(sc, robot=r.with_base(base), cache={})
+        self.base_scene = scene_with_robot(self.studio.scene(self.scene_name), load_robot(self.dd_robot.value))
         self.robot = self.base_scene.robot
         self.q = self.robot.home()
         self._clear_plan()
@@ -595,18 +592,12 @@ class Session:
 
     def load_plan_text(self, text: str):
         from ..planner.plan_json import load_plan, validate_plan
-        from ..robots import load_robot
 
         doc = load_plan(text)
         if doc.robot.name != self.robot.name:
-            self.dd_robot.value = doc.robot.name
-            r = load_robot(doc.robot.name)
-            sc = self.studio.scene(self.scene_name)
-            base = sc.robot.base @ np.linalg.inv(sc.robot.spec.base.matrix()) @ r.spec.base.matrix()
-            from dataclasses import replace
-
-            self.base_scene = replace(sc, robot=r.with_base(base), cache={})
-            self.robot = self.base_scene.robot
+            self.dd_robot.value = doc.robot.name  # its callback (_on_robot) swaps the robot
+            if self.robot.name != doc.robot.name:  # the callback could not load it (and said why)
+                raise StudioError(f"the plan is for {doc.robot.name!r}, which cannot be loaded here: {self.last_error}")
         problems = validate_plan(doc)
         self.doc = doc
         self.replay = Replay(doc, self.robot) if doc.segments else None
