@@ -43,6 +43,12 @@ MAX_PICK = 40  # H2G2: grasps of set 1 found reachable at the pick (3x as many t
 MAX_PAIR_TRIES = 40  # hand-2 IK attempts per mid-air pose (counts, not seconds: plans stay deterministic)
 MAX_FINISH_TRIES = 3  # pairs per mid-air pose taken through the full exchange
 MIDAIR_SCALE_MAX = 1.3  # long arms: mid-air poses also at up to this many times the humanoid's distances
+# IK budgets in iterations over all seeds, not seconds: the same answer on a slow or a busy machine.
+# In plans, 99 % of the solutions take <= 28 iterations and all but a few <= 60; a failure costs
+# the whole budget (~1.7 ms at 60), and most IK calls in an H2G2 search fail.
+IK_ITERS = 60
+IK_ITERS_SET1 = 40  # set 1 at the pick: many candidates, the first reachable MAX_PICK are enough
+IK_SAFETY = 0.25  # s: a wall-clock limit that only a pathological case reaches
 RRT_BUDGETS = (300, 1500)  # RRT-Connect iterations: a quick pass, then (only if a search ran out) a full one
 
 
@@ -205,18 +211,19 @@ def _check_fn(ctx, ck, arm, q_full, opening=None):
     return check
 
 
-def _ik_free(ctx, arm, T, seed_q, check, timeout=0.004, tries=3):
+def _ik_free(ctx, arm, T, seed_q, check, iters=None, tries=3):
     """IK for T collision-free under ``check``: warm-started from seed_q, then from ``tries`` other
     seeds spread over the arm's seed-table poses nearest T (other IK branches: elbow out, …)."""
     robot = ctx.robot
-    res = robot.ik(arm, T, q_seed=seed_q, timeout=timeout)
+    iters = iters or IK_ITERS
+    res = robot.ik(arm, T, q_seed=seed_q, timeout=IK_SAFETY, max_iters=iters)
     why = "IK: " + res.reason if not res.success else check(res.q)
     if not why:
         return res.q, ""
     if "out of reach" in why or tries <= 0:
         return None, why
     for q0 in _table_seeds(ctx, arm, T, tries):
-        res = robot.ik(arm, T, q_seed=q0, timeout=timeout)
+        res = robot.ik(arm, T, q_seed=q0, timeout=IK_SAFETY, max_iters=iters)
         if res.success:
             w = check(res.q)
             if not w:
@@ -225,7 +232,7 @@ def _ik_free(ctx, arm, T, seed_q, check, timeout=0.004, tries=3):
     return None, why
 
 
-def _reach_pick(ctx, arm, T_pick, check, tries=3, timeout=0.004):
+def _reach_pick(ctx, arm, T_pick, check, tries=3, iters=None):
     """(q_pick, q_pre, why) for a grasp at rest: IK at the pick and at the pre-grasp PRE_GRASP back
     from it, both collision-free under ``check``. IK branches are tried from home, then from ``tries``
     seed-table poses near the pick; the first branch whose pre-grasp lies on a free straight joint
@@ -236,7 +243,7 @@ def _reach_pick(ctx, arm, T_pick, check, tries=3, timeout=0.004):
     T_pre = _backed(T_pick, PRE_GRASP)
     first, why = None, ""
     for q0 in [qh, *_table_seeds(ctx, arm, T_pick, tries)]:
-        res = robot.ik(arm, T_pick, q_seed=q0, timeout=timeout)
+        res = robot.ik(arm, T_pick, q_seed=q0, timeout=IK_SAFETY, max_iters=iters or IK_ITERS)
         w = "IK: " + res.reason if not res.success else check(res.q)
         if w:
             why = why or w
@@ -591,25 +598,36 @@ def midair_poses(ctx) -> list[np.ndarray]:
 
 
 def _h2g2(ctx) -> dict:
+    """Both hand orders (hand 1 picks, hand 2 presents) searched together: their mid-air poses are
+    visited in turn, the nearest arm's first, so that an order whose poses all fail (the mug, whose
+    nearer hand cannot be reached round by the other) does not hold up the one that works."""
     robot = ctx.robot
     if len(robot.arms) < 2:
         return {"ok": False, "status": "regrasp_fail", "reason": f"{robot.name} has one arm: H2G2 needs two"}
     t0 = time.perf_counter()
-    # hand 1 picks (the arm nearest the object first), hand 2 presents; then the other way round
     arms = sorted(robot.arms, key=lambda a: np.linalg.norm(robot.reach_sphere(a)[0] - ctx.T_obj[:3, 3]))
+    searches = [_h2g2_arms(ctx, a1, a2) for a1, a2 in ((arms[0], arms[1]), (arms[1], arms[0]))]
     best = None
-    for a1, a2 in ((arms[0], arms[1]), (arms[1], arms[0])):
-        out = _h2g2_arms(ctx, a1, a2, t0)
-        if out["ok"]:
-            ctx.tick("h2g2", t0)
-            return out
-        if best is None or out.get("progress", 0) > best.get("progress", 0):
-            best = out
+    while searches:
+        for g in list(searches):
+            out = next(g)  # one mid-air pose of this order (None: it failed there), or its final answer
+            if out is None:
+                continue
+            searches.remove(g)
+            if out["ok"]:
+                for other in searches:
+                    other.close()
+                ctx.tick("h2g2", t0)
+                return out
+            if best is None or out.get("progress", 0) > best.get("progress", 0):
+                best = out
     ctx.tick("h2g2", t0)
     return best
 
 
-def _h2g2_arms(ctx, a1, a2, t0) -> dict:
+def _h2g2_arms(ctx, a1, a2):
+    """H2G2 with hand a1 picking and a2 presenting, as a generator: it yields None after each
+    mid-air pose that failed and, last, the answer (a plan dict, ok or not)."""
     robot = ctx.robot
     g1, g2 = robot.arm_info(a1).gripper, robot.arm_info(a2).gripper
     c1 = ctx.grasps(g1, "table")
@@ -636,7 +654,7 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
         attempts += 1
         T_pick = ctx.T_obj @ c1.Ts_object_tcp[i]
         chk = _check_fn(ctx, ctx.pick_ck, a1, q_home, float(c1.openings[i]))
-        q_pick, q_pre, _ = _reach_pick(ctx, a1, T_pick, chk, tries=1, timeout=0.002)
+        q_pick, q_pre, _ = _reach_pick(ctx, a1, T_pick, chk, tries=1, iters=IK_ITERS_SET1)
         if q_pick is None:
             continue
         lift_ck = ctx.carry(a1, np.linalg.inv(c1.Ts_object_tcp[i]), ignore=("table",))
@@ -652,8 +670,9 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
         ctx.funnel.append({"stage": f"h2g2 {a1}->{a2} pick", "counts": {"set1_candidates": len(c1), "set1_gc5_without_functionality_manners": n1_feasible,
                            "set1_pick": 0}, "entered": len(c1), "survived": 0,
                            "died": {"no reachable, collision-free pick": 1}})
-        return {"ok": False, "status": "regrasp_fail", "progress": 0,
-                "reason": f"hand 1 ({a1}) cannot pick the object: no grasp reachable and collision-free at rest"}
+        yield {"ok": False, "status": "regrasp_fail", "progress": 0,
+               "reason": f"hand 1 ({a1}) cannot pick the object: no grasp reachable and collision-free at rest"}
+        return
     best = None
     # most promising mid-air poses first: how many of each set pass the cheap reach test there
     poses = midair_poses(ctx)
@@ -663,13 +682,10 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
         feas2 |= s2.feasible
     promise = [min(int(_arm_ok(robot, a1, T @ pick_T).sum()), int(_arm_ok(robot, a2, T @ c2.Ts_object_tcp[feas2],
                                                                         slack=0.2).sum())) for T in poses]
-    last = None
     for m in sorted(range(len(poses)), key=lambda k: (-promise[k], k)):
-        if last is not None and ctx.rrt_exhaust_count > last[1]:
-            ctx.exhausted_at.add(last[0])
-        last = ((a1, a2, m), ctx.rrt_exhaust_count)
         if ctx.retry is not None and (a1, a2, m) not in ctx.retry:
             continue  # the quick pass found this pose failing for good
+        exhausted = ctx.rrt_exhaust_count
         T_mid = poses[m]
         tm = time.perf_counter()
         st = {"set1_candidates": len(c1), "set1_gc5_without_functionality_manners": n1_feasible, "set1_pick": len(pick), "set1_midair": 0,
@@ -698,6 +714,8 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
             died["hand 1 cannot hold it there"] = 1
             ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1), "survived": 0,
                                "died": died, "time": time.perf_counter() - tm})
+            _note_exhausted(ctx, (a1, a2, m), exhausted)
+            yield None
             continue
         # set 2: full GC5 at some presentation orientation, reachable at mid-air (object held by hand 1)
         cand2 = []
@@ -722,6 +740,8 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
             died["no grasp of hand 2 satisfies GC5"] = 1
             ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1), "survived": 0,
                                "died": died, "time": time.perf_counter() - tm})
+            _note_exhausted(ctx, (a1, a2, m), exhausted)
+            yield None
             continue
         clash = _gripper_clash(c1, i1s, g1, c2, i2s, g2)  # (n1, n2)
         st["pairs_boxes"] = int((~clash).sum())
@@ -773,6 +793,8 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
             died.setdefault("no collision-free pair", 1)
             ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1), "survived": 0,
                                "died": died, "time": time.perf_counter() - tm})
+            _note_exhausted(ctx, (a1, a2, m), exhausted)
+            yield None
             continue
         out = found
         st["pairs_present"] = 1
@@ -780,14 +802,19 @@ def _h2g2_arms(ctx, a1, a2, t0) -> dict:
                            "survived": int(out["ok"]), "died": died, "time": time.perf_counter() - tm})
         if out["ok"]:
             out["T_world_object_midair"] = T_mid
-            return out
-        best = out
-    if last is not None and ctx.rrt_exhaust_count > last[1]:
-        ctx.exhausted_at.add(last[0])
+            yield out
+            return
     if best is not None:
-        return {**best, "progress": 3}  # a pair was found; the exchange failed
-    return {"ok": False, "status": "regrasp_fail", "progress": 1,
-            "reason": f"no mid-air pose has a compatible pair of grasps for {a1} -> {a2} (see the funnel)"}
+        yield {**best, "progress": 3}  # a pair was found; the exchange failed
+        return
+    yield {"ok": False, "status": "regrasp_fail", "progress": 1,
+           "reason": f"no mid-air pose has a compatible pair of grasps for {a1} -> {a2} (see the funnel)"}
+
+
+def _note_exhausted(ctx, key, count_before):
+    """Remember a mid-air pose where an RRT-Connect search ran out of iterations (``_passes``)."""
+    if ctx.rrt_exhaust_count > count_before:
+        ctx.exhausted_at.add(key)
 
 
 def _gripper_clash(c1, i1, g1, c2, i2, g2) -> np.ndarray:

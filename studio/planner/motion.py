@@ -61,12 +61,12 @@ def interpolate_poses(Ta: np.ndarray, Tb: np.ndarray) -> np.ndarray:
     return out
 
 
-def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, check, timeout: float = 0.01) -> PathResult:
+def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, check, max_iters: int = 40) -> PathResult:
     """IK along poses (K, 4, 4), each warm-started from the previous solution; ``check(q) -> str``
     returns '' when q is free, else why. Fails on an IK failure, a joint jump or a collision."""
     qs = [np.asarray(q_start, float)]
     for k in range(1, len(poses)):
-        res = robot.ik(arm, poses[k], q_seed=qs[-1], timeout=timeout)
+        res = robot.ik(arm, poses[k], q_seed=qs[-1], timeout=0.25, max_iters=max_iters)
         if not res.success:
             return PathResult(False, np.array(qs), f"IK fails {k}/{len(poses) - 1} along the path ({res.reason})",
                               "cartesian")

@@ -85,6 +85,16 @@ class SeedTable:
         d = np.concatenate([P.translation - M.translation, ROT_WEIGHT * (P.rotation - M.rotation).ravel()])
         return float(np.sqrt(d @ d))
 
+    def pose_gaps(self, R: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """(N,) feature distance from each pose (R (N, 3, 3), p (N, 3), the arm's root frame) to the
+        nearest table pose: a cheap reachability signal. Reachable poses mostly lie within ~0.3 of
+        a sample; poses the arm cannot take (the wrist turned back on itself) lie further out."""
+        tree = getattr(self, "_tree12", None)
+        if tree is None:
+            tree = self._tree12 = cKDTree(self.feats)
+        f = np.concatenate([p, ROT_WEIGHT * R.reshape(len(R), 9)], axis=1)
+        return tree.query(f, k=1)[0]
+
     def nearest(self, M: pin.SE3, k: int) -> tuple[np.ndarray, np.ndarray]:
         """The k table entries nearest to pose M, (q (k, n), distances (k,)) by the feature distance
         (position, ROT_WEIGHT × rotation matrix), among the entries in the 27 grid cells around M
@@ -120,8 +130,13 @@ class DLSSolver:
         self.rng = np.random.default_rng(1)
 
     def solve(self, target: pin.SE3, q_seed=None, timeout: float = 0.005, tol: float = 1e-5,
-              posture=None, posture_gain: float = 0.0, data=None, max_seed_iters: int = 60) -> IKResult:
+              posture=None, posture_gain: float = 0.0, data=None, max_seed_iters: int = 60,
+              max_iters: int | None = None) -> IKResult:
+        """Solve for ``target`` within ``timeout`` [s] and, when given, ``max_iters`` iterations over
+        all seeds. An iteration budget makes the answer independent of the machine's speed (the
+        planner's budgets are iterations; the wall-clock timeout is then only a safety net)."""
         t0 = time.perf_counter()
+        cap = max_iters if max_iters is not None else 1 << 62
         deadline = t0 + timeout
         m, fid, lo, hi = self.model, self.fid, self.lower, self.upper
         data = data if data is not None else m.createData()
@@ -187,8 +202,13 @@ class DLSSolver:
                 if (qc != qn).any():
                     qn = _pin_limits(J, e, q, qn, qc != qn, lo, hi, lam2, eye6, max_step2) if err < pin_below else qc
                 q = qn
-                if now() > deadline:
+                if iters >= cap or now() > deadline:
                     break
+            if iters >= cap:
+                return IKResult(best_q.copy(), False, best_pe, best_re, iters, seed_no - 1,
+                                f"no solution within {cap} iterations from {seed_no} seeds (best: "
+                                f"{best_pe * 1e3:.2f} mm, {np.degrees(best_re):.2f}°); the pose may be unreachable",
+                                now() - t0)
             if now() > deadline:
                 return IKResult(best_q.copy(), False, best_pe, best_re, iters, seed_no - 1,
                                 f"no solution within {timeout * 1e3:.1f} ms (best: {best_pe * 1e3:.2f} mm, "
