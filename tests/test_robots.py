@@ -111,6 +111,23 @@ def test_unreachable_poses_fail_within_the_budget_without_raising():
     assert elapsed < 0.005 + 0.05  # returns once the budget is spent (generous slack for a busy CI)
 
 
+def test_an_iteration_budget_gives_the_same_answer_whatever_the_clock():
+    r = load_robot("humanoid")
+    c, _ = r.reach_sphere("left")
+    back = make_T(rpy_to_matrix((0, np.pi / 2, 0)), c)  # unreachable: spends the whole budget
+    a = r.ik("left", back, timeout=10.0, max_iters=60)
+    b = r.ik("left", back, timeout=10.0, max_iters=60)
+    assert not a.success and a.iterations == 60 and "60 iterations" in a.reason
+    np.testing.assert_array_equal(a.q, b.q)  # no clock in the answer: the same best q both times
+    lo, hi = r.joint_limits("left")
+    solved = 0
+    for q in _random_q(r, "left", 30, seed=3):  # reachable poses are still solved within it
+        res = r.ik("left", r.fk("left", q), q_seed=(lo + hi) / 2, timeout=10.0, max_iters=400)
+        assert res.iterations <= 400
+        solved += res.success
+    assert solved >= 28
+
+
 def test_bad_ik_inputs_are_clear_errors():
     r = load_robot("humanoid")
     with pytest.raises(ConfigError, match="rotation"):
@@ -129,6 +146,35 @@ def test_self_collision_in_a_folded_arm_and_not_at_home():
     pairs = r.self_collisions(folded)
     assert any("torso" in a or "torso" in b for a, b in pairs), pairs
     assert r.collision().in_collision(folded) and not r.collision().in_collision(r.home())
+
+
+def test_a_batch_collision_check_agrees_with_one_by_one_checks_after_every_change():
+    from studio.objects import load_object
+    from studio.planner.handover import _coal_mesh
+    from studio.robots.collision import CollisionChecker
+    from studio.scene import load_scene
+
+    sc = load_scene("default")
+    r = sc.robot
+    mug = load_object("mug")
+    ck = CollisionChecker(r, sc.world_shapes(), attached=("left", "mug", _coal_mesh(mug), np.eye(4), ("table",)))
+    rng = np.random.default_rng(7)
+    lo, hi = r.model.lowerPositionLimit, r.model.upperPositionLimit
+    Q = np.clip(r.home() + (rng.random((300, r.nq)) - 0.5) * (hi - lo) * 0.3, lo, hi)
+    seen = set()
+    for step in range(6):  # the pool must follow new gripper openings and a new grasp of the object
+        if step:
+            ck.set_gripper_opening("left" if step % 2 else "right", 0.02 * step)
+            ck.set_attached_pose(make_T(rpy_to_matrix((0.3 * step, 0, 0)), [0, 0, 0.02 * step]))
+        one_by_one = np.array([ck.in_collision(q) for q in Q])
+        assert 0.05 < one_by_one.mean() < 0.95  # a mix of free and colliding states
+        for a in range(0, 300, 25):
+            want = int(np.argmax(one_by_one[a:])) if one_by_one[a:].any() else -1
+            assert ck.first_collision(Q[a:]) == want
+            seen.add(want)
+        free = Q[~one_by_one][:20]
+        assert ck.first_collision(free) == -1
+    assert len(seen) >= 3 and ck.first_collision(Q[:0]) == -1  # not the same index every time
 
 
 @pytest.mark.parametrize("name", ["panda", "baxter"])

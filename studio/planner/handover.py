@@ -154,6 +154,7 @@ class _Ctx:
         self._carry: dict = {}
         self.memo: dict = {}  # results reused within this call (see _pick_segments)
         self.rrt_iters, self.rrt_exhausted = RRT_BUDGETS[-1], False  # see _passes
+        self.escalate = False  # H2G2's exchange: a search that runs out goes on to the full budget at once
         self.rrt_exhaust_count, self.exhausted_at, self.retry = 0, set(), None
         self.geo = _coal_mesh(obj)
         table_top = scene.table.center[2] + scene.table.size[2] / 2 if scene.table is not None else None
@@ -207,7 +208,14 @@ def _check_fn(ctx, ck, arm, q_full, opening=None):
         qf[idx] = q
         return "collision" if ck.in_collision(qf) else ""
 
+    def first(Q):
+        """Index of the first arm configuration of Q (N, n) in collision, -1 if none (one batch call)."""
+        Qf = np.repeat(qf[None], len(Q), axis=0)
+        Qf[:, idx] = Q
+        return ck.first_collision(Qf)
+
     check.fast = fast  # searches (RRT, straight joint paths) test many states and only need yes/no
+    check.first = first
     return check
 
 
@@ -216,20 +224,23 @@ def _ik_free(ctx, arm, T, seed_q, check, iters=None, tries=3):
     seeds spread over the arm's seed-table poses nearest T (other IK branches: elbow out, …)."""
     robot = ctx.robot
     iters = iters or IK_ITERS
+    fast = getattr(check, "fast", check)  # yes/no per solution; the colliding pairs are named once, at the end
     res = robot.ik(arm, T, q_seed=seed_q, timeout=IK_SAFETY, max_iters=iters)
-    why = "IK: " + res.reason if not res.success else check(res.q)
-    if not why:
+    if not res.success:
+        why, hit = "IK: " + res.reason, None
+        if "out of reach" in why:
+            return None, why
+    elif not fast(res.q):
         return res.q, ""
-    if "out of reach" in why or tries <= 0:
-        return None, why
+    else:
+        why, hit = "", res.q
     for q0 in _table_seeds(ctx, arm, T, tries):
         res = robot.ik(arm, T, q_seed=q0, timeout=IK_SAFETY, max_iters=iters)
         if res.success:
-            w = check(res.q)
-            if not w:
+            if not fast(res.q):
                 return res.q, ""
-            why = w
-    return None, why
+            hit = res.q
+    return None, (check(hit) if hit is not None else why)
 
 
 def _reach_pick(ctx, arm, T_pick, check, tries=3, iters=None):
@@ -338,6 +349,10 @@ def _connect(ctx, arm, qa, qb, check, cart=None):
         return r
     lo, hi = ctx.robot.joint_limits(arm)
     r = rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=ctx.rrt_iters)
+    if not r.ok and r.iterations >= ctx.rrt_iters and ctx.escalate and ctx.rrt_iters < RRT_BUDGETS[-1]:
+        # (same seed: the first rrt_iters iterations repeat, then it goes on)
+        r = rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=RRT_BUDGETS[-1])
+        return r  # a failure now is final for this exchange: no second pass is owed to it
     if not r.ok and r.iterations >= ctx.rrt_iters:
         ctx.rrt_exhausted = True
         ctx.rrt_exhaust_count += 1
@@ -533,6 +548,16 @@ def _pick_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, T_pre, T_pick, openi
     key = _pick_key(arm, T_pick, q_pre, q_pick, q_lift, opening, width)
     if key in ctx.memo:
         return ctx.memo[key]
+    escalate, ctx.escalate = ctx.escalate, False  # a pick's searches that run out wait for the full pass
+    try:
+        return _pick_segments_search(ctx, key, arm, q_home, q_pre, q_pick, q_lift, T_pre, T_pick, opening, width,
+                                  chk_open, chk_lift)
+    finally:
+        ctx.escalate = escalate
+
+
+def _pick_segments_search(ctx, key, arm, q_home, q_pre, q_pick, q_lift, T_pre, T_pick, opening, width, chk_open,
+                       chk_lift):
     robot = ctx.robot
     qh = q_home[robot.arm_info(arm).idx]
     segs, t = [], 0.0
@@ -778,7 +803,11 @@ def _h2g2_arms(ctx, a1, a2):
                 continue
             st["pairs_robot"] += 1
             cand = (i1, q_pre1, q_pick1, q_lift1, q_mid1, i2, j, q2)
-            out = _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, cand, q_home)
+            ctx.escalate = True  # a compatible pair: its exchange motion is worth the full search budget
+            try:
+                out = _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, cand, q_home)
+            finally:
+                ctx.escalate = False
             if out["ok"]:
                 found = out
                 break

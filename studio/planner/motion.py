@@ -83,14 +83,23 @@ def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, chec
 def joint_path(qa: np.ndarray, qb: np.ndarray, check, step: float = JOINT_STEP) -> PathResult:
     """Straight line in joint space, sampled every ``step`` rad (max over joints) and checked.
     ``check.fast`` (yes/no) is used when present; ``check`` only words the reason."""
-    fast = getattr(check, "fast", check)
     n = max(2, int(np.ceil(np.abs(qb - qa).max() / step)) + 1)
     qs = qa + np.linspace(0, 1, n)[:, None] * (qb - qa)
-    for k in range(1, n):
-        if fast(qs[k]):
-            return PathResult(False, qs[:k], f"{check(qs[k])} at sample {k}/{n - 1} of the straight joint path",
-                              "joint")
+    k = first_colliding(qs[1:], check) + 1
+    if k > 0:
+        return PathResult(False, qs[:k], f"{check(qs[k])} at sample {k}/{n - 1} of the straight joint path",
+                          "joint")
     return PathResult(True, qs, "", "joint")
+
+
+def first_colliding(Q: np.ndarray, check) -> int:
+    """Index of the first state of Q (N, n) that ``check`` refuses, -1 if none: one batch call when
+    the check offers ``check.first`` (see ``handover._check_fn``), else state by state."""
+    first = getattr(check, "first", None)
+    if first is not None:
+        return first(Q)
+    fast = getattr(check, "fast", check)
+    return next((k for k in range(len(Q)) if fast(Q[k])), -1)
 
 
 def densify(qs: np.ndarray, step: float = JOINT_STEP) -> np.ndarray:
@@ -104,10 +113,7 @@ def densify(qs: np.ndarray, step: float = JOINT_STEP) -> np.ndarray:
 
 def _edge_free(qa, qb, check, step: float = JOINT_STEP) -> bool:
     n = max(1, int(np.ceil(np.abs(qb - qa).max() / step)))
-    for k in range(1, n + 1):
-        if check(qa + (qb - qa) * (k / n)):
-            return False
-    return True
+    return first_colliding(qa + (qb - qa) * (np.arange(1, n + 1)[:, None] / n), check) < 0
 
 
 def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, step: float = 0.3,
@@ -122,7 +128,6 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, s
     deterministic for a given seed. Budgeted by iterations, not seconds, for the same reason.
     """
     rng = np.random.default_rng(seed)
-    check = getattr(check, "fast", check)
     qa, qb = np.asarray(qa, float), np.asarray(qb, float)
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
     trees = [([qa], [-1]), ([qb], [-1])]
@@ -168,8 +173,8 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, s
                 path = pa[::-1] + pb[1:] if it % 2 == 0 else pb[::-1] + pa[1:]
                 path = _shortcut(np.array(path), check, rng)
                 qs = densify(path)
-                bad = next((k for k in range(1, len(qs)) if check(qs[k])), None)  # the final, dense check
-                if bad is None:
+                bad = first_colliding(qs[1:], check) + 1  # the final, dense check
+                if bad == 0:
                     return PathResult(True, qs, "", "rrtconnect", it)
                 if coarse:  # a corner the coarse edge checks missed: search again, checking edges finely
                     return rrt_path(qa, qb, lower, upper, check, seed, max_iter, step, coarse=False)

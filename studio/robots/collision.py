@@ -5,7 +5,9 @@ grippers' boxes) and the world's (table, obstacles, objects). Pairs are chosen o
 - self pairs: shapes on different, non-adjacent joints of different groups or of one arm; pairs in
   ``allow_contact`` and pairs already touching at home are left out (``home_contacts`` lists them);
 - world pairs: every arm shape (and attached objects) against every world shape.
-``pin.computeCollisions`` then loops over the pairs in C++.
+``pin.computeCollisions`` then loops over the pairs in C++; ``first_collision`` checks a batch of
+configurations in one call (``pin.computeCollisionsInParallel`` on a broad-phase pool, one thread):
+~18 µs per free configuration against ~30 µs one call at a time from Python.
 """
 
 from __future__ import annotations
@@ -113,6 +115,9 @@ class CollisionChecker:
                     pairs.append((i, a))
         self._set_pairs(pairs)
         self._local = threading.local()
+        # geometry id -> version of its last new placement; pools re-sync the ids newer than theirs
+        self._moved: dict[int, int] = {}
+        self._placed = 0
 
     def set_gripper_opening(self, arm: str, opening: float) -> None:
         """Place ``arm``'s finger boxes at ``opening`` [m] (the model starts fully open)."""
@@ -124,11 +129,13 @@ class CollisionChecker:
         for name, T, _ in gripper_shapes(info.gripper, float(opening)):
             gid = self.gm.getGeometryId(f"{arm}/gripper/{name}")
             self.gm.geometryObjects[gid].placement = f.placement * _se3(T)
+            self._placed_anew(gid)
 
     def set_attached_pose(self, T_tcp_obj) -> None:
         """Move the held object within the hand (a different grasp)."""
         # read at every check (updateGeometryPlacements and the broad phase's update): no rebuild
         self.gm.geometryObjects[self.attached_id].placement = self._tcp_placement * _se3(T_tcp_obj)
+        self._placed_anew(self.attached_id)
 
     def _set_pairs(self, pairs):
         self.gm.removeAllCollisionPairs()
@@ -165,6 +172,34 @@ class CollisionChecker:
         loc = self._local
         return bool(pin.computeCollisions(self.robot.model, loc.data, loc.mgr, np.asarray(q_full, float), True))
 
+    def first_collision(self, Q_full) -> int:
+        """Index of the first configuration of the batch Q_full (N, nq) in collision, -1 if none.
+        One C++ call that stops at the first collision."""
+        Q = np.asarray(Q_full, float)
+        if not len(Q):
+            return -1
+        pool = self._pool()
+        res = pin.computeCollisionsInParallel(1, pool, np.asfortranarray(Q.T), True, True)
+        res = np.asarray(res, bool)
+        return int(np.argmax(res)) if res.any() else -1
+
+    def _placed_anew(self, gid: int) -> None:
+        self._placed += 1
+        self._moved[gid] = self._placed
+
+    def _pool(self):
+        """This thread's broad-phase pool, with the shapes placed anew since its last use synced."""
+        self._geom_data()
+        loc = self._local
+        if getattr(loc, "pool_version", None) != self._gd_version:
+            loc.pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.robot.model, self.gm, 1)
+            loc.pool_version, loc.pool_placed = self._gd_version, self._placed
+        elif loc.pool_placed != self._placed:
+            since = loc.pool_placed
+            loc.pool.sync(self.gm, [gid for gid, v in self._moved.items() if v > since])
+            loc.pool_placed = self._placed
+        return loc.pool
+
     def colliding_pairs(self, q_full) -> list[tuple[str, str]]:
         """Names of every colliding pair at the full configuration."""
         gd = self._geom_data()
@@ -176,3 +211,4 @@ class CollisionChecker:
         """Move a world shape (e.g. an object being carried is detached and placed elsewhere)."""
         gid = self.world_index[name]
         self.gm.geometryObjects[gid].placement = _se3(np.linalg.inv(self.robot.base) @ np.asarray(T_world, float))
+        self._placed_anew(gid)

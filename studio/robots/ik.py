@@ -85,16 +85,6 @@ class SeedTable:
         d = np.concatenate([P.translation - M.translation, ROT_WEIGHT * (P.rotation - M.rotation).ravel()])
         return float(np.sqrt(d @ d))
 
-    def pose_gaps(self, R: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """(N,) feature distance from each pose (R (N, 3, 3), p (N, 3), the arm's root frame) to the
-        nearest table pose: a cheap reachability signal. Reachable poses mostly lie within ~0.3 of
-        a sample; poses the arm cannot take (the wrist turned back on itself) lie further out."""
-        tree = getattr(self, "_tree12", None)
-        if tree is None:
-            tree = self._tree12 = cKDTree(self.feats)
-        f = np.concatenate([p, ROT_WEIGHT * R.reshape(len(R), 9)], axis=1)
-        return tree.query(f, k=1)[0]
-
     def nearest(self, M: pin.SE3, k: int) -> tuple[np.ndarray, np.ndarray]:
         """The k table entries nearest to pose M, (q (k, n), distances (k,)) by the feature distance
         (position, ROT_WEIGHT × rotation matrix), among the entries in the 27 grid cells around M

@@ -192,15 +192,6 @@ class Robot:
         c, r = self._solvers[key]
         return self.base[:3, :3] @ c + self.base[:3, 3], r
 
-    def reach_gaps(self, arm: str, Ts_world_tcp: np.ndarray) -> np.ndarray:
-        """(N,) for TCP poses (N, 4, 4): the pose distance (metres + 0.3 m per unit of rotation-matrix
-        difference) to the nearest of the arm's 12,000 sampled poses. Not a proof either way; the
-        planner tries IK on the nearest-gap poses first."""
-        _, _, solver = self._solver(arm)
-        Ts = np.asarray(Ts_world_tcp, float).reshape(-1, 4, 4)
-        Tr = np.einsum("ij,njk->nik", self._base_inv, Ts)
-        return solver.table.pose_gaps(Tr[:, :3, :3], Tr[:, :3, 3])
-
     def ik(self, arm: str, T_world_tcp, q_seed=None, timeout: float = 0.005, tol: float = 1e-5,
            posture=None, posture_gain: float = 0.0, max_iters: int | None = None) -> IKResult:
         """Joint values that put the TCP of ``arm`` at ``T_world_tcp`` (4, 4).
