@@ -25,17 +25,7 @@ from rich.markup import escape  # noqa: E402
 from rich.progress import Progress  # noqa: E402
 from rich.table import Table  # noqa: E402
 
-from studio.robots.bench import DEFAULT_ARMS, ik_benchmark  # noqa: E402
-
-
-def machine_speed() -> float:
-    """Seconds for 3 million Python integer additions: this VM's speed varies by 2x over a day, so
-    figures are only comparable next to this number."""
-    t = time.perf_counter()
-    s = 0
-    for i in range(3_000_000):
-        s += i
-    return time.perf_counter() - t
+from studio.robots.bench import DEFAULT_ARMS, ik_benchmark, machine_speed  # noqa: E402
 
 
 def main(argv=None) -> None:

@@ -25,6 +25,22 @@ from rich.table import Table  # noqa: E402
 
 import studio  # noqa: E402
 from studio.planner import plan_handover  # noqa: E402
+from studio.robots.bench import machine_speed  # noqa: E402
+
+
+def funnel_summary(plan) -> str:
+    """The funnel in one line: direct, the counts of its stages; H2G2, the mid-air poses tried and
+    the counts at the last one (the pose that planned, when one did)."""
+    direct = [f for f in plan.funnel if f["stage"] == "direct"]
+    if direct:
+        return "→".join(str(v) for v in direct[-1]["counts"].values())
+    poses = [f for f in plan.funnel if "mid-air pose" in f["stage"]]
+    if not poses:
+        return "; ".join(f"{f['stage']}: {next(iter(f['died']), '')}" for f in plan.funnel)[:60]
+    last = next((f for f in poses if f["survived"]), poses[-1])
+    c = last["counts"]
+    keys = ("set1_pick", "set1_midair", "set2_gc5", "pairs_boxes", "pairs_robot", "pairs_present")
+    return f"{len(poses)} poses; {last['stage'].split()[1]}: " + "→".join(str(c[k]) for k in keys)
 
 
 def main(argv=None) -> None:
@@ -34,7 +50,10 @@ def main(argv=None) -> None:
     ap.add_argument("--robots", default="humanoid,baxter")
     ap.add_argument("--modes", default="direct,h2g2")
     args = ap.parse_args(argv)
-    console = Console(width=140)
+    console = Console(width=170)
+    speed = machine_speed()
+    console.print(f"machine speed: {speed:.3f} s for 3M Python additions (lower is faster; this VM "
+                  "ranges 0.18-0.5 s over a day)")
     jobs = [(o, r, m) for r in args.robots.split(",") for o in args.objects.split(",") for m in args.modes.split(",")]
     rows = []
     for obj, robot, mode in track(jobs, description="planning", console=console):
@@ -47,14 +66,18 @@ def main(argv=None) -> None:
         rows.append((obj, robot, mode, plan, statistics.median(times), max(pair) if pair else None))
     t = Table(title=f"bench/plan.py — {platform.node()} ({os.cpu_count()} cores), one thread, "
                     f"{time.strftime('%Y-%m-%d')}, median of {args.runs}")
-    for col in ("object", "robot", "mode", "status", "time [s]", "max pair search [s]", "segments", "reason"):
+    for col in ("object", "robot", "mode", "status", "time [s]", "max per mid-air pose [s]", "segments", "funnel",
+                "reason"):
         t.add_column(escape(col), overflow="fold", justify="right" if "[s]" in col or col == "segments" else "left")
     for obj, robot, mode, p, med, pair in rows:
         target = 1.0 if mode == "direct" else 3.0
         style = "red" if (p.ok and med > target) else (None if p.ok else "yellow")
         t.add_row(obj, robot, mode, p.status, f"{med:.2f}", "" if pair is None else f"{pair:.2f}",
-                  str(len(p.segments)), p.reason[:70], style=style)
+                  str(len(p.segments)), funnel_summary(p), p.reason[:60], style=style)
     console.print(t)
+    console.print("funnel: direct = candidates (all arms) → GC5-feasible and in reach → pick → lift → "
+                  "presentation → motion; H2G2 = poses tried; hand order: set 1 picked → set 1 at mid-air → "
+                  "set 2 GC5 → pairs past the box test → hand 2 at mid-air → exchange planned")
     for mode, target in (("direct", 1.0), ("h2g2", 3.0)):
         ok = [r for r in rows if r[2] == mode and r[3].ok]
         n = len([r for r in rows if r[2] == mode])
@@ -62,6 +85,11 @@ def main(argv=None) -> None:
             within = sum(r[4] <= target for r in ok)
             console.print(f"{mode}: {len(ok)}/{n} planned; {within} of them within {target:.0f} s; median "
                           f"{statistics.median([r[4] for r in ok]) if ok else float('nan'):.2f} s")
+    pairs = [r[5] for r in rows if r[5] is not None]
+    if pairs:
+        console.print(f"mid-air poses: the longest took {max(pairs):.2f} s; {sum(p <= 0.5 for p in pairs)} of "
+                      f"{len(pairs)} H2G2 runs kept every pose within 0.5 s")
+    console.print(f"machine speed after: {machine_speed():.3f} s")
 
 
 if __name__ == "__main__":

@@ -53,3 +53,13 @@ def ik_benchmark(robot_name: str, arm: str, n: int = 10_000, seed: int = 0, time
 
 
 DEFAULT_ARMS = (("humanoid", "left"), ("humanoid", "right"), ("panda", "arm"), ("baxter", "left"))
+
+
+def machine_speed() -> float:
+    """Seconds for 3 million Python integer additions: this VM's speed varies by 2x over a day, so
+    figures are only comparable next to this number."""
+    t = time.perf_counter()
+    s = 0
+    for i in range(3_000_000):
+        s += i
+    return time.perf_counter() - t
