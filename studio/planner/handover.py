@@ -49,7 +49,8 @@ MIDAIR_SCALE_MAX = 1.3  # long arms: mid-air poses also at up to this many times
 IK_ITERS = 60
 IK_ITERS_SET1 = 40  # set 1 at the pick: many candidates, the first reachable MAX_PICK are enough
 IK_SAFETY = 0.25  # s: a wall-clock limit that only a pathological case reaches
-RRT_BUDGETS = (300, 1500)  # RRT-Connect iterations: a quick pass, then (only if a search ran out) a full one
+RRT_BUDGETS = (300, 1500)
+BENT_PICK = 0.5  # H2G2 pair rank: the cost of a pick whose move is not a straight joint line from home  # RRT-Connect iterations: a quick pass, then (only if a search ran out) a full one
 
 
 @dataclass(frozen=True)
@@ -244,33 +245,40 @@ def _ik_free(ctx, arm, T, seed_q, check, iters=None, tries=3):
 
 
 def _reach_pick(ctx, arm, T_pick, check, tries=3, iters=None):
-    """(q_pick, q_pre, why) for a grasp at rest: IK at the pick and at the pre-grasp PRE_GRASP back
+    """(q_pick, q_pre, why, straight) for a grasp at rest: IK at the pick and at the pre-grasp PRE_GRASP back
     from it, both collision-free under ``check``. IK branches are tried from home, then from ``tries``
     seed-table poses near the pick; the first branch whose pre-grasp lies on a free straight joint
     line from home wins, else the first branch found. (A branch that is far round, a shoulder turned
-    160°, is often unreachable from home at all: every pose that used it paid a failed RRT search.)"""
+    160°, is often unreachable from home at all: every pose that used it paid a failed RRT search.)
+    ``straight``: the pre-grasp is on such a line (no search needed for ``move``)."""
     robot = ctx.robot
     qh = robot.home(arm)
     T_pre = _backed(T_pick, PRE_GRASP)
-    first, why = None, ""
+    first, why, hit = None, "", None
+    fast = getattr(check, "fast", check)  # the colliding pairs are named once, for the reason only
     for q0 in [qh, *_table_seeds(ctx, arm, T_pick, tries)]:
         res = robot.ik(arm, T_pick, q_seed=q0, timeout=IK_SAFETY, max_iters=iters or IK_ITERS)
-        w = "IK: " + res.reason if not res.success else check(res.q)
-        if w:
-            why = why or w
-            if "out of reach" in w:
+        if not res.success:
+            why = why or "IK: " + res.reason
+            if "out of reach" in res.reason:
                 break
+            continue
+        if fast(res.q):
+            hit = res.q if hit is None and not why else hit
+            why = why or "collision"
             continue
         q_pre, w = _ik_free(ctx, arm, T_pre, res.q, check, tries=0)
         if q_pre is None:
             why = f"the pre-grasp pose {PRE_GRASP * 100:.0f} cm back: {w}"
             continue
         if joint_path(qh, q_pre, check).ok:
-            return res.q, q_pre, ""
+            return res.q, q_pre, "", True
         first = first or (res.q, q_pre)
     if first is not None:
-        return first[0], first[1], ""
-    return None, None, why
+        return first[0], first[1], "", False
+    if why == "collision" and hit is not None:
+        why = check(hit)
+    return None, None, why, False
 
 
 def _table_seeds(ctx, arm, T, n):
@@ -474,7 +482,7 @@ def _try_direct(ctx, arm, cands, scored, i, ori, pos, q_home, counts, died):
     width = float(cands.widths[i])
     T_pick = ctx.T_obj @ T_obj_tcp
     chk_open = _check_fn(ctx, ctx.pick_ck, arm, q_home, opening)
-    q_pick, q_pre, why = _reach_pick(ctx, arm, T_pick, chk_open)
+    q_pick, q_pre, why, _ = _reach_pick(ctx, arm, T_pick, chk_open)
     if q_pick is None:
         if why.startswith("the pre-grasp"):
             key = "pre-grasp blocked"
@@ -669,6 +677,7 @@ def _h2g2_arms(ctx, a1, a2):
     t1 = time.perf_counter()
     cached = ctx.memo.get(("set1", a1))
     pick = [] if cached is None else list(cached[0])
+    straight = {} if cached is None else cached[1]  # grasp -> its pre-grasp is a straight joint line from home
     ok1 = s1.feasible & _arm_ok(robot, a1, ctx.T_obj @ c1.Ts_object_tcp)
     attempts = 0
     for i in s1.order if cached is None else ():
@@ -679,7 +688,7 @@ def _h2g2_arms(ctx, a1, a2):
         attempts += 1
         T_pick = ctx.T_obj @ c1.Ts_object_tcp[i]
         chk = _check_fn(ctx, ctx.pick_ck, a1, q_home, float(c1.openings[i]))
-        q_pick, q_pre, _ = _reach_pick(ctx, a1, T_pick, chk, tries=1, iters=IK_ITERS_SET1)
+        q_pick, q_pre, _, straight[int(i)] = _reach_pick(ctx, a1, T_pick, chk, tries=1, iters=IK_ITERS_SET1)
         if q_pick is None:
             continue
         lift_ck = ctx.carry(a1, np.linalg.inv(c1.Ts_object_tcp[i]), ignore=("table",))
@@ -688,7 +697,7 @@ def _h2g2_arms(ctx, a1, a2):
         if q_lift is None:
             continue
         pick.append((int(i), q_pre, q_pick, q_lift))
-    ctx.memo[("set1", a1)] = (tuple(pick),)
+    ctx.memo[("set1", a1)] = (tuple(pick), straight)
     ctx.tick("h2g2 set 1 at the pick", t1)
     n1_feasible = int(s1.feasible.sum())
     if not pick:
@@ -774,7 +783,10 @@ def _h2g2_arms(ctx, a1, a2):
         p1 = c1.Ts_object_tcp[i1s][:, :3, 3]
         p2 = c2.Ts_object_tcp[i2s][:, :3, 3]
         sep = np.linalg.norm(p1[:, None] - p2[None], axis=2)
-        rank = s1.total[i1s][:, None] + np.array([x[0] for x in uniq[:MAX_SET]])[None] + 2.0 * np.minimum(sep, 0.15)
+        # and picks whose move needs a search last among equals: most such searches fail
+        bent = np.array([not straight.get(int(i), True) for i in i1s], float)
+        rank = s1.total[i1s][:, None] + np.array([x[0] for x in uniq[:MAX_SET]])[None] + 2.0 * np.minimum(sep, 0.15) \
+            - BENT_PICK * bent[:, None]
         order = np.argsort(-rank, axis=None, kind="stable")
         found = None
         tries = finishes = 0
