@@ -63,16 +63,16 @@ def main(argv=None) -> None:
             plan = plan_handover(obj, robot, "default", mode=mode)
             times.append(time.perf_counter() - t)
         pair = [f.get("time", 0.0) for f in plan.funnel if f["stage"].startswith("h2g2")]
-        rows.append((obj, robot, mode, plan, statistics.median(times), max(pair) if pair else None))
+        rows.append((obj, robot, mode, plan, statistics.median(times), max(pair) if pair else None, min(times)))
     t = Table(title=f"bench/plan.py — {platform.node()} ({os.cpu_count()} cores), one thread, "
                     f"{time.strftime('%Y-%m-%d')}, median of {args.runs}")
-    for col in ("object", "robot", "mode", "status", "time [s]", "max per mid-air pose [s]", "segments", "funnel",
-                "reason"):
+    for col in ("object", "robot", "mode", "status", "time [s]", "best [s]", "max per mid-air pose [s]", "segments",
+                "funnel", "reason"):
         t.add_column(escape(col), overflow="fold", justify="right" if "[s]" in col or col == "segments" else "left")
-    for obj, robot, mode, p, med, pair in rows:
+    for obj, robot, mode, p, med, pair, best in rows:
         target = 1.0 if mode == "direct" else 3.0
         style = "red" if (p.ok and med > target) else (None if p.ok else "yellow")
-        t.add_row(obj, robot, mode, p.status, f"{med:.2f}", "" if pair is None else f"{pair:.2f}",
+        t.add_row(obj, robot, mode, p.status, f"{med:.2f}", f"{best:.2f}", "" if pair is None else f"{pair:.2f}",
                   str(len(p.segments)), funnel_summary(p), p.reason[:60], style=style)
     console.print(t)
     console.print("funnel: direct = candidates (all arms) → GC5-feasible and in reach → pick → lift → "
@@ -83,7 +83,9 @@ def main(argv=None) -> None:
         n = len([r for r in rows if r[2] == mode])
         if n:
             within = sum(r[4] <= target for r in ok)
-            console.print(f"{mode}: {len(ok)}/{n} planned; {within} of them within {target:.0f} s; median "
+            best = sum(r[6] <= target for r in ok)
+            console.print(f"{mode}: {len(ok)}/{n} planned; {within} of them within {target:.0f} s by the median, "
+                          f"{best} by the best run; median "
                           f"{statistics.median([r[4] for r in ok]) if ok else float('nan'):.2f} s")
     pairs = [r[5] for r in rows if r[5] is not None]
     if pairs:
