@@ -28,7 +28,7 @@ from ..geometry import make_T, obb_overlap, unit
 from ..grasps import compute_grasps
 from ..grasps.candidates import support_plane_at_rest
 from ..objects import ObjectModel, load_object
-from .motion import Segment, cartesian_path, interpolate_poses, joint_path, rrt_path, time_parameterize
+from .motion import IK_SAFETY, Segment, cartesian_path, interpolate_poses, joint_path, rrt_path, time_parameterize
 from .presentation import object_pose, orientations, positions
 
 STATUSES = ("ok", "no_grasp", "ik_fail", "collision", "regrasp_fail", "unreachable")
@@ -48,9 +48,8 @@ MIDAIR_SCALE_MAX = 1.3  # long arms: mid-air poses also at up to this many times
 # the whole budget (~1.7 ms at 60), and most IK calls in an H2G2 search fail.
 IK_ITERS = 60
 IK_ITERS_SET1 = 40  # set 1 at the pick: many candidates, the first reachable MAX_PICK are enough
-IK_SAFETY = 0.25  # s: a wall-clock limit that only a pathological case reaches
-RRT_BUDGETS = (300, 1500)
-BENT_PICK = 0.5  # H2G2 pair rank: the cost of a pick whose move is not a straight joint line from home  # RRT-Connect iterations: a quick pass, then (only if a search ran out) a full one
+RRT_BUDGETS = (300, 1500)  # RRT-Connect iterations: a quick pass, then (only if a search ran out) a full one
+BENT_PICK = 0.5  # H2G2 pair rank: the cost of a pick whose move is not a straight joint line from home
 
 
 @dataclass(frozen=True)
@@ -264,8 +263,8 @@ def _reach_pick(ctx, arm, T_pick, check, tries=3, iters=None):
                 break
             continue
         if fast(res.q):
-            hit = res.q if hit is None and not why else hit
-            why = why or "collision"
+            if not why:  # the first failure is the one reported; its pairs are named at the end
+                why, hit = "collision", res.q
             continue
         q_pre, w = _ik_free(ctx, arm, T_pre, res.q, check, tries=0)
         if q_pre is None:
@@ -276,9 +275,7 @@ def _reach_pick(ctx, arm, T_pick, check, tries=3, iters=None):
         first = first or (res.q, q_pre)
     if first is not None:
         return first[0], first[1], "", False
-    if why == "collision" and hit is not None:
-        why = check(hit)
-    return None, None, why, False
+    return None, None, (check(hit) if why == "collision" else why), False
 
 
 def _table_seeds(ctx, arm, T, n):
@@ -358,9 +355,9 @@ def _connect(ctx, arm, qa, qb, check, cart=None):
     lo, hi = ctx.robot.joint_limits(arm)
     r = rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=ctx.rrt_iters)
     if not r.ok and r.iterations >= ctx.rrt_iters and ctx.escalate and ctx.rrt_iters < RRT_BUDGETS[-1]:
-        # (same seed: the first rrt_iters iterations repeat, then it goes on)
-        r = rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=RRT_BUDGETS[-1])
-        return r  # a failure now is final for this exchange: no second pass is owed to it
+        # (same seed: the first rrt_iters iterations repeat, then it goes on); a failure now is final
+        # for this exchange: no second pass is owed to it
+        return rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=RRT_BUDGETS[-1])
     if not r.ok and r.iterations >= ctx.rrt_iters:
         ctx.rrt_exhausted = True
         ctx.rrt_exhaust_count += 1
@@ -559,13 +556,14 @@ def _pick_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, T_pre, T_pick, openi
     escalate, ctx.escalate = ctx.escalate, False  # a pick's searches that run out wait for the full pass
     try:
         return _pick_segments_search(ctx, key, arm, q_home, q_pre, q_pick, q_lift, T_pre, T_pick, opening, width,
-                                  chk_open, chk_lift)
+                                     chk_open, chk_lift)
     finally:
         ctx.escalate = escalate
 
 
 def _pick_segments_search(ctx, key, arm, q_home, q_pre, q_pick, q_lift, T_pre, T_pick, opening, width, chk_open,
-                       chk_lift):
+                          chk_lift):
+    """``_pick_segments``' work, its result stored in ``ctx.memo[key]``."""
     robot = ctx.robot
     qh = q_home[robot.arm_info(arm).idx]
     segs, t = [], 0.0

@@ -14,6 +14,7 @@ MAX_JOINT_STEP = 0.25  # rad between consecutive samples: more is a joint jump
 CART_STEP = 0.01  # m between Cartesian samples
 ROT_STEP = np.radians(5.0)  # rad between Cartesian samples
 JOINT_STEP = 0.05  # rad between joint-space samples (max over joints)
+IK_SAFETY = 0.25  # s: a wall-clock limit on IK budgeted in iterations, reached only in a pathological case
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,7 @@ def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, chec
     returns '' when q is free, else why. Fails on an IK failure, a joint jump or a collision."""
     qs = [np.asarray(q_start, float)]
     for k in range(1, len(poses)):
-        res = robot.ik(arm, poses[k], q_seed=qs[-1], timeout=0.25, max_iters=max_iters)
+        res = robot.ik(arm, poses[k], q_seed=qs[-1], timeout=IK_SAFETY, max_iters=max_iters)
         if not res.success:
             return PathResult(False, np.array(qs), f"IK fails {k}/{len(poses) - 1} along the path ({res.reason})",
                               "cartesian")
