@@ -101,18 +101,25 @@ def obb_overlap(cA: np.ndarray, RA: np.ndarray, hA: np.ndarray, cB: np.ndarray, 
     cB = np.broadcast_to(cB, (N, 3))
     RB = np.broadcast_to(RB, (N, 3, 3))
     hB = np.broadcast_to(hB, (N, 3))
-    a = np.transpose(RA, (0, 2, 1))  # (N, 3 axes, 3)
+    # bounding spheres first: most pairs are far apart, and only the rest need the 15 axes
+    out = np.zeros(N, bool)
+    near = np.linalg.norm(cB - cA, axis=1) <= np.linalg.norm(hA, axis=1) + np.linalg.norm(hB, axis=1)
+    if not near.any():
+        return out
+    cA, RA, hA, cB, RB, hB = cA[near], RA[near], hA[near], cB[near], RB[near], hB[near]
+    n = len(cA)
+    a = np.transpose(RA, (0, 2, 1))  # (n, 3 axes, 3)
     b = np.transpose(RB, (0, 2, 1))
-    cross = np.cross(a[:, :, None, :], b[:, None, :, :]).reshape(N, 9, 3)
-    axes = np.concatenate([a, b, cross], axis=1)  # (N, 15, 3)
+    cross = np.cross(a[:, :, None, :], b[:, None, :, :]).reshape(n, 9, 3)
+    axes = np.concatenate([a, b, cross], axis=1)  # (n, 15, 3)
     norm = np.linalg.norm(axes, axis=2)
     valid = norm > 1e-9
     axes = axes / np.where(valid, norm, 1.0)[..., None]
-    dist = np.abs(np.einsum("nkj,nj->nk", axes, cB - cA))
-    ra = np.einsum("nki,ni->nk", np.abs(np.einsum("nkj,nij->nki", axes, a)), hA)
-    rb = np.einsum("nki,ni->nk", np.abs(np.einsum("nkj,nij->nki", axes, b)), hB)
-    separated = valid & (dist > ra + rb)
-    return ~separated.any(axis=1)
+    dist = np.abs(axes @ (cB - cA)[:, :, None])[..., 0]  # (n, 15)
+    ra = (np.abs(axes @ RA) @ hA[:, :, None])[..., 0]  # axis k against A's axis i: axes[k] . RA[:, i]
+    rb = (np.abs(axes @ RB) @ hB[:, :, None])[..., 0]
+    out[near] = ~(valid & (dist > ra + rb)).any(axis=1)
+    return out
 
 
 def point_obb_distance(pts: np.ndarray, c: np.ndarray, R: np.ndarray, h: np.ndarray) -> np.ndarray:

@@ -213,11 +213,14 @@ def test_plan_play_export(studio, browser, tmp_path):
              what="the TCP path in the browser")
     T0 = s.replay.at(0.0)[2]
     page.get_by_role("button", name="Play", exact=True).click()
-    wait_for(lambda: s.t > 1.0, timeout=30, what="the timeline to advance")
-    assert np.abs(s.q - q_home).max() > 0.05  # the arm moved
-    shot(page, "studio-playing")
+    wait_for(lambda: s.t > 0.5, timeout=30, what="the timeline to advance")
+    # pause at once: the whole motion lasts a few seconds, and a screenshot in software GL under load
+    # can take longer than what is left of it
     page.get_by_role("button", name="Pause", exact=True).click()
     wait_for(lambda: not s.playing, timeout=10, what="the pause")
+    assert s.t < s.replay.duration - 0.5  # paused mid-motion, not at the end
+    assert np.abs(s.q - q_home).max() > 0.02  # the arm moved
+    shot(page, "studio-playing")
     # the grippers ride on their TCP frames: in the browser each gripper frame is where FK puts the TCP
     tcp = s.robot.fk_full(s.q)
 

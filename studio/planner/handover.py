@@ -219,9 +219,11 @@ def _check_fn(ctx, ck, arm, q_full, opening=None):
     return check
 
 
-def _ik_free(ctx, arm, T, seed_q, check, iters=None, tries=3):
+def _ik_free(ctx, arm, T, seed_q, check, iters=None, tries=3, name=True):
     """IK for T collision-free under ``check``: warm-started from seed_q, then from ``tries`` other
-    seeds spread over the arm's seed-table poses nearest T (other IK branches: elbow out, …)."""
+    seeds spread over the arm's seed-table poses nearest T (other IK branches: elbow out, …).
+    (q, '') or (None, why); ``name=False``: a collision is reported as just 'collision' (naming
+    the pairs costs ~20 checks, worth it only for a reason someone reads)."""
     robot = ctx.robot
     iters = iters or IK_ITERS
     fast = getattr(check, "fast", check)  # yes/no per solution; the colliding pairs are named once, at the end
@@ -240,7 +242,7 @@ def _ik_free(ctx, arm, T, seed_q, check, iters=None, tries=3):
             if not fast(res.q):
                 return res.q, ""
             hit = res.q
-    return None, (check(hit) if hit is not None else why)
+    return None, ((check(hit) if name else "collision") if hit is not None else why)
 
 
 def _reach_pick(ctx, arm, T_pick, check, tries=3, iters=None):
@@ -300,15 +302,19 @@ def _arm_ok(robot, arm, Ts: np.ndarray, slack: float = -0.1) -> np.ndarray:
     return (dist <= 0.98 * r) & (facing > slack)
 
 
-def _present(ctx, arm, ori, pos, T_obj_tcp, q_seed, check, tries=1):
+def _present(ctx, arm, ori, pos, T_obj_tcp, q_seed, check, tries=0):
     """The first presentation position (in ``pos`` order) at which ``arm`` holds the object in
-    orientation ``ori`` collision-free: (q, T_world_object, '') or (None, None, why)."""
+    orientation ``ori`` collision-free: (q, T_world_object, '') or (None, None, why), why as found
+    at the first position (the region's centre). One IK per position, warm-started from q_seed
+    (the solver restarts from its seed table by itself): over every plan of bench/plan.py, a
+    further seed-table start found 1 presentation in 1,980 tries and doubled the cost of a failure."""
     why = "no presentation position reachable"
-    for p in pos:
+    for k, p in enumerate(pos):
         T_o = object_pose(ctx.obj, ori.R_world_object, p)
-        q, why = _ik_free(ctx, arm, T_o @ T_obj_tcp, q_seed, check, tries=tries)
+        q, w = _ik_free(ctx, arm, T_o @ T_obj_tcp, q_seed, check, tries=tries, name=k == 0)
         if q is not None:
             return q, T_o, ""
+        why = w if k == 0 else why
     return None, None, why
 
 
@@ -691,7 +697,8 @@ def _h2g2_arms(ctx, a1, a2):
             continue
         lift_ck = ctx.carry(a1, np.linalg.inv(c1.Ts_object_tcp[i]), ignore=("table",))
         q_lift, _ = _ik_free(ctx, a1, _raised(T_pick, LIFT), q_pick, _check_fn(ctx, lift_ck, a1, q_home,
-                                                                                  float(c1.widths[i])), tries=1)
+                                                                                  float(c1.widths[i])), tries=1,
+                             name=False)
         if q_lift is None:
             continue
         pick.append((int(i), q_pre, q_pick, q_lift))
@@ -738,7 +745,8 @@ def _h2g2_arms(ctx, a1, a2):
             T_tcp_obj = np.linalg.inv(c1.Ts_object_tcp[i])
             ck = ctx.carry(a1, T_tcp_obj, ignore=())
             q, _ = _ik_free(ctx, a1, T_mid @ c1.Ts_object_tcp[i], q_lift, _check_fn(ctx, ck, a1, q_home,
-                                                                                  float(c1.widths[i])), tries=1)
+                                                                                  float(c1.widths[i])), tries=1,
+                            name=False)
             if q is not None:
                 mid1.append((i, q_pre, q_pick, q_lift, q))
         st["set1_midair"] = len(mid1)
@@ -804,7 +812,7 @@ def _h2g2_arms(ctx, a1, a2):
             ck1 = ctx.carry(a1, np.linalg.inv(c1.Ts_object_tcp[i1]), ignore=())
             chk2 = _check_fn(ctx, ck1, a2, q_full, float(c2.openings[i2]))
             tries += 1
-            q2, why = _ik_free(ctx, a2, T_mid_tcp2, robot.home(a2), chk2, tries=2)
+            q2, why = _ik_free(ctx, a2, T_mid_tcp2, robot.home(a2), chk2, tries=2, name=False)
             if q2 is None:
                 key2 = "hand 2 at mid-air: " + ("no IK" if why.startswith("IK") else "collision")
                 died[key2] = died.get(key2, 0) + 1
@@ -928,21 +936,12 @@ def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
         # the presentation pose does not depend on the mid-air pose: other poses skip this grasp
         ctx.memo[("present_fail", a2, i2, j)] = (False,)  # (kept across passes: no search involved)
         return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) cannot present it ({ori.label}): {why}"}
-    # segments
+    # the exchange at mid-air first (hand 2 comes in, hand 1 lets go and backs off): those checks
+    # are cheap and fail often (a joint jump on hand 2's approach, a retreat that flips a wrist),
+    # while hand 1's pick and transfer behind them may need joint-space searches
     t1 = time.perf_counter()
-    chk_open1 = _check_fn(ctx, ctx.pick_ck, a1, q_home, o1)
-    lift_ck = ctx.carry(a1, np.linalg.inv(T1), ignore=("table",))
-    chk_lift1 = _check_fn(ctx, lift_ck, a1, q_home, w1)
     carry1 = ctx.carry(a1, np.linalg.inv(T1), ignore=())
-    chk_carry1 = _check_fn(ctx, carry1, a1, q_home, w1)
-    segs, why = _direct_segments(ctx, a1, q_home, q_pre1, q_pick1, q_lift1, q_mid1, _backed(T_pick, PRE_GRASP),
-                                 T_pick, _raised(T_pick, LIFT), T_mid @ T1, o1, w1, chk_open1, chk_lift1, chk_carry1)
-    if segs is None:
-        return {"ok": False, "status": "regrasp_fail", "reason": f"hand 1 ({a1}): {why}"}
-    segs = list(segs)
-    segs[-1] = replace(segs[-1], kind="transfer")
-    t = segs[-1].t[-1]
-    # hand 2 comes in: object held by hand 1 at mid-air
+    carry1.set_gripper_opening(a1, w1)  # hand 1 holds the object
     q_full = q_home.copy()
     q_full[robot.arm_info(a1).idx] = q_mid1
     chk2_open = _check_fn(ctx, carry1, a2, q_full, o2)
@@ -955,41 +954,66 @@ def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
         if q_pre2 is not None:
             break
     if q_pre2 is None:
+        ctx.tick("motion", t1)
         return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) pre-grasp at mid-air: {why}"}
-    h2 = robot.home(a2)
-    for kind, qa, qb, cart in (("move", h2, q_pre2, None), ("approach", q_pre2, None, (T_pre2, T_near2)),
+    paths2 = {}  # hand 2's approach and decide_grasp_site (Cartesian) now, its move from home (a search, maybe) last
+    for kind, qa, qb, cart in (("approach", q_pre2, None, (T_pre2, T_near2)),
                                ("decide_grasp_site", None, q_mid2, (T_near2, T_mid2))):
-        qa = segs[-1].q[-1] if qa is None else qa
+        qa = paths2["approach"].q[-1] if qa is None else qa
         if qb is None:
             r = cartesian_path(robot, a2, interpolate_poses(*cart), qa, chk2_open)
         else:
             r = _connect(ctx, a2, qa, qb, chk2_open, cart)
         if not r.ok:
+            ctx.tick("motion", t1)
             return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) {kind}: {r.reason}"}
-        seg = _segment(ctx, kind, a2, r.q, o2, t, r.planner)
-        segs.append(seg)
-        t = seg.t[-1]
-    qg = segs[-1].q[-1]
-    segs.append(_hold(robot, "grip", a2, qg, o2, w2, t))
-    t = segs[-1].t[-1]
-    segs.append(_hold(robot, "release", a1, q_mid1, w1, o1, t))
-    t = segs[-1].t[-1]
+        paths2[kind] = r
+    qg = paths2["decide_grasp_site"].q[-1]
     q_full_mid[robot.arm_info(a2).idx] = qg
     chk_ret = _check_fn(ctx, ck2, a1, q_full_mid, o1)
     ck2.set_attached_pose(np.linalg.inv(T2))
     if retreat_home:
-        r = r0
+        r_ret = r0
     else:
-        r = cartesian_path(robot, a1, interpolate_poses(robot.fk(a1, q_mid1), T_ret), q_mid1, chk_ret)
+        r_ret = cartesian_path(robot, a1, interpolate_poses(robot.fk(a1, q_mid1), T_ret), q_mid1, chk_ret)
+    if not r_ret.ok:
+        ctx.tick("motion", t1)
+        return {"ok": False, "status": "regrasp_fail", "reason": f"hand 1 ({a1}) retreat: {r_ret.reason}"}
+    ctx.tick("motion", t1)
+    # hand 1: pick, lift and transfer to mid-air (hand 2 at home)
+    chk_open1 = _check_fn(ctx, ctx.pick_ck, a1, q_home, o1)
+    lift_ck = ctx.carry(a1, np.linalg.inv(T1), ignore=("table",))
+    chk_lift1 = _check_fn(ctx, lift_ck, a1, q_home, w1)
+    carry1 = ctx.carry(a1, np.linalg.inv(T1), ignore=())
+    chk_carry1 = _check_fn(ctx, carry1, a1, q_home, w1)
+    segs, why = _direct_segments(ctx, a1, q_home, q_pre1, q_pick1, q_lift1, q_mid1, _backed(T_pick, PRE_GRASP),
+                                 T_pick, _raised(T_pick, LIFT), T_mid @ T1, o1, w1, chk_open1, chk_lift1, chk_carry1)
+    if segs is None:
+        return {"ok": False, "status": "regrasp_fail", "reason": f"hand 1 ({a1}): {why}"}
+    t1 = time.perf_counter()
+    segs = list(segs)
+    segs[-1] = replace(segs[-1], kind="transfer")
+    t = segs[-1].t[-1]
+    r = _connect(ctx, a2, robot.home(a2), q_pre2, chk2_open)
     if not r.ok:
-        return {"ok": False, "status": "regrasp_fail", "reason": f"hand 1 ({a1}) retreat: {r.reason}"}
-    seg = _segment(ctx, "retreat", a1, r.q, o1, t, r.planner)
+        ctx.tick("motion", t1)
+        return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) move: {r.reason}"}
+    for kind, r in (("move", r), ("approach", paths2["approach"]), ("decide_grasp_site", paths2["decide_grasp_site"])):
+        seg = _segment(ctx, kind, a2, r.q, o2, t, r.planner)
+        segs.append(seg)
+        t = seg.t[-1]
+    segs.append(_hold(robot, "grip", a2, qg, o2, w2, t))
+    t = segs[-1].t[-1]
+    segs.append(_hold(robot, "release", a1, q_mid1, w1, o1, t))
+    t = segs[-1].t[-1]
+    seg = _segment(ctx, "retreat", a1, r_ret.q, o1, t, r_ret.planner)
     segs.append(seg)
     t = seg.t[-1]
-    q_after[robot.arm_info(a1).idx] = r.q[-1]
+    q_after[robot.arm_info(a1).idx] = r_ret.q[-1]
     chk_present = _check_fn(ctx, ck2, a2, q_after, w2)
     r = _connect(ctx, a2, qg, q_hand, chk_present, (robot.fk(a2, qg), T_hand @ T2))
     if not r.ok:
+        ctx.tick("motion", t1)
         return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) handover: {r.reason}"}
     segs.append(_segment(ctx, "handover", a2, r.q, w2, t, r.planner))
     ctx.tick("motion", t1)

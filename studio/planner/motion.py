@@ -209,15 +209,18 @@ def time_parameterize(qs: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.
     if seg.sum() < 1e-9:
         return np.linspace(0, 0.1, K)
     s = np.concatenate([[0], np.cumsum(seg)]) / seg.sum()
+    s[-1] = 1.0  # exactly: TOPP-RA refuses a grid whose ends differ from the path's by one ulp
     keep = np.concatenate([[True], np.diff(s) > 1e-9])
-    try:
-        import toppra as ta
-        import toppra.algorithm as algo
-        import toppra.constraint as constraint
+    # imported here (toppra pulls in matplotlib: ~0.5 s) but outside the try: a broken install must
+    # fail loudly, not fall back to the trapezoid for every segment
+    import toppra as ta
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
 
+    try:
         ta.setup_logging("WARNING")
         path = ta.SplineInterpolator(s[keep], qs[keep]) if keep.sum() >= 2 else None
-        grid = np.linspace(0, 1, min(60, max(10, K)))
+        grid = np.linspace(*path.path_interval, min(60, max(10, K)))
         inst = algo.TOPPRA([constraint.JointVelocityConstraint(np.column_stack([-vmax, vmax])),
                             constraint.JointAccelerationConstraint(np.column_stack([-amax, amax]))],
                            path, gridpoints=grid, parametrizer="ParametrizeConstAccel")

@@ -77,6 +77,7 @@ class SeedTable:
         self.grid = {tuple(keys[a].tolist()): order[a:b] for a, b in
                      zip(np.r_[0, cuts], np.r_[cuts, len(keys)])}
         self._offsets = [(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)]
+        self._recent: dict = {}  # (pose, k) -> answer: a planner asks for one target's seeds several times
 
     def pose_distance(self, model, data, frame_id, q, M: pin.SE3) -> float:
         """The feature distance from the TCP pose at q to M."""
@@ -90,6 +91,10 @@ class SeedTable:
         (position, ROT_WEIGHT × rotation matrix), among the entries in the 27 grid cells around M
         (the KD-tree's nearest positions when those hold too few)."""
         f = np.concatenate([M.translation, ROT_WEIGHT * M.rotation.ravel()])
+        key = (f.tobytes(), k)
+        hit = self._recent.get(key)
+        if hit is not None:
+            return hit
         cx, cy, cz = np.floor(f[:3] / self.cell).astype(np.int64).tolist()
         grid = self.grid
         parts = [grid[key] for key in ((cx + i, cy + j, cz + l) for i, j, l in self._offsets) if key in grid]
@@ -103,7 +108,13 @@ class SeedTable:
             order = part[np.argsort(d2[part])]
         else:
             order = np.argsort(d2)
-        return self.q[idx[order]], np.sqrt(d2[order])
+        out = (self.q[idx[order]], np.sqrt(d2[order]))
+        for arr in out:
+            arr.setflags(write=False)  # shared by the callers that ask again
+        if len(self._recent) >= 256:
+            self._recent.clear()
+        self._recent[key] = out
+        return out
 
 
 class DLSSolver:
