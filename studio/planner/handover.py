@@ -115,12 +115,13 @@ def default_pose(scene, obj: ObjectModel) -> np.ndarray:
     xy = t.center[:2] + t.R[:2, :2] @ np.array([-t.size[0] / 4, 0.0])
     R = np.eye(3)
     if not obj.keep_upright:
-        try:
-            poses, probs = obj.mesh.compute_stable_poses(n_samples=1, threshold=0.0)
-            if len(poses):
-                R = poses[int(np.argmax(probs))][:3, :3]
-        except Exception:  # noqa: BLE001 - keep the modelled pose
-            R = np.eye(3)
+        if "stable_R" not in obj.cache:  # ~0.2 s (trimesh's topple graph): once per object
+            try:
+                poses, probs = obj.mesh.compute_stable_poses(n_samples=1, threshold=0.0)
+                obj.cache["stable_R"] = poses[int(np.argmax(probs))][:3, :3] if len(poses) else np.eye(3)
+            except Exception:  # noqa: BLE001 - keep the modelled pose
+                obj.cache["stable_R"] = np.eye(3)
+        R = obj.cache["stable_R"]
     zmin = float((obj.mesh.vertices @ R.T)[:, 2].min())
     c = obj.mesh.bounds.mean(axis=0)
     p = np.array([xy[0], xy[1], top - zmin])
