@@ -91,8 +91,8 @@ class SeedTable:
         (position, ROT_WEIGHT × rotation matrix), among the entries in the 27 grid cells around M
         (the KD-tree's nearest positions when those hold too few)."""
         f = np.concatenate([M.translation, ROT_WEIGHT * M.rotation.ravel()])
-        key = (f.tobytes(), k)
-        hit = self._recent.get(key)
+        memo_key = (f.tobytes(), k)
+        hit = self._recent.get(memo_key)
         if hit is not None:
             return hit
         cx, cy, cz = np.floor(f[:3] / self.cell).astype(np.int64).tolist()
@@ -113,7 +113,7 @@ class SeedTable:
             arr.setflags(write=False)  # shared by the callers that ask again
         if len(self._recent) >= 256:
             self._recent.clear()
-        self._recent[key] = out
+        self._recent[memo_key] = out
         return out
 
 
