@@ -62,18 +62,21 @@ def main(argv=None) -> None:
             t = time.perf_counter()
             plan = plan_handover(obj, robot, "default", mode=mode)
             times.append(time.perf_counter() - t)
-        pair = [f.get("time", 0.0) for f in plan.funnel if f["stage"].startswith("h2g2")]
-        rows.append((obj, robot, mode, plan, statistics.median(times), max(pair) if pair else None, min(times)))
+        poses = [f for f in plan.funnel if "mid-air pose" in f["stage"]]
+        pose = max((f.get("time", 0.0) for f in poses), default=None)
+        search = max((f.get("pair_search_time", 0.0) for f in poses), default=None)
+        rows.append((obj, robot, mode, plan, statistics.median(times), pose, min(times), search))
     t = Table(title=f"bench/plan.py — {platform.node()} ({os.cpu_count()} cores), one thread, "
                     f"{time.strftime('%Y-%m-%d')}, median of {args.runs}")
-    for col in ("object", "robot", "mode", "status", "time [s]", "best [s]", "max per mid-air pose [s]", "segments",
-                "funnel", "reason"):
+    for col in ("object", "robot", "mode", "status", "time [s]", "best [s]", "max per mid-air pose [s]",
+                "max pair search [s]", "segments", "funnel", "reason"):
         t.add_column(escape(col), overflow="fold", justify="right" if "[s]" in col or col == "segments" else "left")
-    for obj, robot, mode, p, med, pair, best in rows:
+    for obj, robot, mode, p, med, pose, best, search in rows:
         target = 1.0 if mode == "direct" else 3.0
         style = "red" if (p.ok and med > target) else (None if p.ok else "yellow")
-        t.add_row(obj, robot, mode, p.status, f"{med:.2f}", f"{best:.2f}", "" if pair is None else f"{pair:.2f}",
-                  str(len(p.segments)), funnel_summary(p), p.reason[:60], style=style)
+        t.add_row(obj, robot, mode, p.status, f"{med:.2f}", f"{best:.2f}", "" if pose is None else f"{pose:.2f}",
+                  "" if search is None else f"{search:.2f}", str(len(p.segments)), funnel_summary(p), p.reason[:60],
+                  style=style)
     console.print(t)
     console.print("funnel: direct = candidates (all arms) → GC5-feasible and in reach → pick → lift → "
                   "presentation → motion; H2G2 = poses tried; hand order: set 1 picked → set 1 at mid-air → "
@@ -87,10 +90,13 @@ def main(argv=None) -> None:
             console.print(f"{mode}: {len(ok)}/{n} planned; {within} of them within {target:.0f} s by the median, "
                           f"{best} by the best run; median "
                           f"{statistics.median([r[4] for r in ok]) if ok else float('nan'):.2f} s")
-    pairs = [r[5] for r in rows if r[5] is not None]
-    if pairs:
-        console.print(f"mid-air poses: the longest took {max(pairs):.2f} s; {sum(p <= 0.5 for p in pairs)} of "
-                      f"{len(pairs)} H2G2 runs kept every pose within 0.5 s")
+    poses = [r[5] for r in rows if r[5] is not None]
+    searches = [r[7] for r in rows if r[7] is not None]
+    if poses:
+        console.print(f"mid-air poses: the longest took {max(poses):.2f} s with its exchange motions, "
+                      f"{max(searches):.2f} s for the pair search alone; {sum(p <= 0.5 for p in searches)} of "
+                      f"{len(searches)} H2G2 runs kept the pair search within 0.5 s at every pose "
+                      f"({sum(p <= 0.5 for p in poses)} with the exchange motions)")
     console.print(f"machine speed after: {machine_speed():.3f} s")
 
 

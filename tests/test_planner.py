@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 from studio.cli import app
 from studio.human import default_direction
 from studio.planner import plan_handover
-from studio.planner.plan_json import load_plan, plan_json, validate_plan, write_plan
+from studio.planner.plan_json import load_plan, plan_document, plan_json, validate_plan, write_plan
 from studio.robots.collision import CollisionChecker
 from tests.conftest import write_object
 
@@ -229,3 +229,17 @@ def test_plan_segments_respect_the_joint_velocity_limits(mug_plan):
         vmax = robot.arm_info(s.arm).velocity
         v = np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]  # a mean over each step: <= the peak
         assert np.all(v <= vmax * (1 + 1e-3)), s.kind
+
+
+def test_the_object_ends_the_handover_exactly_at_the_reported_presentation_pose():
+    # the TV remote's handover is a Cartesian path that ends on another wrist branch than the
+    # presentation IK found (a free end, see handover._connect); the mug's is a joint-space path
+    robot = _scene().robot
+    for p in (plan_handover("tv_remote", "humanoid", mode="direct"), plan_handover("mug", mode="h2g2")):
+        assert p.ok, p.reason
+        last = p.segments[-1]
+        assert last.kind == "handover"
+        T_end = robot.fk(last.arm, last.q[-1]) @ np.linalg.inv(p.grasps[-1].T_object_tcp)
+        assert np.allclose(T_end, p.T_world_object_handover, atol=1e-9)
+        assert np.allclose(last.T_world_tcp[-1], robot.fk(last.arm, last.q[-1]), atol=1e-9)
+        assert validate_plan(plan_document(p)) == []

@@ -347,18 +347,24 @@ def _hold(robot, kind, arm, q, g_from, g_to, t0, duration=0.5, n=6):
                    np.linspace(g_from, g_to, n), np.repeat(robot.fk(arm, q)[None], n, axis=0), "hold")
 
 
-def _connect(ctx, arm, qa, qb, check, cart=None):
+def _connect(ctx, arm, qa, qb, check, cart=None, free_end=False):
     """A path from qa to qb: Cartesian between the given poses when ``cart`` = (Ta, Tb), else/then
-    straight in joint space, then RRTConnect."""
+    straight in joint space, then RRTConnect. ``free_end``: the last segment of an arm (nothing
+    was checked against qb but qb itself), so a free Cartesian path that reaches Tb on another IK
+    branch beats a joint-space search."""
+    r_cart = None
     if cart is not None:
         r = cartesian_path(ctx.robot, arm, interpolate_poses(*cart), qa, check)
         if r.ok and np.abs(r.q[-1] - qb).max() < 1e-3:
             return r
-        # a Cartesian path that ends on another IK branch is not used: later checks (the other
+        # a Cartesian path that ends on another IK branch is not used where later checks (the other
         # hand's, the next segment's) were made against qb
+        r_cart = r if r.ok and free_end else None
     r = joint_path(qa, qb, check)
     if r.ok:
         return r
+    if r_cart is not None:
+        return r_cart  # (a wrist turned the other way round: 4 of the TV remote's 5 blocked handovers)
     lo, hi = ctx.robot.joint_limits(arm)
     r = rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=ctx.rrt_iters)
     if not r.ok and r.iterations >= ctx.rrt_iters and ctx.escalate and ctx.rrt_iters < RRT_BUDGETS[-1]:
@@ -518,11 +524,12 @@ def _try_direct(ctx, arm, cands, scored, i, ori, pos, q_home, counts, died):
                 "reason": f"{arm}: presenting {ori.label}: {why}"}
     counts["present"] += 1
     segs, why = _direct_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, q_hand, T_pre, T_pick, T_lift,
-                                 T_hand @ T_obj_tcp, opening, width, chk_open, chk_lift, chk_carry)
+                                 T_hand @ T_obj_tcp, opening, width, chk_open, chk_lift, chk_carry, free_end=True)
     if segs is None:
         died["motion blocked"] = died.get("motion blocked", 0) + 1
         return {"ok": False, "status": "collision" if "collision" in why else "ik_fail", "reason": f"{arm}: {why}"}
     counts["motion"] += 1
+    T_hand = _held_at_end(ctx, segs[-1], T_obj_tcp)
     C = scored.human.C[i]
     used = UsedGrasp(arm, T_obj_tcp, width, cands.contacts[i], _scores(scored, i), "pick_and_present")
     return {"ok": True, "status": "ok", "reason": "", "grasps": (used,), "segments": segs,
@@ -530,9 +537,10 @@ def _try_direct(ctx, arm, cands, scored, i, ori, pos, q_home, counts, died):
 
 
 def _direct_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, q_hand, T_pre, T_pick, T_lift, T_hand_tcp,
-                     opening, width, chk_open, chk_lift, chk_carry):
+                     opening, width, chk_open, chk_lift, chk_carry, free_end=False):
     """The six segments of one arm: the pick part (cached per grasp, see ``_pick_segments``), then
-    the carry to ``q_hand``."""
+    the carry to ``q_hand`` (``free_end``: or to wherever a free Cartesian path reaches T_hand_tcp,
+    see ``_connect``)."""
     t1 = time.perf_counter()
     segs, why = _pick_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, T_pre, T_pick, opening, width,
                                chk_open, chk_lift)
@@ -541,11 +549,18 @@ def _direct_segments(ctx, arm, q_home, q_pre, q_pick, q_lift, q_hand, T_pre, T_p
         return None, why
     robot = ctx.robot
     q_end = segs[-1].q[-1]
-    r = _connect(ctx, arm, q_end, q_hand, chk_carry, (robot.fk(arm, q_end), T_hand_tcp))
+    r = _connect(ctx, arm, q_end, q_hand, chk_carry, (robot.fk(arm, q_end), T_hand_tcp), free_end)
     ctx.tick("motion", t1)
     if not r.ok:
         return None, f"handover: {r.reason}"
     return (*segs, _segment(ctx, "handover", arm, r.q, width, segs[-1].t[-1], r.planner)), ""
+
+
+def _held_at_end(ctx, seg, T_obj_tcp):
+    """The object's pose at the end of the handover segment, where FK puts it: the presentation
+    target within the IK tolerance (1e-5), and exactly what the plan's replay shows, also when the
+    segment ended on another IK branch than the presentation's (``_connect``'s free end)."""
+    return ctx.robot.fk(seg.arm, seg.q[-1]) @ np.linalg.inv(T_obj_tcp)
 
 
 def _pick_key(arm, T_pick, q_pre, q_pick, q_lift, opening, width):
@@ -728,6 +743,7 @@ def _h2g2_arms(ctx, a1, a2):
         exhausted = ctx.rrt_exhaust_count
         T_mid = poses[m]
         tm = time.perf_counter()
+        t_exchange = 0.0  # of which planning the exchange motions of compatible pairs
         st = {"set1_candidates": len(c1), "set1_gc5_without_functionality_manners": n1_feasible, "set1_pick": len(pick), "set1_midair": 0,
               "set2_candidates": len(c2), "set2_gc5": 0, "set2_midair": 0, "pairs_boxes": 0, "pairs_robot": 0,
               "pairs_present": 0}
@@ -740,7 +756,7 @@ def _h2g2_arms(ctx, a1, a2):
         if not pick:
             ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1),
                                "survived": 0, "died": {"every pick's motion is blocked": 1},
-                               "time": time.perf_counter() - tm})
+                               **_pose_times(tm, t_exchange)})
             break
         for i, q_pre, q_pick, q_lift in pick:
             T_tcp_obj = np.linalg.inv(c1.Ts_object_tcp[i])
@@ -754,7 +770,7 @@ def _h2g2_arms(ctx, a1, a2):
         if not mid1:
             died["hand 1 cannot hold it there"] = 1
             ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1), "survived": 0,
-                               "died": died, "time": time.perf_counter() - tm})
+                               "died": died, **_pose_times(tm, t_exchange)})
             _note_exhausted(ctx, (a1, a2, m), exhausted)
             yield None
             continue
@@ -780,7 +796,7 @@ def _h2g2_arms(ctx, a1, a2):
         if not len(i2s):
             died["no grasp of hand 2 satisfies GC5"] = 1
             ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1), "survived": 0,
-                               "died": died, "time": time.perf_counter() - tm})
+                               "died": died, **_pose_times(tm, t_exchange)})
             _note_exhausted(ctx, (a1, a2, m), exhausted)
             yield None
             continue
@@ -823,10 +839,12 @@ def _h2g2_arms(ctx, a1, a2):
             st["pairs_robot"] += 1
             cand = (i1, q_pre1, q_pick1, q_lift1, q_mid1, i2, j, q2)
             ctx.escalate = True  # a compatible pair: its exchange motion is worth the full search budget
+            tx = time.perf_counter()
             try:
                 out = _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, cand, q_home)
             finally:
                 ctx.escalate = False
+                t_exchange += time.perf_counter() - tx
             if out["ok"]:
                 found = out
                 break
@@ -840,14 +858,14 @@ def _h2g2_arms(ctx, a1, a2):
         if found is None:
             died.setdefault("no collision-free pair", 1)
             ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1), "survived": 0,
-                               "died": died, "time": time.perf_counter() - tm})
+                               "died": died, **_pose_times(tm, t_exchange)})
             _note_exhausted(ctx, (a1, a2, m), exhausted)
             yield None
             continue
         out = found
         st["pairs_present"] = 1
         ctx.funnel.append({"stage": _pose_stage(a1, a2, m), "counts": st, "entered": len(c1),
-                           "survived": int(out["ok"]), "died": died, "time": time.perf_counter() - tm})
+                           "survived": int(out["ok"]), "died": died, **_pose_times(tm, t_exchange)})
         if out["ok"]:
             out["T_world_object_midair"] = T_mid
             yield out
@@ -857,6 +875,13 @@ def _h2g2_arms(ctx, a1, a2):
         return
     yield {"ok": False, "status": "regrasp_fail", "progress": 1,
            "reason": f"no mid-air pose has a compatible pair of grasps for {a1} -> {a2} (see the funnel)"}
+
+
+def _pose_times(tm, t_exchange) -> dict:
+    """A mid-air pose's funnel times [s]: all of it, and the pair search alone (sets at mid-air,
+    box test, hand 2's IK), without planning the exchange motions of the pairs that passed."""
+    total = time.perf_counter() - tm
+    return {"time": total, "pair_search_time": total - t_exchange}
 
 
 def _note_exhausted(ctx, key, count_before):
@@ -1012,11 +1037,12 @@ def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
     t = seg.t[-1]
     q_after[robot.arm_info(a1).idx] = r_ret.q[-1]
     chk_present = _check_fn(ctx, ck2, a2, q_after, w2)
-    r = _connect(ctx, a2, qg, q_hand, chk_present, (robot.fk(a2, qg), T_hand @ T2))
+    r = _connect(ctx, a2, qg, q_hand, chk_present, (robot.fk(a2, qg), T_hand @ T2), free_end=True)
     if not r.ok:
         ctx.tick("motion", t1)
         return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) handover: {r.reason}"}
     segs.append(_segment(ctx, "handover", a2, r.q, w2, t, r.planner))
+    T_hand = _held_at_end(ctx, segs[-1], T2)
     ctx.tick("motion", t1)
     s2 = s2s[j]
     used = (UsedGrasp(a1, T1, w1, c1.contacts[i1], _scores(s1, i1), "pick"),

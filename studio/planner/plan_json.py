@@ -147,7 +147,8 @@ def plan_document(plan, include_timing: bool = True) -> PlanDoc:
         T_world_object_handover=None if plan.T_world_object_handover is None else _r(plan.T_world_object_handover),
         T_world_object_midair=None if plan.T_world_object_midair is None else _r(plan.T_world_object_midair),
         segments=segs,
-        funnel=[_clean({k: v for k, v in f.items() if include_timing or k != "time"}) for f in plan.funnel],
+        funnel=[_clean({k: v for k, v in f.items() if include_timing or k not in ("time", "pair_search_time")})
+                for f in plan.funnel],
         timing={k: round(float(v), 6) for k, v in plan.timing.items()} if include_timing else {},
         versions=versions())
 
