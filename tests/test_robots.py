@@ -230,3 +230,18 @@ def test_bad_robot_files_say_what_is_valid(tmp_path):
         load_robot("r2d2")
     with pytest.raises(StudioError):
         load_robot(tmp_path / "missing.yaml")
+
+
+def test_self_pairs_are_selected_once_per_robot_and_shared_by_its_placements():
+    from studio.robots.collision import CollisionChecker
+
+    robot = load_robot("baxter")
+    moved = robot.with_base(make_T(rpy_to_matrix([0, 0, 0.7]), [0.3, -0.2, 0.1]))
+    first = CollisionChecker(moved, [])
+    robot._self_pairs.clear()  # select afresh: the shared answer must equal a fresh one
+    fresh = CollisionChecker(robot, [])
+    again = CollisionChecker(moved, [])
+    assert fresh.self_pairs == first.self_pairs == again.self_pairs and fresh.self_pairs
+    assert fresh.home_contacts == first.home_contacts == again.home_contacts
+    assert moved._self_pairs is robot._self_pairs and robot._self_pairs[True] is fresh
+    assert not again.in_collision(robot.home())  # home's own contacts are left out, as for a fresh checker

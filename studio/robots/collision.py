@@ -62,6 +62,8 @@ class CollisionChecker:
             self.groups.append("attached")
             self.names.append(f"attached/{name}")
         self.gm = gm
+        if self_pairs_from is None:  # the robot keeps what an earlier checker selected (~0.1 s)
+            self_pairs_from = getattr(robot, "_self_pairs", {}).get(check_home)
         if self_pairs_from is not None:
             self.home_contacts = list(self_pairs_from.home_contacts)
             self.self_pairs = list(self_pairs_from.self_pairs)
@@ -96,6 +98,8 @@ class CollisionChecker:
             pairs = [p for p in pairs if p not in set(touching)]
         self.self_pairs = list(pairs)
         self._finish_pairs(pairs)
+        if hasattr(robot, "_self_pairs"):
+            robot._self_pairs[check_home] = self
 
     def _finish_pairs(self, pairs):
         n_world_end = len(self.names) - (1 if self.attached_id is not None else 0)

@@ -76,6 +76,7 @@ class Robot:
         self.meta = meta or {}
         self._local = threading.local()
         self._solvers: dict[str, tuple] = {}
+        self._self_pairs: dict = {}  # CollisionChecker's self pairs and home contacts, once per robot
         self._solver_lock = threading.Lock()
         self._collision = None
 
@@ -113,6 +114,7 @@ class Robot:
         """The same robot placed at another base pose (shares models and IK tables)."""
         r = Robot(self.spec, self.folder, self.model, self._arms, self.shapes, T_world_root, self.meta)
         r._solvers = self._solvers
+        r._self_pairs = self._self_pairs  # (self collisions do not depend on the base pose)
         return r
 
     def _data(self):
