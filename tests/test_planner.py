@@ -243,3 +243,35 @@ def test_the_object_ends_the_handover_exactly_at_the_reported_presentation_pose(
         assert np.allclose(T_end, p.T_world_object_handover, atol=1e-9)
         assert np.allclose(last.T_world_tcp[-1], robot.fk(last.arm, last.q[-1]), atol=1e-9)
         assert validate_plan(plan_document(p)) == []
+
+
+def test_turn_is_the_rotation_angle():
+    from studio.geometry import rotation_about
+    from studio.planner.handover import _turn
+
+    axes = np.array([[0, 0, 1.0], [1, 0, 0], [0.6, 0.8, 0]])
+    angles = np.array([0.3, 1.2, 3.0])
+    Rb = np.stack([rotation_about(a, t)[0] for a, t in zip(axes, angles)])
+    assert np.allclose(_turn(np.eye(3), Rb), angles)
+    assert np.allclose(_turn(Rb, Rb), 0, atol=1e-6)
+
+
+def test_direct_ranking_charges_the_gripper_turn(monkeypatch):
+    import studio.planner.handover as H
+
+    robot = _scene().robot
+
+    def turned(p):
+        g = p.grasps[0]
+        R_home = robot.fk(g.arm, robot.home(g.arm))[:3, :3]
+        R_pick = (p.T_world_object_initial @ g.T_object_tcp)[:3, :3]
+        R_hand = (p.T_world_object_handover @ g.T_object_tcp)[:3, :3]
+        return float(H._turn(R_home, R_pick[None])[0] + H._turn(R_pick, R_hand[None])[0])
+
+    charged = plan_handover("mug", mode="direct")  # MOTION_COST as shipped
+    monkeypatch.setattr(H, "MOTION_COST", 0.0)
+    free = plan_handover("mug", mode="direct")
+    assert free.ok and charged.ok
+    # the mug's best GC5 grasp turns the gripper 5.0 rad on the way; the charged ranking picks one
+    # that turns about 4.5 rad and still satisfies GC5 at both ends
+    assert turned(charged) < turned(free) - 0.2  # (the etiquette tests above run on the charged plan)

@@ -38,6 +38,7 @@ NEAR = 0.02  # m: approach ends here, decide_grasp_site covers the last stretch
 LIFT = 0.10  # m: straight up after the grip
 RETREAT = 0.10  # m: H2G2's first hand backs off this far after letting go
 MAX_DIRECT_TRIALS = 40  # (grasp, orientation) pairs tried in full per arm
+MOTION_COST = 0.05  # direct rank: per radian the gripper turns, home -> pick -> presentation
 MAX_SET = 40  # H2G2: best grasps of each set taken into the pair search
 MAX_PICK = 40  # H2G2: grasps of set 1 found reachable at the pick (3x as many tried at most)
 MAX_PAIR_TRIES = 40  # hand-2 IK attempts per mid-air pose (counts, not seconds: plans stay deterministic)
@@ -439,11 +440,17 @@ def _direct(ctx) -> dict:
         ctx.tick("gc5", t1)
         # (total + etiquette, grasp, orientation) over every feasible combination, best first
         trials = []
-        pick_ok = _arm_ok(robot, arm, ctx.T_obj @ cands.Ts_object_tcp)
+        Ts_pick = ctx.T_obj @ cands.Ts_object_tcp
+        pick_ok = _arm_ok(robot, arm, Ts_pick)
+        turn_pick = _turn(robot.fk(arm, robot.home(arm))[:3, :3], Ts_pick[:, :3, :3])
         for j, s in enumerate(scored):
             T_o = object_pose(ctx.obj, oris[j].R_world_object, pos[0])
-            ok = s.feasible & pick_ok & _arm_ok(robot, arm, T_o @ cands.Ts_object_tcp)
-            trials.extend((float(s.total[i]) + 0.2 * oris[j].etiquette, int(i), j) for i in np.flatnonzero(ok))
+            Ts_hand = T_o @ cands.Ts_object_tcp
+            ok = s.feasible & pick_ok & _arm_ok(robot, arm, Ts_hand)
+            # motion cost: how far the gripper turns, from home to the pick and on to the presentation
+            cost = MOTION_COST * (turn_pick + _turn(Ts_pick[:, :3, :3], Ts_hand[:, :3, :3]))
+            rank = s.total + 0.2 * oris[j].etiquette - cost
+            trials.extend((float(rank[i]), int(i), j) for i in np.flatnonzero(ok))
         counts["gc5_feasible_reachable"] += len({i for _, i, _ in trials})
         if not trials:
             if not any(sc_.feasible.any() for sc_ in scored):
@@ -470,6 +477,12 @@ def _direct(ctx) -> dict:
     ctx.tick("direct", t0)
     ctx.funnel.append(_stage("direct", counts, died))
     return {"ok": False, "status": best_fail[0], "reason": best_fail[1]}
+
+
+def _turn(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
+    """(N,) rotation angles [rad] from Ra (3, 3) or (N, 3, 3) to Rb (N, 3, 3)."""
+    tr = np.einsum("...ij,...ij->...", np.broadcast_to(Ra, Rb.shape), Rb)  # trace(Ra^T Rb)
+    return np.arccos(np.clip((tr - 1) / 2, -1.0, 1.0))
 
 
 _SEVERITY = {"no_grasp": 0, "unreachable": 1, "ik_fail": 2, "collision": 3, "regrasp_fail": 4}
