@@ -243,5 +243,5 @@ def test_self_pairs_are_selected_once_per_robot_and_shared_by_its_placements():
     again = CollisionChecker(moved, [])
     assert fresh.self_pairs == first.self_pairs == again.self_pairs and fresh.self_pairs
     assert fresh.home_contacts == first.home_contacts == again.home_contacts
-    assert moved._self_pairs is robot._self_pairs and robot._self_pairs[True] is fresh
+    assert moved._self_pairs is robot._self_pairs and robot._self_pairs[True].self_pairs == fresh.self_pairs
     assert not again.in_collision(robot.home())  # home's own contacts are left out, as for a fresh checker

@@ -438,7 +438,7 @@ def _direct(ctx) -> dict:
         scored = [score_grasps(ctx.obj, cands, direction=p.direction_obj, up=p.up_obj, zones=ctx.zones,
                                config=ctx.config) for p in oris[:4]]
         ctx.tick("gc5", t1)
-        # (total + etiquette, grasp, orientation) over every feasible combination, best first
+        # (total + etiquette − motion cost, grasp, orientation) over every feasible combination, best first
         trials = []
         Ts_pick = ctx.T_obj @ cands.Ts_object_tcp
         pick_ok = _arm_ok(robot, arm, Ts_pick)

@@ -13,6 +13,7 @@ configurations in one call (``pin.computeCollisionsInParallel`` on a broad-phase
 from __future__ import annotations
 
 import threading
+from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
@@ -98,8 +99,9 @@ class CollisionChecker:
             pairs = [p for p in pairs if p not in set(touching)]
         self.self_pairs = list(pairs)
         self._finish_pairs(pairs)
-        if hasattr(robot, "_self_pairs"):
-            robot._self_pairs[check_home] = self
+        if hasattr(robot, "_self_pairs"):  # the lists only, not this checker's world geometry
+            robot._self_pairs[check_home] = SimpleNamespace(self_pairs=list(self.self_pairs),
+                                                            home_contacts=list(self.home_contacts))
 
     def _finish_pairs(self, pairs):
         n_world_end = len(self.names) - (1 if self.attached_id is not None else 0)
