@@ -316,7 +316,8 @@ def _present(ctx, arm, ori, pos, T_obj_tcp, q_seed, check, tries=0):
         q, w = _ik_free(ctx, arm, T_o @ T_obj_tcp, q_seed, check, tries=tries, name=k == 0)
         if q is not None:
             return q, T_o, ""
-        why = w if k == 0 else why
+        if k == 0:
+            why = w
     return None, None, why
 
 
@@ -980,7 +981,7 @@ def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
     # while hand 1's pick and transfer behind them may need joint-space searches
     t1 = time.perf_counter()
     carry1 = ctx.carry(a1, np.linalg.inv(T1), ignore=())
-    carry1.set_gripper_opening(a1, w1)  # hand 1 holds the object
+    chk_carry1 = _check_fn(ctx, carry1, a1, q_home, w1)  # (sets hand 1 closed on the object: it holds it)
     q_full = q_home.copy()
     q_full[robot.arm_info(a1).idx] = q_mid1
     chk2_open = _check_fn(ctx, carry1, a2, q_full, o2)
@@ -995,19 +996,14 @@ def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
     if q_pre2 is None:
         ctx.tick("motion", t1)
         return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) pre-grasp at mid-air: {why}"}
-    paths2 = {}  # hand 2's approach and decide_grasp_site (Cartesian) now, its move from home (a search, maybe) last
-    for kind, qa, qb, cart in (("approach", q_pre2, None, (T_pre2, T_near2)),
-                               ("decide_grasp_site", None, q_mid2, (T_near2, T_mid2))):
-        qa = paths2["approach"].q[-1] if qa is None else qa
-        if qb is None:
-            r = cartesian_path(robot, a2, interpolate_poses(*cart), qa, chk2_open)
-        else:
-            r = _connect(ctx, a2, qa, qb, chk2_open, cart)
+    # hand 2's approach and decide_grasp_site now, its move from home (a search, maybe) after hand 1's
+    r_app = cartesian_path(robot, a2, interpolate_poses(T_pre2, T_near2), q_pre2, chk2_open)
+    r_dec = _connect(ctx, a2, r_app.q[-1], q_mid2, chk2_open, (T_near2, T_mid2)) if r_app.ok else None
+    for kind, r in (("approach", r_app), ("decide_grasp_site", r_dec)):
         if not r.ok:
             ctx.tick("motion", t1)
             return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) {kind}: {r.reason}"}
-        paths2[kind] = r
-    qg = paths2["decide_grasp_site"].q[-1]
+    qg = r_dec.q[-1]
     q_full_mid[robot.arm_info(a2).idx] = qg
     chk_ret = _check_fn(ctx, ck2, a1, q_full_mid, o1)
     ck2.set_attached_pose(np.linalg.inv(T2))
@@ -1023,8 +1019,6 @@ def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
     chk_open1 = _check_fn(ctx, ctx.pick_ck, a1, q_home, o1)
     lift_ck = ctx.carry(a1, np.linalg.inv(T1), ignore=("table",))
     chk_lift1 = _check_fn(ctx, lift_ck, a1, q_home, w1)
-    carry1 = ctx.carry(a1, np.linalg.inv(T1), ignore=())
-    chk_carry1 = _check_fn(ctx, carry1, a1, q_home, w1)
     segs, why = _direct_segments(ctx, a1, q_home, q_pre1, q_pick1, q_lift1, q_mid1, _backed(T_pick, PRE_GRASP),
                                  T_pick, _raised(T_pick, LIFT), T_mid @ T1, o1, w1, chk_open1, chk_lift1, chk_carry1)
     if segs is None:
@@ -1037,7 +1031,7 @@ def _h2g2_finish(ctx, a1, a2, c1, c2, s1, s2s, oris, pos, T_mid, found, q_home):
     if not r.ok:
         ctx.tick("motion", t1)
         return {"ok": False, "status": "regrasp_fail", "reason": f"hand 2 ({a2}) move: {r.reason}"}
-    for kind, r in (("move", r), ("approach", paths2["approach"]), ("decide_grasp_site", paths2["decide_grasp_site"])):
+    for kind, r in (("move", r), ("approach", r_app), ("decide_grasp_site", r_dec)):
         seg = _segment(ctx, kind, a2, r.q, o2, t, r.planner)
         segs.append(seg)
         t = seg.t[-1]
