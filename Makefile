@@ -42,6 +42,7 @@ bench: $(FULL)
 	$(BIN)/python bench/grasps.py
 	$(BIN)/python bench/ik.py
 	$(BIN)/python bench/plan.py
+	$(BIN)/python bench/api.py
 
 objects: $(STAMP)
 	$(BIN)/python objects/generate.py

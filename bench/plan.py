@@ -29,18 +29,17 @@ from studio.robots.bench import machine_speed  # noqa: E402
 
 
 def funnel_summary(plan) -> str:
-    """The funnel in one line: direct, the counts of its stages; H2G2, the mid-air poses tried and
+    """The funnel in one line: direct, the counts of its stage; H2G2, the mid-air poses tried and
     the counts at the last one (the pose that planned, when one did)."""
-    direct = [f for f in plan.funnel if f["stage"] == "direct"]
+    direct = [f for f in plan.funnel if f.id == "direct"]
     if direct:
-        return "→".join(str(v) for v in direct[-1]["counts"].values())
-    poses = [f for f in plan.funnel if "mid-air pose" in f["stage"]]
+        return "→".join(str(c.n) for c in direct[-1].counts)
+    poses = [f for f in plan.funnel if "mid-air pose" in f.id]
     if not poses:
-        return "; ".join(f"{f['stage']}: {next(iter(f['died']), '')}" for f in plan.funnel)[:60]
-    last = next((f for f in poses if f["survived"]), poses[-1])
-    c = last["counts"]
+        return "; ".join(f"{f.name}: {next(iter(f.died), '')}" for f in plan.funnel)[:60]
+    last = next((f for f in poses if f.survived), poses[-1])
     keys = ("set1_pick", "set1_midair", "set2_gc5", "pairs_boxes", "pairs_robot", "pairs_present")
-    return f"{len(poses)} poses; {last['stage'].split()[1]}: " + "→".join(str(c[k]) for k in keys)
+    return f"{len(poses)} poses; {last.id.split()[1]}: " + "→".join(str(last.count(k)) for k in keys)
 
 
 def main(argv=None) -> None:
@@ -62,9 +61,9 @@ def main(argv=None) -> None:
             t = time.perf_counter()
             plan = plan_handover(obj, robot, "default", mode=mode)
             times.append(time.perf_counter() - t)
-        poses = [f for f in plan.funnel if "mid-air pose" in f["stage"]]
-        pose = max((f.get("time", 0.0) for f in poses), default=None)
-        search = max((f.get("pair_search_time", 0.0) for f in poses), default=None)
+        poses = [f for f in plan.funnel if "mid-air pose" in f.id]
+        pose = max((f.time or 0.0 for f in poses), default=None)
+        search = max((f.pair_search_time or 0.0 for f in poses), default=None)
         rows.append((obj, robot, mode, plan, statistics.median(times), pose, min(times), search))
     t = Table(title=f"bench/plan.py — {platform.node()} ({os.cpu_count()} cores), one thread, "
                     f"{time.strftime('%Y-%m-%d')}, median of {args.runs}")

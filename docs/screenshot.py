@@ -19,11 +19,12 @@ def main() -> None:
     from playwright.sync_api import sync_playwright
 
     from studio.api import Settings
-    from studio.viewer.server import Studio
+    from studio.launch import launch as launch_studio
     from tests.browser import launch
 
-    studio = Studio(Settings(data_dir=tempfile.mkdtemp(prefix="hstudio-shot-"), port=0, workers=1), port=0)
-    studio.start_api()
+    running = launch_studio(Settings(data_dir=tempfile.mkdtemp(prefix="hstudio-shot-"), port=0, workers=1),
+                            studio_port=0)
+    studio = running.studio
     try:
         with sync_playwright() as pw:
             b = launch(pw)
@@ -34,17 +35,18 @@ def main() -> None:
                 time.sleep(0.1)
             s = next(iter(studio.sessions.values()))
             page.get_by_role("button", name="Compute grasps").click()
-            while s.scored is None:
+            while s.grasps.scored is None:
                 time.sleep(0.1)
-            s.sl_top.value = 60
-            s.cb_keep.value = True  # the candidates stay on screen next to the plan
+            s.grasps.sl_top.value = 60
+            s.grasps.cb_keep.value = True  # the candidates stay on screen next to the plan
             page.get_by_role("button", name="Plan", exact=True).click()
             t_end = time.monotonic() + 120
-            while s.doc is None and time.monotonic() < t_end:
+            tl = s.timeline
+            while tl.doc is None and time.monotonic() < t_end:
                 time.sleep(0.2)
-            k = next(i for i, seg in enumerate(s.doc.segments) if seg.kind == "handover")
-            seg = s.doc.segments[k]
-            s.set_time(seg.t[0] + 0.55 * (seg.t[-1] - seg.t[0]))
+            k = next(i for i, seg in enumerate(tl.doc.segments) if seg.kind == "handover")
+            seg = tl.doc.segments[k]
+            tl.set_time(seg.t[0] + 0.55 * (seg.t[-1] - seg.t[0]))
             s.client.camera.position = (0.72, -1.0, 1.42)
             s.client.camera.look_at = (0.47, 0.1, 0.98)
             time.sleep(3.0)
@@ -56,10 +58,10 @@ def main() -> None:
             time.sleep(0.5)
             out = ROOT / "docs" / "studio.png"
             page.screenshot(path=str(out))
-            print(f"wrote {out}: {s.doc.mode} {s.doc.status}, t = {s.t:.2f} s of {s.replay.duration:.2f} s")
+            print(f"wrote {out}: {tl.doc.mode} {tl.doc.status}, t = {tl.t:.2f} s of {tl.replay.duration:.2f} s")
             b.close()
     finally:
-        studio.stop()
+        running.stop()
 
 
 if __name__ == "__main__":

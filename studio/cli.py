@@ -241,9 +241,11 @@ def plan(
     for col in ("stage", "counts", "died because"):
         f.add_column(col, overflow="fold")
     for st in p.funnel:
-        f.add_row(st["stage"], ", ".join(f"{k} {v}" for k, v in st.get("counts", {}).items()),
-                  ", ".join(f"{v} {k}" for k, v in st.get("died", {}).items()))
+        f.add_row(st.name, " → ".join(f"{c.n} {c.label}" for c in st.counts),
+                  ", ".join(f"{v} {k}" for k, v in st.died.items()))
     console.print(f)
+    if p.failures:
+        console.print(f"[yellow]failures met:[/] {len(p.failures)}; the reported one first: {p.failures[0].message}")
     console.print("timing: " + ", ".join(f"{k} {v:.3f} s" for k, v in p.timing.items()))
     if out:
         write_plan(out, p)
@@ -307,22 +309,22 @@ def serve(host: Optional[str] = typer.Option(None, help="interface for both serv
     """Start the 3D studio and the REST API in one process (default robot, scene and objects)."""
     import time
 
-    from .viewer.server import Studio
+    from .launch import launch
 
     settings = _settings(host=host, port=api_port, data_dir=data_dir, workers=workers)
     try:
-        studio = Studio(settings, port=port)
-        api_url = studio.start_api()
+        running = launch(settings, studio_port=port)
     except (StudioError, RuntimeError, OSError) as exc:
         _fail(StudioError(str(exc)))
-    console.print(f"[bold green]Handover Studio[/]\n  3D studio:  [bold]{studio.url}[/]\n"
+    api_url = running.api_url
+    console.print(f"[bold green]Handover Studio[/]\n  3D studio:  [bold]{running.studio.url}[/]\n"
                   f"  web pages:  {api_url}/\n  REST API:   {api_url}/api/v1  (docs: {api_url}/docs)\n"
                   f"  data:       {settings.data_dir.resolve()}\nCtrl+C stops.")
     try:
         while True:
             time.sleep(1)
     except KeyboardInterrupt:
-        studio.stop()
+        running.stop()
 
 
 @app.command()
@@ -331,6 +333,22 @@ def version() -> None:
     from . import __version__
 
     console.print(__version__)
+
+
+@app.command("config")
+def config_cmd(
+    path: Optional[Path] = typer.Option(None, "--config", help="planner config YAML (default configs/planner.yaml)"),
+) -> None:
+    """Print the effective planner configuration (built-in defaults merged with the YAML) as YAML."""
+    import yaml
+
+    from .config import load_planner_config
+
+    try:
+        cfg = load_planner_config(path)
+    except StudioError as exc:
+        _fail(exc)
+    print(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False), end="")
 
 
 if __name__ == "__main__":

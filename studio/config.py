@@ -1,7 +1,8 @@
 """Planner and gripper configuration: YAML files validated by pydantic, exposed as frozen models.
 
-``configs/planner.yaml`` holds the grasp-site tolerances and the GC5 weights; ``configs/grippers/*.yaml``
-describe parallel grippers. Unknown keys are errors that name the valid ones.
+The models below are the one home of every default (units in the comments). ``configs/planner.yaml``
+holds only what overrides them (``hstudio config`` prints the effective values);
+``configs/grippers/*.yaml`` describe parallel grippers. Unknown keys are errors that name the valid ones.
 """
 
 from __future__ import annotations
@@ -11,24 +12,21 @@ from typing import Annotated
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from .errors import ConfigError, UnknownNameError, format_pydantic_error
 from .paths import configs_dir, grippers_dir
+from .schema import F, NonNeg, Pos, Strict
 
-Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+PosInt = Annotated[int, Field(ge=1)]
+Share = Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)]  # a fraction in (0, 1]
 
 
-class BoxSpec(_Strict):
+class BoxSpec(Strict):
     size: tuple[Pos, Pos, Pos]  # [m] x, y, z in the TCP frame
 
 
-class GripperSpec(_Strict):
+class GripperSpec(Strict):
     """A parallel gripper. TCP frame: y = closing axis, z = approach (palm → fingertips), x = y × z.
 
     The TCP sits between the pad centres; each finger spans z in [tip - length, tip] with
@@ -71,29 +69,35 @@ class GripperSpec(_Strict):
         return centres, sizes
 
 
-class GraspConfig(_Strict):
-    facet_angle_tol_deg: Pos = 8.0  # coplanar clustering tolerance [deg]
-    normal_smoothing_rings: int = Field(2, ge=0, le=5)
-    antipodal_tol_deg: Pos = 15.0  # max deviation from exactly opposite normals [deg]
-    min_overlap_area: Pos = 6.0e-5  # [m^2] projection overlap needed for a site
+class GraspConfig(Strict):
+    facet_angle_tol_deg: Pos = 8.0  # [deg] coplanar triangles within this angle join one facet
+    normal_smoothing_rings: int = Field(2, ge=0, le=5)  # smooth scan normals over this many rings of neighbours
+    smooth_max_angle_deg: Pos = 30.0  # [deg] normals are averaged only across edges gentler than this
+    antipodal_tol_deg: Pos = 15.0  # [deg] max deviation from exactly opposite contact normals
+    min_overlap_area: Pos = 6.0e-5  # [m^2] overlap of the two contact patches' projections needed for a site
     min_pad_area: Pos = 3.0e-5  # [m^2] pad contact measured along the closing axis (a 2 x 15 mm strip)
     min_facet_area: Pos = 5.0e-5  # [m^2] facets smaller than this join no pair
-    site_grid_spacing: Pos = 0.01  # [m] grid over large overlaps
-    rotation_step_deg: Pos = 15.0  # hand rotation about the closing axis [deg]
-    surface_sample_spacing: Pos = 0.005  # [m] ray-cast samples on curved surfaces
-    collision_sample_spacing: Pos = 0.0025  # [m] surface points used by the collision pre-test
-    max_collision_samples: int = Field(8000, ge=100)  # large objects get a wider spacing
+    site_grid_spacing: Pos = 0.01  # [m] grid of sites over large overlaps (a book cover)
+    rotation_step_deg: Pos = 15.0  # [deg] hand rotations about the closing axis
+    surface_sample_spacing: Pos = 0.004  # [m] surface samples for ray-cast sites on curved parts
+    side_share_for_dense: float = Field(0.35, ge=0, le=1)  # [1] on a support with less side-facing surface
+    # than this share (a flat tool lying down), the sides are also sampled at a third of the spacing
+    pad_facing_deg: Pos = 45.0  # [deg] a pad ray supports the pad where the surface faces it within this
+    collision_sample_spacing: Pos = 0.0025  # [m] object surface points for the fast collision pre-test
+    max_collision_samples: int = Field(8000, ge=100)  # large objects get a wider spacing (the exact check decides)
     contact_tol: Pos = 0.003  # [m] re-measured contacts may differ this much from the site
     max_backoff: NonNeg = 0.008  # [m] hand may back off along -approach to clear the support
     support_clearance: NonNeg = 0.002  # [m] gripper kept this far above the support plane
     site_merge_distance: Pos = 0.004  # [m] sites closer than this (same axis) are merged
-    rays_on_paired_facets: bool = True  # also cast rays from facets that formed facet-pair sites
+    rays_on_paired_facets: bool = True  # also cast rays from facets that formed facet-pair sites (denser sites)
     max_sites: int = Field(200, ge=1)
     max_candidates: int = Field(4000, ge=1)
     exact_collision_check: bool = True  # confirm survivors with an exact BVH check
 
 
-class Weights(_Strict):
+class Weights(Strict):
+    """Relative weights [1] of the five GC5 terms in the total."""
+
     shape: NonNeg = 1.0  # [1]
     collision: NonNeg = 1.0
     functionality: NonNeg = 1.0
@@ -110,20 +114,70 @@ class Weights(_Strict):
         return np.array([self.shape, self.collision, self.functionality, self.safety, self.manners])
 
 
-class GC5Config(_Strict):
+class GC5Config(Strict):
     weights: Weights = Weights()
     clearance_scale: Pos = 0.02  # [m] clearance that earns a full collision score
-    part_margin: NonNeg = 0.002  # [m] parts are inflated by this when testing contact
+    part_margin: NonNeg = 0.002  # [m] annotated parts are inflated by this when testing contact
+    hand_room: Pos = 0.08  # [m] distance between the robot's TCP and C that leaves room for a human hand
 
 
-class Limits(_Strict):
-    max_faces: int = Field(500_000, ge=1)
-    max_file_bytes: int = Field(200_000_000, ge=1)
+class HumanSiteConfig(Strict):  # PlannerConfig.human: the receiver's grasp site C
+    snap_spacing: Pos = 0.0025  # [m] spacing of the surface samples that C is snapped to
 
 
-class PlannerConfig(_Strict):
+class IKConfig(Strict):  # PlannerConfig.ik: read when an arm's IK solver and seed table are built
+    rot_weight: Pos = 0.3  # [m/rad] rotation against position when comparing poses for seeding
+    pin_below: Pos = 0.05  # [m] pin joints at their limits once the error (m + rot_weight × rad) is below this
+    seed_spread: Share = 0.9  # [1] share of each joint range the seed table is drawn from (centred)
+
+
+class MotionConfig(Strict):  # PlannerConfig.motion
+    max_joint_step: Pos = 0.25  # [rad] between consecutive samples: more is a joint jump (planner and validate)
+    cart_step: Pos = 0.01  # [m] between Cartesian samples
+    rot_step_deg: Pos = 5.0  # [deg] between Cartesian samples
+    joint_step: Pos = 0.05  # [rad] between joint-space samples (max over joints)
+    ik_safety: Pos = 0.25  # [s] wall-clock cap on iteration-budgeted IK (pathological cases only)
+    cart_ik_iters: PosInt = 40  # [iterations] IK iterations per Cartesian sample
+    rrt_step: Pos = 0.3  # [rad] RRT-Connect extension step
+    fk_tol: Pos = 1e-5  # [m] validate: FK replay vs stored T_world_tcp
+
+
+class HandoverConfig(Strict):  # PlannerConfig.handover
+    pre_grasp: Pos = 0.10  # [m] the move segment ends this far back along the approach axis
+    near: Pos = 0.02  # [m] approach ends here; decide_grasp_site covers the last stretch
+    lift: Pos = 0.10  # [m] straight up after the grip
+    retreat: Pos = 0.10  # [m] H2G2's first hand backs off this far after letting go
+    max_direct_trials: PosInt = 40  # [count] (grasp, orientation) pairs tried in full per arm
+    motion_cost: NonNeg = 0.05  # [1/rad] direct rank: per radian the gripper turns, home -> pick -> presentation
+    etiquette_weight: NonNeg = 0.2  # [1] weight of an orientation's etiquette score in the rank
+    max_set: PosInt = 40  # [count] H2G2: best grasps of each set taken into the pair search
+    max_pick: PosInt = 40  # [count] H2G2: grasps of set 1 found reachable at the pick
+    max_pair_tries: PosInt = 40  # [count] hand-2 IK attempts per mid-air pose (counts, not seconds)
+    max_finish_tries: PosInt = 3  # [count] pairs per mid-air pose taken through the full exchange
+    midair_scale_max: Pos = 1.3  # [1] long arms: mid-air poses also at up to this many times the humanoid's distances
+    ik_iters: PosInt = 60  # [iterations] IK budget over all seeds
+    ik_iters_set1: PosInt = 40  # [iterations] IK budget for set 1 at the pick
+    rrt_budgets: tuple[PosInt, PosInt] = (300, 1500)  # [iterations] RRT-Connect: a quick pass, then a full one
+    bent_pick: NonNeg = 0.5  # [1] H2G2 pair rank: cost of a pick whose move is not a straight joint line
+    reach_margin: Share = 0.98  # [1] share of the reach sphere's radius a pose may use in the pre-test
+    pick_facing_slack: F = -0.1  # [1] cosine: the pick's approach may point this far back at the shoulder
+    midair_facing_slack: F = 0.2  # [1] cosine: the same for mid-air poses
+    pair_separation_weight: NonNeg = 2.0  # [1/m] H2G2 pair rank: reward per metre between the two hands
+    pair_separation_cap: Pos = 0.15  # [m] separation beyond this earns nothing more
+
+
+class Limits(Strict):
+    max_faces: int = Field(500_000, ge=1)  # [faces] of a mesh
+    max_file_bytes: int = Field(200_000_000, ge=1)  # [bytes] of a mesh file
+
+
+class PlannerConfig(Strict):
     grasps: GraspConfig = GraspConfig()
     gc5: GC5Config = GC5Config()
+    human: HumanSiteConfig = HumanSiteConfig()
+    ik: IKConfig = IKConfig()
+    motion: MotionConfig = MotionConfig()
+    handover: HandoverConfig = HandoverConfig()
     limits: Limits = Limits()
     default_gripper: str = "parallel_85"
 

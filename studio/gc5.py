@@ -15,7 +15,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .config import PlannerConfig, Weights, load_planner_config
+from .config import PlannerConfig, Weights, load_planner_config, validate_model
+from .errors import ConfigError, UnknownNameError
 from .geometry import obb_overlap, point_obb_distance, unit
 from .grasps.candidates import GraspCandidates
 from .grasps.hand import box_geometry
@@ -24,7 +25,6 @@ from .human import HumanGraspSites, default_direction, human_grasp_sites
 from .objects import ObjectModel, Part
 
 TERMS = ("shape", "collision", "functionality", "safety", "manners")
-HAND_ROOM = 0.08  # [m] distance between robot TCP and C that leaves room for a human hand
 
 
 @dataclass(frozen=True)
@@ -69,10 +69,11 @@ def _weights_array(weights) -> np.ndarray:
     if isinstance(weights, Weights):
         return weights.as_array()
     if isinstance(weights, dict):
-        return Weights.model_validate(weights).as_array()
+        return validate_model(Weights, weights, "GC5 weights", f"valid: {', '.join(TERMS)}").as_array()
     w = np.asarray(weights, float)
     if w.shape != (5,) or np.any(w < 0) or not np.all(np.isfinite(w)) or w.sum() <= 0:
-        raise ValueError(f"weights must be 5 non-negative numbers ({', '.join(TERMS)}), not all 0")
+        raise ConfigError(f"GC5 weights must be 5 finite non-negative numbers, not all 0, in the order "
+                          f"{', '.join(TERMS)} (or a mapping of those names); got {w.tolist()}")
     return w
 
 
@@ -98,14 +99,14 @@ def score_grasps(obj: ObjectModel, cands: GraspCandidates, *, direction=None, up
     config = config or load_planner_config()
     bad = [t for t in exclude if t not in TERMS]
     if bad:
-        raise ValueError(f"unknown GC5 terms {bad}; valid: {', '.join(TERMS)}")
+        raise UnknownNameError("GC5 term", ", ".join(bad), TERMS)
     w = _weights_array(weights if weights is not None else config.gc5.weights)
     d = unit(np.asarray(direction, float)) if direction is not None else default_direction(obj)
     u = unit(np.asarray(up, float)) if up is not None else obj.up
     N = len(cands)
     T = cands.Ts_object_tcp
     tcp, z = T[:, :3, 3], T[:, :3, 2]
-    human = human_grasp_sites(obj, tcp, d, zones) if N else None
+    human = human_grasp_sites(obj, tcp, d, zones, config=config) if N else None
     ctx = _Ctx(obj, cands, config, d, u, tcp, z, human, list(zones))
     parts = [ctx.shape(), ctx.collision(), ctx.functionality(), ctx.safety(), ctx.manners()]
     terms = np.column_stack([p[0] for p in parts]) if N else np.zeros((0, 5))
@@ -219,9 +220,10 @@ class _Ctx:
     def manners(self):
         z, u, d = self.z, self.u, self.d
         C = self.human.C if self.N else np.zeros((0, 3))
+        room = np.linalg.norm(C - self.tcp, axis=1) / self.cfg.gc5.hand_room  # [1] of the room a hand needs
         sub = {"manners.not_from_below": 1 - np.clip(z @ u, 0, 1),
                "manners.palm_on_robot_side": (1 + z @ d) / 2,
-               "manners.room_for_hand": np.clip(np.linalg.norm(C - self.tcp, axis=1) / HAND_ROOM, 0, 1)}
+               "manners.room_for_hand": np.clip(room, 0, 1)}
         if self.obj.face_receiver == "front":
             on_front = np.clip(np.einsum("nkj,j->nk", self.c.normals, self.obj.front), 0, 1).max(axis=1)
             sub["manners.front_uncovered"] = 1 - on_front

@@ -14,11 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .config import PlannerConfig, load_planner_config
 from .geometry import unit
 from .grasps.prep import ray_hits, smoothed_normals, surface_samples
 from .objects import ObjectModel, Part
-
-SNAP_SPACING = 0.0025  # [m] surface samples that C is snapped to
 
 
 @dataclass(frozen=True)
@@ -57,12 +56,15 @@ def default_direction(obj: ObjectModel) -> np.ndarray:
 
 
 def human_grasp_sites(obj: ObjectModel, P: np.ndarray, direction: np.ndarray | None = None,
-                      zones: Sequence[Part] = ()) -> HumanGraspSites:
-    """Vectorised A/B/C construction for robot grasp sites P (N, 3) (object frame)."""
+                      zones: Sequence[Part] = (), config: PlannerConfig | None = None) -> HumanGraspSites:
+    """Vectorised A/B/C construction for robot grasp sites P (N, 3) (object frame); C is snapped to
+    surface samples ``config.human.snap_spacing`` apart."""
+    config = config or load_planner_config()
     P = np.atleast_2d(np.asarray(P, float))
     d = unit(np.asarray(direction if direction is not None else default_direction(obj), float))
     N = len(P)
-    nrm = smoothed_normals(obj, 2)
+    angle = config.grasps.smooth_max_angle_deg
+    nrm = smoothed_normals(obj, 2, angle)
     origins = np.vstack([P, P])
     dirs = np.vstack([np.tile(-d, (N, 1)), np.tile(d, (N, 1))])
     ray, t, _, _ = ray_hits(obj, origins, dirs, nrm)
@@ -78,12 +80,13 @@ def human_grasp_sites(obj: ObjectModel, P: np.ndarray, direction: np.ndarray | N
     B = P + t_fwd[:, None] * d
     A = 0.5 * (P + MAX)
     C0 = 0.5 * (A + B)
-    C, zone = _snap(obj, C0, list(obj.parts_with_role("receiver")) + list(zones))
+    smp = surface_samples(obj, config.human.snap_spacing, 2, seed=3, max_angle_deg=angle)
+    C, zone = _snap(smp, C0, list(obj.parts_with_role("receiver")) + list(zones))
     return HumanGraspSites(P, MAX, A, B, C, zone, d)
 
 
-def _snap(obj: ObjectModel, C0: np.ndarray, regions: list[Part]) -> tuple[np.ndarray, np.ndarray]:
-    smp = surface_samples(obj, SNAP_SPACING, 2, seed=3)
+def _snap(smp, C0: np.ndarray, regions: list[Part]) -> tuple[np.ndarray, np.ndarray]:
+    """C0 (N, 3) moved to the nearest surface sample (of ``smp``), inside the regions when any."""
     names = np.full(len(C0), "", dtype=object)
     if not regions:
         _, k = smp.tree.query(C0)
@@ -109,11 +112,12 @@ def _snap(obj: ObjectModel, C0: np.ndarray, regions: list[Part]) -> tuple[np.nda
     return smp.points[chosen], names
 
 
-def human_grasp_site(obj: ObjectModel, P_ic, direction=None, zones: Sequence[Part] = ()) -> dict:
+def human_grasp_site(obj: ObjectModel, P_ic, direction=None, zones: Sequence[Part] = (),
+                     config: PlannerConfig | None = None) -> dict:
     """One construction: a dict of A, B, C, MAX (3,) and the zone name. ``P_ic`` may be a 4x4 pose."""
     P_ic = np.asarray(P_ic, float)
     P_ic = P_ic[:3, 3] if P_ic.shape == (4, 4) else P_ic
-    h = human_grasp_sites(obj, P_ic[None], direction, zones)
+    h = human_grasp_sites(obj, P_ic[None], direction, zones, config)
     return {"P": h.P[0], "MAX": h.MAX[0], "A": h.A[0], "B": h.B[0], "C": h.C[0], "zone": h.zone[0],
             "direction": h.direction}
 

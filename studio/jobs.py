@@ -46,7 +46,7 @@ def _warm() -> None:
 
         sc = load_scene("default")
         for arm in sc.robot.arms:
-            sc.robot._solver(arm)
+            sc.robot.warm_ik(arm)
     except Exception:  # noqa: BLE001 - warming is best effort; a real error shows in the job
         pass
 

@@ -11,38 +11,32 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Literal
 
 import numpy as np
 import trimesh
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
 from .config import PlannerConfig, load_planner_config, read_yaml_mapping, validate_model
 from .errors import AnnotationError, MeshError, StudioError, UnknownNameError
 from .geometry import points_in_obb, rpy_to_matrix, unit
 from .meshio import MESH_SUFFIXES, read_mesh_file
 from .paths import inside, objects_dir
+from .schema import Pos, Strict, Vec3
 
 ROLES = ("receiver", "hazard", "functional", "robot")
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
-Vec3 = tuple[float, float, float]
-PosF = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-class PartSpec(_Strict):
+class PartSpec(Strict):
     name: str = Field(min_length=1)
     role: Literal["receiver", "hazard", "functional", "robot"]
     center: Vec3
-    size: tuple[PosF, PosF, PosF]
+    size: tuple[Pos, Pos, Pos]
     rpy: Vec3 = (0.0, 0.0, 0.0)
 
 
-class AxesSpec(_Strict):
+class AxesSpec(Strict):
     up: Vec3 = (0.0, 0.0, 1.0)
     front: Vec3 = (1.0, 0.0, 0.0)
 
@@ -54,18 +48,18 @@ class AxesSpec(_Strict):
         return v
 
 
-class EtiquetteSpec(_Strict):
+class EtiquetteSpec(Strict):
     keep_upright: bool = False
     face_receiver: Literal["front"] | None = None
 
 
-class Annotation(_Strict):
+class Annotation(Strict):
     """The fixed object.yaml format (see docs/objects.md)."""
 
     name: str = Field(min_length=1)
     mesh: str = Field(min_length=1)
     units: Literal["m", "cm", "mm"] = "m"
-    mass: PosF | None = None  # [kg]; estimated from the volume when absent
+    mass: Pos | None = None  # [kg]; estimated from the volume when absent
     axes: AxesSpec = AxesSpec()
     etiquette: EtiquetteSpec = EtiquetteSpec()
     parts: list[PartSpec] = []

@@ -41,8 +41,6 @@ def can_reach(scene, arm: str, T_world_tcp, q_seed=None, q_others=None, timeout:
     ``attempts`` - 1 more IK solutions from other seeds (the arm's seed table nearest the pose).
     ``q_others``: full configuration (nq,) for the other arms (default: home).
     """
-    import pinocchio as pin
-
     robot = scene.robot
     T = np.asarray(T_world_tcp, float)
     ck = checker if checker is not None else scene.checker()
@@ -68,10 +66,7 @@ def can_reach(scene, arm: str, T_world_tcp, q_seed=None, q_others=None, timeout:
                 shown = ", ".join(f"{a} ~ {b}" for a, b in pairs[:3])
                 first = ReachResult("in collision", res.q, f"in collision: {shown}", pairs)
         if k == 1 and attempts > 1:  # more seeds: the table's poses nearest the target
-            _, _, solver = robot._solver(arm)
-            T_root = np.linalg.solve(robot.base, T)
-            near, _ = solver.table.nearest(pin.SE3(T_root[:3, :3], T_root[:3, 3]), attempts - 1)
-            seeds.extend(near)
+            seeds.extend(robot.nearest_seeds(arm, T, attempts - 1))
     return first
 
 

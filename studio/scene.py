@@ -1,5 +1,6 @@
-"""Scenes (``configs/scenes/*.yaml``, format in ``docs/scenes.md``): the table, obstacles, objects at
-rest, the robot at its base pose and the human receiver.
+"""Scenes (``configs/scenes/*.yaml``; the format is ``studio.scene_spec``, documented in
+``docs/scenes.md``): the table, obstacles, objects at rest, the robot at its base pose and the human
+receiver, loaded into a ``Scene``.
 
 From the human's position, facing, height and handedness follow the receiving hand, the shoulders
 and a comfortable handover region: in front of the chest, around elbow height, within the person's
@@ -11,20 +12,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from .config import read_yaml_mapping, validate_model
 from .errors import ConfigError, StudioError, UnknownNameError
 from .geometry import make_T, rpy_to_matrix, transform_points
 from .objects import ObjectModel, load_object
 from .paths import configs_dir, inside
-
-F = Annotated[float, Field(allow_inf_nan=False)]
-Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-Vec3 = tuple[F, F, F]
+from .scene_spec import (HumanSpec, ObstacleSpec, PoseSpec, RobotPlacement, SceneObjectSpec,  # noqa: F401
+                         SceneSpec, TableSpec)  # (the format's models, importable from here too)
 
 # anthropometric ratios of body height H (Drillis & Contini; Winter, Biomechanics of Human Movement)
 SHOULDER_HEIGHT = 0.818
@@ -32,59 +29,6 @@ ELBOW_HEIGHT = 0.630
 CHEST_HEIGHT = 0.720
 SHOULDER_HALF_WIDTH = 0.129
 ARM_REACH = 0.40  # shoulder to the centre of the grip, arm outstretched
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-class PoseSpec(_Strict):
-    xyz: Vec3 = (0.0, 0.0, 0.0)
-    rpy: Vec3 = (0.0, 0.0, 0.0)
-
-
-class RobotPlacement(_Strict):
-    name: str = "humanoid"
-    base: PoseSpec = PoseSpec()
-
-
-class TableSpec(_Strict):
-    center: tuple[F, F] = (0.55, 0.0)  # [m] of the top, on the floor plane
-    size: tuple[Pos, Pos] = (0.5, 1.2)  # [m] top extents along its x and y
-    height: Pos = 0.72  # [m] top above the floor
-    yaw: F = 0.0  # [rad]
-
-
-class ObstacleSpec(_Strict):
-    name: str = Field(min_length=1)
-    box: tuple[Pos, Pos, Pos] | None = None  # full extents
-    mesh: str | None = None  # path relative to the scene file (never outside its folder)
-    pose: PoseSpec = PoseSpec()
-
-
-class SceneObjectSpec(_Strict):
-    name: str | None = None  # instance name; default the object's name
-    object: str = Field(min_length=1)  # library name, or a path to an object.yaml / mesh
-    xy: tuple[F, F] | None = None  # on the table top: x, y; z follows from resting on it
-    yaw: F = 0.0
-    pose: PoseSpec | None = None  # or a full pose (the mesh frame in the world)
-
-
-class HumanSpec(_Strict):
-    position: tuple[F, F] = (1.0, 0.0)  # [m] on the floor
-    facing: F = 180.0  # [deg] yaw the person faces (180: towards -x)
-    height: Annotated[float, Field(ge=1.0, le=2.2, allow_inf_nan=False)] = 1.75  # [m]
-    handedness: Literal["right", "left"] = "right"
-
-
-class SceneSpec(_Strict):
-    name: str = Field(min_length=1)
-    description: str = ""
-    robot: RobotPlacement = RobotPlacement()
-    table: TableSpec | None = TableSpec()
-    obstacles: list[ObstacleSpec] = []
-    objects: list[SceneObjectSpec] = []
-    human: HumanSpec = HumanSpec()
 
 
 @dataclass(frozen=True)
@@ -203,10 +147,7 @@ class Scene:
                 out.append((name, _coal_bvh(mesh), T))
         for o in self.objects:
             if o.name not in exclude:
-                geo = o.model.cache.get("coal_bvh")
-                if geo is None:
-                    geo = o.model.cache["coal_bvh"] = _coal_bvh(o.model.mesh)
-                out.append((o.name, geo, o.T_world_object))
+                out.append((o.name, object_bvh(o.model), o.T_world_object))
         return out
 
     def checker(self):
@@ -217,19 +158,14 @@ class Scene:
             self.cache["checker"] = CollisionChecker(self.robot, self.world_shapes())
         return self.cache["checker"]
 
-    def describe(self) -> dict:
-        h = self.human
-        return {"name": self.name, "description": self.description, "robot": self.robot.name,
-                "robot_base": self.robot.base.round(4).tolist(),
-                "table": None if self.table is None else {"center": self.table.center.round(4).tolist(),
-                                                          "size": self.table.size.round(4).tolist()},
-                "obstacles": [b.name for b in self.obstacles] + list(self.mesh_obstacles),
-                "objects": [{"name": o.name, "object": o.model.name,
-                             "position": o.T_world_object[:3, 3].round(4).tolist()} for o in self.objects],
-                "human": {"position": h.position.round(4).tolist(), "facing": h.facing.round(4).tolist(),
-                          "height": h.height, "handedness": h.handedness, "hand": h.hand.round(4).tolist(),
-                          "handover_region": {"center": h.region.center.round(4).tolist(),
-                                              "size": h.region.size.round(4).tolist()}}}
+
+def object_bvh(model: ObjectModel):
+    """The coal BVH (OBBRSS) of an object's mesh in its object frame, built once per model and kept
+    on ``model.cache["coal_bvh"]``: what the robot's collision checks use for objects."""
+    geo = model.cache.get("coal_bvh")
+    if geo is None:
+        geo = model.cache["coal_bvh"] = _coal_bvh(model.mesh)
+    return geo
 
 
 def _coal_bvh(mesh):
@@ -256,10 +192,6 @@ def scene_names() -> list[str]:
     return sorted(p.stem for p in scenes_dir().glob("*.yaml"))
 
 
-def _T(p: PoseSpec) -> np.ndarray:
-    return make_T(rpy_to_matrix(p.rpy), np.asarray(p.xyz, float))
-
-
 def load_scene(name_or_path="default") -> Scene:
     """A scene by name (``configs/scenes/<name>.yaml``) or path. Raises ``StudioError`` subclasses
     for unknown keys, unknown robots or objects, and objects placed inside the table."""
@@ -283,7 +215,7 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Sc
 
     if spec.robot.name not in robot_names() and not Path(spec.robot.name).suffix:
         raise UnknownNameError("robot", spec.robot.name, robot_names())
-    robot = load_robot(spec.robot.name).with_base(_T(spec.robot.base))
+    robot = load_robot(spec.robot.name).with_base(spec.robot.base.matrix())
     table = None
     if spec.table is not None:
         t = spec.table
@@ -296,7 +228,7 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Sc
         if ob.name in names:
             raise ConfigError(f"scene {spec.name}: duplicate name {ob.name!r}")
         names.add(ob.name)
-        T = _T(ob.pose)
+        T = ob.pose.matrix()
         if (ob.box is None) == (ob.mesh is None):
             raise ConfigError(f"scene {spec.name}: obstacle {ob.name!r} needs exactly one of 'box' or 'mesh'")
         if ob.box is not None:
@@ -329,7 +261,7 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Sc
             zmin = float((obj.mesh.vertices @ R.T)[:, 2].min())
             T = make_T(R, np.array([os_.xy[0], os_.xy[1], table.size[2] - zmin]))
         else:
-            T = _T(os_.pose)
+            T = os_.pose.matrix()
         _check_placement(spec.name, name, obj, T, table)
         objects.append(SceneObject(name, obj, T))
     human = make_human(spec.human)

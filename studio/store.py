@@ -19,6 +19,7 @@ import io
 import json
 import re
 import time
+import uuid
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +28,7 @@ import numpy as np
 import yaml
 
 from .config import PlannerConfig, load_planner_config, validate_model, yaml_load
-from .errors import AnnotationError, MeshError, StudioError, UnknownNameError
+from .errors import AnnotationError, ConfigError, MeshError, StudioError, UnknownNameError
 from .objects import Annotation, ObjectModel, Part, atomic_write_text, list_objects, load_object
 
 NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
@@ -290,3 +291,33 @@ class DataStore:
         if not p.is_file():
             raise NotFoundError(f"no stored plan {job_id!r}")
         return p.read_text()
+
+    def import_plan(self, doc: dict) -> dict:
+        """Store a plan JSON document made elsewhere as a finished job; returns its job record.
+        Refused with a ConfigError saying why: an unknown major schema version, a document that
+        does not follow the schema, or one that does not replay (``validate_plan``)."""
+        from .planner.plan_json import load_plan, validate_plan
+
+        _check_plan_version(doc.get("schema_version"))
+        parsed = load_plan(json.dumps(doc, allow_nan=False))
+        problems = validate_plan(parsed)
+        if problems:
+            raise ConfigError("the plan does not replay: " + "; ".join(problems[:8]))
+        jid = uuid.uuid4().hex
+        atomic_write_text(self.plan_path(jid), parsed.model_dump_json(indent=1) + "\n")
+        record = {"id": jid, "state": "done", "request": {"imported": True}, "created": time.time(),
+                  "finished": time.time(), "status": parsed.status, "reason": parsed.reason, "mode": parsed.mode}
+        self.write_job(jid, record)
+        return record
+
+
+def _check_plan_version(version) -> None:
+    """ConfigError unless ``version`` has this studio's major plan schema version."""
+    from .planner.plan_json import SCHEMA_VERSION
+
+    major = SCHEMA_VERSION.split(".")[0]
+    if not isinstance(version, str):
+        raise ConfigError(f"the document has no schema_version; this studio reads {SCHEMA_VERSION}")
+    if version.split(".")[0] != major:
+        raise ConfigError(f"plan schema version {version[:20]!r} is not supported: this studio reads major version "
+                          f"{major} (schema {SCHEMA_VERSION}); export the plan again with a matching studio")

@@ -14,7 +14,9 @@ import trimesh
 from fastapi.testclient import TestClient
 
 from studio.api import Settings, create_app
+from studio.errors import ConfigError
 from studio.planner.plan_json import SCHEMA_VERSION, load_plan, validate_plan
+from studio.store import DataStore
 
 API = "/api/v1"
 
@@ -183,12 +185,34 @@ def test_plan_job_export_import(client, tmp_path):
     tampered["segments"][0]["q"][3][0] += 0.2
     assert "FK" in assert_problem(client.post(f"{API}/plans/import", json=tampered), 422)["detail"]
     assert_problem(client.post(f"{API}/plans/import", json={"schema_version": "1.0", "hello": 1}), 422)
+    # the store keeps imports (the route only translates): the same import straight through DataStore
+    store = DataStore(tmp_path)
+    rec = store.import_plan(e.json())
+    assert rec["state"] == "done" and rec["request"] == {"imported": True} and store.read_job(rec["id"]) == rec
+    assert load_plan(store.plan_text(rec["id"])).segments == doc.segments
+    with pytest.raises(ConfigError, match="2.0"):
+        store.import_plan(newer)
     assert_problem(client.get(f"{API}/plans/{'0' * 32}"), 404)
     assert_problem(client.get(f"{API}/plans/../../etc"), 404)
     assert_problem(client.post(f"{API}/plans", json={"object": "teapot"}), 404)
     assert_problem(client.post(f"{API}/plans", json={"object": "mug", "robot": "r2d2"}), 404)
     assert_problem(client.post(f"{API}/plans", json={"object": "mug", "mode": "telepathy"}), 422)
     assert_problem(client.post(f"{API}/plans", json={"object": "mug", "seed": 1.5}), 422)
+
+
+def test_every_json_route_declares_a_typed_response(client):
+    """No route answers an untyped object: each 2xx JSON body is a named model (or a list of them,
+    or of strings) in the OpenAPI schema, which FastAPI checks every response against."""
+    untyped = []
+    for path, ops in client.get("/openapi.json").json()["paths"].items():
+        for method, op in ops.items():
+            for code, resp in op["responses"].items():
+                schema = resp.get("content", {}).get("application/json", {}).get("schema")
+                if code.startswith("2") and schema is not None:
+                    target = schema.get("items", schema)
+                    if "$ref" not in target and target.get("type") != "string":
+                        untyped.append(f"{method.upper()} {path} {code}: {schema}")
+    assert not untyped, untyped
 
 
 def test_restart_loses_nothing(tmp_path):

@@ -41,3 +41,41 @@ def test_infeasible_object_says_why(tmp_path):
     r = runner.invoke(app, ["grasps", str(path)])
     assert r.exit_code == 0, r.output
     assert "no GC5-feasible grasp" in r.output and "receiver part 'grip'" in r.output
+
+
+def test_config_prints_the_effective_config_as_yaml(tmp_path):
+    import yaml
+
+    from studio.config import PlannerConfig, load_planner_config
+
+    r = runner.invoke(app, ["config"])
+    assert r.exit_code == 0, r.output
+    doc = yaml.safe_load(r.output)
+    assert PlannerConfig.model_validate(doc) == load_planner_config()
+    assert doc["grasps"]["surface_sample_spacing"] == 0.004 and doc["ik"]["rot_weight"] == 0.3
+    over = tmp_path / "planner.yaml"
+    over.write_text("gc5:\n  weights:\n    safety: 3.0\n")
+    doc = yaml.safe_load(runner.invoke(app, ["config", "--config", str(over)]).output)
+    assert doc["gc5"]["weights"]["safety"] == 3.0 and doc["gc5"]["weights"]["shape"] == 1.0
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("grasps:\n  beauty: 1\n")
+    r = runner.invoke(app, ["config", "--config", str(bad)])
+    assert r.exit_code == 2 and "unknown key" in r.output
+
+
+def test_planner_yaml_holds_only_overrides_and_configs_stay_hashable():
+    from studio.config import PlannerConfig, load_planner_config, yaml_load
+    from studio.paths import configs_dir
+
+    def leaves(d, prefix=()):
+        for k, v in d.items():
+            yield from leaves(v, prefix + (k,)) if isinstance(v, dict) else [(prefix + (k,), v)]
+
+    defaults = PlannerConfig().model_dump(mode="json")
+    for path, value in leaves(yaml_load((configs_dir() / "planner.yaml").read_text()) or {}):
+        d = defaults
+        for k in path:
+            d = d[k]
+        assert d != value, f"{'.'.join(path)} restates its default {value}"
+    cfg = load_planner_config()
+    assert {cfg: 1}[load_planner_config(gc5=cfg.gc5.model_dump())] == 1  # frozen models are dict keys

@@ -8,6 +8,7 @@ import trimesh
 
 from studio import compute_grasps, load_object
 from studio.config import load_planner_config
+from studio.errors import ConfigError, UnknownNameError
 from studio.gc5 import TERMS, score_grasps
 from studio.human import default_direction, human_grasp_site, make_zone
 
@@ -57,8 +58,10 @@ def test_weights_rerank_and_excluded_terms_drop_their_constraints(knife):
     np.testing.assert_allclose(shape_only.total, s.term("shape"))
     first_hand = score_grasps(o, c, exclude=("functionality", "manners"))
     assert first_hand.feasible.sum() > s.feasible.sum()  # handle grasps allowed for H2G2 set 1
-    with pytest.raises(ValueError, match="valid"):
+    with pytest.raises(UnknownNameError, match="valid: collision, functionality"):
         score_grasps(o, c, exclude=("beauty",))
+    with pytest.raises(ConfigError, match="shape, collision, functionality, safety, manners"):
+        s.reweighted([1.0, 2.0])
     cfg = load_planner_config(gc5={"weights": {"safety": 3.0}})
     assert score_grasps(o, c, config=cfg).weights[3] == 3.0
 

@@ -74,29 +74,17 @@ def test_no_finger_contact_inside_receiver_or_functional_parts(fixture, request)
 @pytest.mark.parametrize("name,robot", [("kitchen_knife", "humanoid"), ("hammer", "humanoid"), ("book", "humanoid"),
                                         ("book", "baxter")])
 def test_forced_h2g2_uses_both_hands_that_never_collide(name, robot, knife_plan):
+    """Both hands take part, and a replay of both arms finds no contact with each other, the object
+    or the scene."""
     p = knife_plan if name == "kitchen_knife" else plan_handover(name, robot, mode="h2g2")
     assert p.ok and p.mode == "h2g2", p.reason
     assert {g.arm for g in p.grasps} == set(p.arm_joints) and [g.role for g in p.grasps] == ["pick", "present"]
     kinds = [s.kind for s in p.segments]
     for k in ("move", "approach", "decide_grasp_site", "grip", "lift", "transfer", "release", "retreat", "handover"):
         assert k in kinds
-    from studio.robots import load_robot
-
-    rb = load_robot(robot)
-    ck = rb.collision()
-    q = rb.home()
-    arm_of = {n: a for a in rb.arms for n in [a]}
-    for s in p.segments:  # replay: the other arm holds its last configuration and opening
-        idx = rb.arm_info(s.arm).idx
-        for qs, opening in zip(s.q, s.gripper):
-            q[idx] = qs
-            ck.set_gripper_opening(s.arm, float(opening))
-            groups = {nm: g for nm, g in zip(ck.names, ck.groups)}
-            between = [pr for pr in ck.colliding_pairs(q) if groups[pr[0]] in arm_of and groups[pr[1]] in arm_of
-                       and groups[pr[0]] != groups[pr[1]]]
-            assert not between, between
-    for a in rb.arms:  # the robot's shared checker models open grippers: put them back
-        ck.set_gripper_opening(a, rb.arm_info(a).gripper.max_opening)
+    # arms, grippers, object, table and neighbours at the plan's own samples (the 5x dense replay
+    # below covers the mug's and the knife's plans)
+    assert _replay_collisions(p, density=1) is None
     assert validate_plan(load_plan(plan_json(p))) == []
 
 
@@ -107,33 +95,73 @@ def _dense(qs, k=5):
     return np.array(out)
 
 
-def test_segments_rechecked_at_5x_density_are_collision_free_without_jumps(mug_plan):
-    p = mug_plan
+def _replay_collisions(p, density=5):
+    """Replay a plan's segments at ``density`` times their sampling against the whole scene: the
+    other arms hold their last configuration and opening; the object lies on the table until a
+    hand grips it, then moves with the hand that holds it (the table ignored while lifting, as the
+    planner does, and checked everywhere else). Grip and release are the contacts themselves and
+    are not checked. Returns the first collision found as (segment kind, pairs), or None."""
+    from studio.scene import object_bvh
+
+    from studio.robots import load_robot
+    from studio.scene import scene_with_robot
+
+    sc = _scene()
+    if p.robot_name != sc.robot.name:
+        sc = scene_with_robot(sc, load_robot(p.robot_name))
+    robot = sc.robot
+    geo = object_bvh(sc.object(p.object_name).model)
+    T_tcp_obj = {g.arm: np.linalg.inv(g.T_object_tcp) for g in p.grasps}
+    world_wo = sc.world_shapes(exclude=(p.object_name,))
+    on_table = CollisionChecker(robot, sc.world_shapes())
+    carry = {(a, ig): CollisionChecker(robot, world_wo, attached=(a, p.object_name, geo, T, ig))
+             for a, T in T_tcp_obj.items() for ig in (("table",), ())}
+    q = robot.home()
+    opening = {a: robot.arm_info(a).gripper.max_opening for a in robot.arms}
+    holder = None
+    for s in p.segments:
+        if s.kind in ("grip", "release"):
+            opening[s.arm] = float(s.gripper[-1])
+            q[robot.arm_info(s.arm).idx] = s.q[-1]
+            holder = s.arm if s.kind == "grip" else next(a for a in T_tcp_obj if a != s.arm)
+            continue
+        qs = _dense(np.asarray(s.q), density)
+        assert np.abs(np.diff(qs, axis=0)).max() <= 0.25 / density + 1e-9, s.kind
+        ck = on_table if holder is None else carry[(holder, ("table",) if s.kind == "lift" else ())]
+        opening[s.arm] = float(s.gripper[0])
+        for a, w in opening.items():
+            ck.set_gripper_opening(a, w)
+        Q = np.repeat(q[None], len(qs), axis=0)
+        Q[:, robot.arm_info(s.arm).idx] = qs
+        k = ck.first_collision(Q)
+        if k >= 0:
+            return s.kind, ck.colliding_pairs(Q[k])
+        q = Q[-1].copy()
+    return None
+
+
+def test_segments_rechecked_at_5x_density_are_collision_free_without_jumps(mug_plan, knife_plan):
+    """Both modes, against the table, the neighbours and the object wherever it is."""
+    for p in (mug_plan, knife_plan):
+        assert p.ok, p.reason
+        assert _replay_collisions(p) is None, p.object_name
+
+
+def test_the_dense_replay_finds_a_collision_it_is_given(mug_plan):
+    """The check above can fail: the same plan with its handover segment pushed 4 cm into the table."""
+    from dataclasses import replace
+
     sc = _scene()
     robot = sc.robot
-    g = p.grasps[0]
-    world = sc.world_shapes()
-    open_ck = CollisionChecker(robot, world)
-    from studio.planner.handover import _coal_mesh
-
-    obj = sc.object("mug").model
-    carry = CollisionChecker(robot, sc.world_shapes(exclude=("mug",)), attached=(
-        g.arm, "mug", _coal_mesh(obj), np.linalg.inv(g.T_object_tcp), ("table",)))
-    q = robot.home()
-    idx = robot.arm_info(g.arm).idx
-    held = False
-    for s in p.segments:
-        if s.kind == "grip":
-            held = True
-            continue
-        qs = _dense(np.asarray(s.q))
-        assert np.abs(np.diff(qs, axis=0)).max() <= 0.25 / 5 + 1e-9
-        ck = carry if held else open_ck
-        opening = float(s.gripper[0])
-        ck.set_gripper_opening(g.arm, opening)
-        for qq in qs:
-            q[idx] = qq
-            assert not ck.in_collision(q), (s.kind, ck.colliding_pairs(q))
+    last = mug_plan.segments[-1]
+    lift = next(s for s in mug_plan.segments if s.kind == "lift")
+    table_z = sc.table.center[2] + sc.table.size[2] / 2
+    T_down = robot.fk(lift.arm, lift.q[0])
+    T_down[2, 3] = table_z - 0.04  # the TCP (and fingers) below the table top
+    res = robot.ik(lift.arm, T_down, q_seed=lift.q[0], max_iters=200)
+    assert res.success
+    bad = replace(last, q=np.linspace(lift.q[-1], res.q, 30))
+    assert _replay_collisions(replace(mug_plan, segments=(*mug_plan.segments[:-1], bad)), density=1) is not None
 
 
 def test_an_object_wider_than_the_gripper_returns_no_grasp(tmp_path):
@@ -146,7 +174,7 @@ def test_an_object_wider_than_the_gripper_returns_no_grasp(tmp_path):
 def test_plan_json_round_trips_and_replays(tmp_path, mug_plan):
     path = write_plan(tmp_path / "plan.json", mug_plan)
     doc = load_plan(path)
-    assert doc.status == "ok" and doc.schema_version == "1.0" and len(doc.segments) == 6
+    assert doc.status == "ok" and doc.schema_version == "1.1" and len(doc.segments) == 6
     assert [s.kind for s in doc.segments] == ["move", "approach", "decide_grasp_site", "grip", "lift", "handover"]
     assert "NaN" not in path.read_text()
     assert validate_plan(doc) == []
@@ -186,9 +214,24 @@ def test_cli_plan_prints_mode_status_grasps_and_segments(tmp_path):
 
 
 def test_default_direction_is_what_the_presentation_uses(mug_plan):
-    obj = _scene().object("mug").model
+    from studio.planner.grasp_policy import toward_person
+    from studio.planner.presentation import orientations
+
+    sc = _scene()
+    obj = sc.object("mug").model
     d = default_direction(obj)
-    assert np.linalg.norm(d) == pytest.approx(1.0)
+    d_world = toward_person(sc)
+    oris = orientations(obj, d_world)
+    # the most polite orientation turns the default direction (its part across the mug's up: the
+    # mug stays upright) exactly onto the way to the person
+    d_across = d - (d @ obj.up) * np.asarray(obj.up)
+    assert np.allclose(oris[0].R_world_object @ (d_across / np.linalg.norm(d_across)), d_world, atol=1e-9)
+    # and the plan presents the mug in one of those orientations (up to the IK tolerance)
+    R = mug_plan.T_world_object_handover[:3, :3]
+    err = [np.abs(R - o.R_world_object).max() for o in oris]
+    assert min(err) < 1e-4, err
+    yaw = np.degrees(np.arccos(np.clip((R @ d)[:2] @ d_world[:2] / np.linalg.norm((R @ d)[:2]), -1, 1)))
+    assert yaw <= 50 + 1e-3  # the widest yaw tried for an upright object
 
 
 def test_time_parameterization_is_time_optimal_on_a_straight_line():
@@ -247,7 +290,7 @@ def test_the_object_ends_the_handover_exactly_at_the_reported_presentation_pose(
 
 def test_turn_is_the_rotation_angle():
     from studio.geometry import rotation_about
-    from studio.planner.handover import _turn
+    from studio.planner.moves import turn_angles as _turn
 
     axes = np.array([[0, 0, 1.0], [1, 0, 0], [0.6, 0.8, 0]])
     angles = np.array([0.3, 1.2, 3.0])
@@ -256,8 +299,9 @@ def test_turn_is_the_rotation_angle():
     assert np.allclose(_turn(Rb, Rb), 0, atol=1e-6)
 
 
-def test_direct_ranking_charges_the_gripper_turn(monkeypatch):
-    import studio.planner.handover as H
+def test_direct_ranking_charges_the_gripper_turn():
+    from studio.config import load_planner_config
+    from studio.planner.moves import turn_angles
 
     robot = _scene().robot
 
@@ -266,12 +310,38 @@ def test_direct_ranking_charges_the_gripper_turn(monkeypatch):
         R_home = robot.fk(g.arm, robot.home(g.arm))[:3, :3]
         R_pick = (p.T_world_object_initial @ g.T_object_tcp)[:3, :3]
         R_hand = (p.T_world_object_handover @ g.T_object_tcp)[:3, :3]
-        return float(H._turn(R_home, R_pick[None])[0] + H._turn(R_pick, R_hand[None])[0])
+        return float(turn_angles(R_home, R_pick[None])[0] + turn_angles(R_pick, R_hand[None])[0])
 
-    charged = plan_handover("mug", mode="direct")  # MOTION_COST as shipped
-    monkeypatch.setattr(H, "MOTION_COST", 0.0)
-    free = plan_handover("mug", mode="direct")
+    cfg = load_planner_config()
+    charged = plan_handover("mug", mode="direct", config=cfg)  # handover.motion_cost as shipped
+    assert cfg.handover.motion_cost > 0
+    free_cfg = cfg.model_copy(update={"handover": cfg.handover.model_copy(update={"motion_cost": 0.0})})
+    free = plan_handover("mug", mode="direct", config=free_cfg)
     assert free.ok and charged.ok
     # the mug's best GC5 grasp turns the gripper 5.0 rad on the way; the charged ranking picks one
     # that turns about 4.5 rad and still satisfies GC5 at both ends
     assert turned(charged) < turned(free) - 0.2  # (the etiquette tests above run on the charged plan)
+
+
+def test_the_published_schema_is_the_plan_documents_own():
+    from pathlib import Path
+
+    from studio.planner.plan_json import PlanDoc
+
+    shipped = json.loads((Path(__file__).parents[1] / "docs" / "plan.schema.json").read_text())
+    assert shipped == PlanDoc.model_json_schema()
+
+
+def test_a_schema_1_0_plan_with_an_untyped_funnel_is_read_and_upgraded(tmp_path, mug_plan):
+    raw = json.loads(plan_json(mug_plan))
+    old = []
+    for f in raw["funnel"]:  # the 1.0 shape: {stage, counts: {id: n}, entered, survived, died}
+        old.append({"stage": f["id"], "counts": {c["id"]: c["n"] for c in f["counts"]}, "entered": f["entered"],
+                    "survived": f["survived"], "died": f["died"]})
+    raw.update(schema_version="1.0", funnel=old)
+    raw.pop("failures")
+    (tmp_path / "old.json").write_text(json.dumps(raw))
+    doc = load_plan(tmp_path / "old.json")
+    assert doc.schema_version == "1.1" and doc.funnel[0].id == "direct"
+    assert [c.n for c in doc.funnel[0].counts] == [c.n for c in mug_plan.funnel[0].counts]
+    assert validate_plan(doc) == []

@@ -11,8 +11,8 @@ import yaml
 from studio.errors import ConfigError, PathEscapeError, StudioError, UnknownNameError
 from studio.geometry import make_T, rpy_to_matrix
 from studio.robots import load_robot
+from studio.robots.build import build_dh
 from studio.robots.dh import dh_chain
-from studio.robots.model import build_dh
 from studio.robots.spec import RobotSpec
 
 
@@ -77,7 +77,7 @@ def test_ik_round_trips_on_random_reachable_poses(name, arm):
     solved = 0
     for q in qs:
         T = r.fk(arm, q)
-        res = r.ik(arm, T, q_seed=(lo + hi) / 2, timeout=0.02)
+        res = r.ik(arm, T, q_seed=(lo + hi) / 2, timeout=2.0, max_iters=400)  # a count, not a deadline
         if res.success:
             solved += 1
             T2 = r.fk(arm, res.q)
@@ -150,14 +150,13 @@ def test_self_collision_in_a_folded_arm_and_not_at_home():
 
 def test_a_batch_collision_check_agrees_with_one_by_one_checks_after_every_change():
     from studio.objects import load_object
-    from studio.planner.handover import _coal_mesh
     from studio.robots.collision import CollisionChecker
-    from studio.scene import load_scene
+    from studio.scene import load_scene, object_bvh
 
     sc = load_scene("default")
     r = sc.robot
     mug = load_object("mug")
-    ck = CollisionChecker(r, sc.world_shapes(), attached=("left", "mug", _coal_mesh(mug), np.eye(4), ("table",)))
+    ck = CollisionChecker(r, sc.world_shapes(), attached=("left", "mug", object_bvh(mug), np.eye(4), ("table",)))
     rng = np.random.default_rng(7)
     lo, hi = r.model.lowerPositionLimit, r.model.upperPositionLimit
     Q = np.clip(r.home() + (rng.random((300, r.nq)) - 0.5) * (hi - lo) * 0.3, lo, hi)
@@ -245,3 +244,19 @@ def test_self_pairs_are_selected_once_per_robot_and_shared_by_its_placements():
     assert fresh.home_contacts == first.home_contacts == again.home_contacts
     assert moved._self_pairs is robot._self_pairs and robot._self_pairs[True].self_pairs == fresh.self_pairs
     assert not again.in_collision(robot.home())  # home's own contacts are left out, as for a fresh checker
+
+
+def test_nearest_seeds_are_the_seed_tables_nearest_poses():
+    import pinocchio as pin
+
+    r = load_robot("humanoid").with_base(make_T(rpy_to_matrix((0, 0, 0.3)), [0.1, -0.2, 0.05]))
+    r.warm_ik("left")
+    T = r.fk("left", r.home("left"))
+    seeds = r.nearest_seeds("left", T, 5)
+    assert seeds.shape == (5, r.arm_info("left").dof)
+    _, _, solver = r._solver("left")
+    Tr = np.linalg.inv(r.base) @ T
+    want = solver.table.nearest(pin.SE3(Tr[:3, :3], Tr[:3, 3]), 5)[0]
+    np.testing.assert_allclose(seeds, want)
+    dist = [np.linalg.norm(r.fk("left", q)[:3, 3] - T[:3, 3]) for q in seeds]
+    assert dist[0] < 0.2  # the nearest entry is near the target (the table is ~0.1 m coarse)

@@ -39,13 +39,17 @@ def wait_for(pred, timeout=60.0, what="condition"):
 
 
 @pytest.fixture(scope="module")
-def studio(tmp_path_factory):
-    from studio.viewer.server import Studio
+def launched(tmp_path_factory):
+    from studio.launch import launch as launch_studio
 
-    s = Studio(Settings(data_dir=tmp_path_factory.mktemp("studio"), port=0, workers=1), port=0)
-    s.start_api()
-    yield s
-    s.stop()
+    running = launch_studio(Settings(data_dir=tmp_path_factory.mktemp("studio"), port=0, workers=1), studio_port=0)
+    yield running
+    running.stop()
+
+
+@pytest.fixture(scope="module")
+def studio(launched):
+    return launched.studio
 
 
 @pytest.fixture(scope="module")
@@ -81,9 +85,34 @@ def set_camera(page, session, position, look_at):
     time.sleep(0.3)
 
 
+def screen_xy(page, p):
+    return page.evaluate(PROJECT, [float(v) for v in p])
+
+
 def click_world(page, p):
-    x, y = page.evaluate(PROJECT, [float(v) for v in p])
-    page.mouse.click(x, y)
+    page.mouse.click(*screen_xy(page, p))
+
+
+def node_position(page, name) -> np.ndarray:
+    """(3,) world position of the browser's scene node ``name`` (viser's +Z-up world frame)."""
+    return np.array(page.evaluate(
+        "(n) => { const m = window.__viserMutable, o = m.nodeRefFromName[n], root = m.nodeRefFromName[''];"
+        " const p = o.getWorldPosition(o.position.clone()); root.worldToLocal(p); return [p.x, p.y, p.z]; }", name))
+
+
+def grippers_drawn_at(page, robot, q, atol=1e-3) -> bool:
+    """Each arm's gripper frame in the browser is where FK puts its TCP at ``q``."""
+    tcp = robot.fk_full(q)
+    return all(np.linalg.norm(node_position(page, f"/robot/tcp_{a}") - tcp[a][:3, 3]) <= atol for a in robot.arms)
+
+
+def wait_for_start_drawn(page, s, T_world_object):
+    """In the browser: the robot at home (its grippers where FK puts the TCPs) and the object at
+    ``T_world_object`` (4, 4), as at t = 0."""
+    robot = s.stage.robot
+    wait_for(lambda: grippers_drawn_at(page, robot, robot.home()), timeout=10, what="the grippers at home")
+    wait_for(lambda: np.allclose(node_position(page, "/object"), T_world_object[:3, 3], atol=1e-4), timeout=10,
+             what="the object at its initial pose in the browser")
 
 
 def shot(page, name):
@@ -93,7 +122,7 @@ def shot(page, name):
 
 def test_connects_and_draws_the_scene(studio, browser):
     page, s = open_page(studio, browser)
-    assert s.object_name == "mug" and s.robot.name == "humanoid"
+    assert s.stage.object_name == "mug" and s.stage.robot.name == "humanoid"
     def drawn():
         names = page.evaluate("() => Object.keys(window.__viserMutable.nodeRefFromName)")
         return "/table" in names and "/human/region" in names and any(n.startswith("/robot/") for n in names)
@@ -122,47 +151,79 @@ def choose(page, current, option):
 
 def test_grasps_markers_and_clicking_one_shows_its_scores(studio, browser):
     page, s = open_page(studio, browser)
+    g = s.grasps
     choose(page, "mug", "cup")
-    wait_for(lambda: s.object_name == "cup", timeout=10, what="the cup to be chosen")
+    wait_for(lambda: s.stage.object_name == "cup", timeout=10, what="the cup to be chosen")
     choose(page, "cup", "mug")
-    wait_for(lambda: s.object_name == "mug", timeout=10, what="the mug to be chosen")
+    wait_for(lambda: s.stage.object_name == "mug", timeout=10, what="the mug to be chosen")
     page.get_by_role("button", name="Compute grasps").click()
-    wait_for(lambda: s.scored is not None and len(s.shown) > 0, what="grasp markers")
-    assert len(s.shown) == min(40, int(s.scored.feasible.sum()))
+    wait_for(lambda: g.scored is not None and len(g.shown) > 0, what="grasp markers")
+    assert len(g.shown) == min(40, int(g.scored.feasible.sum()))
     wait_for(lambda: page.evaluate("() => !!window.__viserMutable.nodeRefFromName['/grasps/markers']"),
              what="markers in the browser")
     shot(page, "studio-grasps")
     # one marker only, then click the middle of its palm (outside the object)
-    s.sl_top.value = 1
-    wait_for(lambda: len(s.shown) == 1, what="top-1 filter")
-    i = int(s.shown[0])
-    T = s.T_obj @ s.cands.Ts_object_tcp[i]
-    c, _ = s.cands.gripper.boxes(float(np.median(s.cands.openings)))
+    g.sl_top.value = 1
+    wait_for(lambda: len(g.shown) == 1, what="top-1 filter")
+    i = int(g.shown[0])
+    T = s.stage.T_obj @ g.cands.Ts_object_tcp[i]
+    c, _ = g.cands.gripper.boxes(float(np.median(g.cands.openings)))
     palm = T[:3, :3] @ np.asarray(c[2]) + T[:3, 3]
     set_camera(page, s, tuple(palm + T[:3, :3] @ np.array([0, 0, -0.45]) + np.array([0, 0, 0.05])), tuple(palm))
     time.sleep(0.5)
     click_world(page, palm)
-    wait_for(lambda: s.selected == i, timeout=10, what="the clicked grasp to be selected")
-    assert "total" in s.md_grasp.content and f"{s.scored.total[i]:.3f}" in s.md_grasp.content
+    wait_for(lambda: g.selected == i, timeout=10, what="the clicked grasp to be selected")
+    assert "total" in g.md_grasp.content and f"{g.scored.total[i]:.3f}" in g.md_grasp.content
     wait_for(lambda: page.get_by_text(f"Grasp {i}").count() > 0, timeout=10, what="the scores in the panel")
     # weights re-rank at once
-    before = s.scored.order[:5].copy()
+    before = g.scored.order[:5].copy()
     for t in ("shape", "collision", "functionality", "manners"):
-        s.sl_w[t].value = 0.0
-    assert not np.array_equal(before, s.scored.order[:5])
-    assert s.scored.weights[3] == 1.0 and s.scored.weights[0] == 0.0
-    s.cb_infeasible.value = True
-    assert len(s.shown) > int(s.scored.feasible.sum()) >= 1 or len(s.shown) >= 1
+        g.sl_w[t].value = 0.0
+    assert not np.array_equal(before, g.scored.order[:5])
+    assert g.scored.weights[3] == 1.0 and g.scored.weights[0] == 0.0
+    # the infeasible ones join the top feasible one, coloured by reason
+    n_feas, n_bad = int(g.scored.feasible.sum()), int((~g.scored.feasible).sum())
+    assert n_feas >= 1 and n_bad >= 1
+    g.cb_infeasible.value = True
+    assert len(g.shown) == 1 + n_bad
+    assert g.scored.feasible[g.shown[0]] and not g.scored.feasible[g.shown[1:]].any()
+    assert "infeasible, by reason" in g.html_legend.content
     shot(page, "studio-grasp-selected")
+    page.close()
+
+
+def test_compute_grasps_is_the_planners_policy_for_the_chosen_arm(studio, browser):
+    from studio.planner.grasp_policy import arm_grasps, default_arm
+
+    page, s = open_page(studio, browser)
+    g, st = s.grasps, s.stage
+    scene = st.planning_scene()
+    first = default_arm(scene, st.planned_name)
+    assert g.dd_arm.value == first and tuple(g.dd_arm.options) == tuple(st.robot.arms)
+    other = next(a for a in st.robot.arms if a != first)
+    for arm in (first, other):
+        if g.dd_arm.value != arm:
+            choose(page, g.dd_arm.value, arm)
+            wait_for(lambda: g.dd_arm.value == arm, timeout=10, what=f"arm {arm} to be chosen")
+        g.scored = None
+        page.get_by_role("button", name="Compute grasps").click()
+        wait_for(lambda: g.scored is not None, what=f"the grasps of arm {arm}")
+        want = arm_grasps(scene, st.planned_name, arm, zones=[z.as_part() for z in s.zones.zones],
+                          config=studio.store.config, weights=g.weights())
+        assert g.cands.gripper == st.robot.arm_info(arm).gripper
+        assert np.allclose(g.cands.Ts_object_tcp, want.candidates.Ts_object_tcp)
+        assert np.allclose(g.scored.total, want.scored.total) and np.array_equal(g.scored.feasible, want.scored.feasible)
+        assert g.orientation == want.orientation and f"arm **{arm}**" in g.md_funnel.content
     page.close()
 
 
 def test_zone_click_records_a_zone_at_the_clicked_point(studio, browser):
     page, s = open_page(studio, browser)
-    s.cb_zone.value = True
-    m = s.obj.mesh
-    cam = s.T_obj[:3, 3] + np.array([0.25, -0.25, 0.45])
-    cam_obj = np.linalg.inv(s.T_obj) @ np.append(cam, 1)
+    z_ed, st = s.zones, s.stage
+    z_ed.cb_zone.value = True
+    m = st.obj.mesh
+    cam = st.T_obj[:3, 3] + np.array([0.25, -0.25, 0.45])
+    cam_obj = np.linalg.inv(st.T_obj) @ np.append(cam, 1)
     # a face that looks at the camera and is not hidden by another part of the mesh
     cen = m.triangles_center
     to_cam = cam_obj[:3] - cen
@@ -177,25 +238,25 @@ def test_zone_click_records_a_zone_at_the_clicked_point(studio, browser):
             target = cen[f]
             break
     assert target is not None
-    target_world = s.T_obj[:3, :3] @ target + s.T_obj[:3, 3]
+    target_world = st.T_obj[:3, :3] @ target + st.T_obj[:3, 3]
     set_camera(page, s, tuple(cam), tuple(target_world))
     click_world(page, target_world)
-    wait_for(lambda: len(s.zones) == 1, timeout=10, what="a zone")
-    z = s.zones[0]
+    wait_for(lambda: len(z_ed.zones) == 1, timeout=10, what="a zone")
+    z = z_ed.zones[0]
     err = np.linalg.norm(np.asarray(z.center) - target)
     assert err < 0.01, f"zone {err * 1000:.1f} mm from the clicked point"
     shot(page, "studio-zone")
     # resize it with the slider, delete it, add it again, save it into the object's zones
-    s.dd_zones.value = z.name
-    s.sl_zone_size.value = 5.0
-    assert abs(s.zones[0].radius - 0.025) < 1e-9 and np.allclose(s.zones[0].center, z.center)
+    z_ed.dd_zones.value = z.name
+    z_ed.sl_zone_size.value = 5.0
+    assert abs(z_ed.zones[0].radius - 0.025) < 1e-9 and np.allclose(z_ed.zones[0].center, z.center)
     page.get_by_role("button", name="Delete zone").click()
-    wait_for(lambda: len(s.zones) == 0, timeout=10, what="the zone to go")
+    wait_for(lambda: len(z_ed.zones) == 0, timeout=10, what="the zone to go")
     click_world(page, target_world)
-    wait_for(lambda: len(s.zones) == 1, timeout=10, what="the zone again")
+    wait_for(lambda: len(z_ed.zones) == 1, timeout=10, what="the zone again")
     page.get_by_role("button", name="Save zones to the object").click()
-    wait_for(lambda: len(studio.store.zones(s.object_name)) == 1, timeout=10, what="the saved zone")
-    studio.store.set_zones(s.object_name, [])
+    wait_for(lambda: len(studio.store.zones(st.object_name)) == 1, timeout=10, what="the saved zone")
+    studio.store.set_zones(st.object_name, [])
     page.close()
 
 
@@ -203,49 +264,45 @@ def test_plan_play_export(studio, browser, tmp_path):
     from studio.planner.plan_json import load_plan, validate_plan
 
     page, s = open_page(studio, browser)
-    q_home = s.q.copy()
+    tl, robot = s.timeline, s.stage.robot
+    q_home = s.view.robot.q.copy()
     page.get_by_role("button", name="Plan", exact=True).click()
-    wait_for(lambda: s.status == "planning" or s.doc is not None, timeout=10, what="planning to start")
-    wait_for(lambda: s.doc is not None, timeout=180, what="the plan")
-    assert s.doc.status == "ok", s.doc.reason
-    assert s.replay is not None and s.replay.duration > 1.0
+    wait_for(lambda: s.plans.status == "planning" or tl.doc is not None, timeout=10, what="planning to start")
+    wait_for(lambda: tl.doc is not None, timeout=180, what="the plan")
+    assert tl.doc.status == "ok", tl.doc.reason
+    assert tl.replay is not None and tl.replay.duration > 1.0
     wait_for(lambda: page.evaluate("() => !!window.__viserMutable.nodeRefFromName['/plan/tcp_path']"), timeout=10,
              what="the TCP path in the browser")
-    T0 = s.replay.at(0.0)[2]
+    T0 = tl.replay.at(0.0)[2]
     page.get_by_role("button", name="Play", exact=True).click()
-    wait_for(lambda: s.t > 0.5, timeout=30, what="the timeline to advance")
+    wait_for(lambda: tl.t > 0.5, timeout=30, what="the timeline to advance")
     # pause at once: the whole motion lasts a few seconds, and a screenshot in software GL under load
     # can take longer than what is left of it
     page.get_by_role("button", name="Pause", exact=True).click()
-    wait_for(lambda: not s.playing, timeout=10, what="the pause")
-    assert s.t < s.replay.duration - 0.5  # paused mid-motion, not at the end
-    assert np.abs(s.q - q_home).max() > 0.02  # the arm moved
+    wait_for(lambda: not tl.playing, timeout=10, what="the pause")
+    assert tl.t < tl.replay.duration - 0.5  # paused mid-motion, not at the end
+    assert np.abs(s.view.robot.q - q_home).max() > 0.02  # the arm moved
     shot(page, "studio-playing")
     # the grippers ride on their TCP frames: in the browser each gripper frame is where FK puts the TCP
-    tcp = s.robot.fk_full(s.q)
-
-    def gripper_at_tcp():
-        for arm in s.robot.arms:
-            got = np.array(page.evaluate(
-                "(n) => { const m = window.__viserMutable, o = m.nodeRefFromName[n], root = m.nodeRefFromName[''];"
-                " const p = o.getWorldPosition(o.position.clone()); root.worldToLocal(p); return [p.x, p.y, p.z]; }",
-                f"/robot/tcp_{arm}"))
-            if np.linalg.norm(got - tcp[arm][:3, 3]) > 1e-3:
-                return False
-        return True
-
-    wait_for(gripper_at_tcp, timeout=10, what="the grippers on the arms' TCPs")
+    q_mid = s.view.robot.q.copy()
+    wait_for(lambda: grippers_drawn_at(page, robot, q_mid), timeout=10, what="the grippers on the arms' TCPs")
     page.get_by_role("button", name="Play", exact=True).click()
-    wait_for(lambda: not s.playing and s.t >= s.replay.duration - 1e-6, timeout=60, what="the end of the motion")
-    q_end, _, T_end, _ = s.replay.at(s.replay.duration)
-    assert np.allclose(s.q, q_end)
+    wait_for(lambda: not tl.playing and tl.t >= tl.replay.duration - 1e-6, timeout=60, what="the end of the motion")
+    q_end, _, T_end, _ = tl.replay.at(tl.replay.duration)
+    assert np.allclose(s.view.robot.q, q_end)
     assert np.linalg.norm(T_end[:3, 3] - T0[:3, 3]) > 0.1  # the object travelled with the hand
-    assert np.allclose(T_end, np.asarray(s.doc.T_world_object_handover), atol=1e-6)
+    assert np.allclose(T_end, np.asarray(tl.doc.T_world_object_handover), atol=1e-6)
     shot(page, "studio-plan-end")
+    # the time slider back to 0: the robot at home, the object where it lay, in the browser too
+    tl.sl_t.value = 0.0
+    assert tl.t == 0.0 and np.allclose(s.view.robot.q, robot.home())
+    T_initial = np.asarray(tl.doc.object.T_world_object_initial)
+    assert np.allclose(T0, T_initial) and np.allclose(T_initial, s.stage.T_obj)
+    wait_for_start_drawn(page, s, T_initial)
     # a segment jump puts the robot at its start
-    k = next(i for i, seg in enumerate(s.doc.segments) if seg.kind == "lift")
-    s.dd_seg.value = s.dd_seg.options[k + 1]
-    assert abs(s.t - s.doc.segments[k].t[0]) < 1e-6
+    k = next(i for i, seg in enumerate(tl.doc.segments) if seg.kind == "lift")
+    tl.dd_seg.value = tl.dd_seg.options[k + 1]
+    assert abs(tl.t - tl.doc.segments[k].t[0]) < 1e-6
     with page.expect_download() as dl:
         page.get_by_role("button", name="Export plan JSON").click()
     path = tmp_path / "exported.json"
@@ -256,9 +313,9 @@ def test_plan_play_export(studio, browser, tmp_path):
     # import it into a fresh page and replay
     page2, s2 = open_page(studio, browser)
     page2.locator("input[type=file]").nth(2).set_input_files(str(path))
-    wait_for(lambda: s2.doc is not None, timeout=20, what="the imported plan")
-    s2.set_time(s2.replay.duration / 2)
-    assert np.abs(s2.q - s2.robot.home()).max() > 0.01
+    wait_for(lambda: s2.timeline.doc is not None, timeout=20, what="the imported plan")
+    s2.timeline.set_time(s2.timeline.replay.duration / 2)
+    assert np.abs(s2.view.robot.q - s2.stage.robot.home()).max() > 0.01
     page.close()
     page2.close()
 
@@ -267,42 +324,48 @@ def test_two_pages_do_not_affect_each_other(studio, browser):
     pa, a = open_page(studio, browser)
     pb, b = open_page(studio, browser)
     pa.get_by_role("button", name="Compute grasps").click()
-    wait_for(lambda: a.scored is not None, what="grasps in page A")
-    b.dd_object.value = "kitchen_knife"
-    assert a.object_name == "mug" and b.object_name == "kitchen_knife"
-    assert b.scored is None and len(b.shown) == 0
+    wait_for(lambda: a.grasps.scored is not None, what="grasps in page A")
+    b.scene.dd_object.value = "kitchen_knife"
+    assert a.stage.object_name == "mug" and b.stage.object_name == "kitchen_knife"
+    assert b.grasps.scored is None and len(b.grasps.shown) == 0
     wait_for(lambda: pa.evaluate("() => !!window.__viserMutable.nodeRefFromName['/grasps/markers']"), timeout=20,
              what="markers in page A's scene")
     time.sleep(1.0)  # had they been broadcast, page B would have them by now
     assert not pb.evaluate("() => !!window.__viserMutable.nodeRefFromName['/grasps/markers']")
-    b.sl_t.value = 0.0
-    a.sl_top.value = 5
-    assert len(b.shown) == 0 and len(a.shown) == 5
+    # page B has no plan: it is drawn as at t = 0, its robot at home and its knife where it lies (page A
+    # keeps its mug); its time slider is off until a plan is shown
+    assert b.timeline.sl_t.disabled and b.timeline.replay is None and np.allclose(b.view.robot.q, b.stage.robot.home())
+    T_knife = b.stage.T_obj
+    assert not np.allclose(T_knife[:3, 3], a.stage.T_obj[:3, 3])
+    wait_for_start_drawn(pb, b, T_knife)
+    assert np.allclose(node_position(pa, "/object"), a.stage.T_obj[:3, 3], atol=1e-4)  # A keeps its mug
+    a.grasps.sl_top.value = 5
+    assert len(b.grasps.shown) == 0 and len(a.grasps.shown) == 5
     pa.close()
     pb.close()
 
 
 def test_a_browser_that_leaves_mid_plan_loses_nothing(studio, browser):
     page, s = open_page(studio, browser)
-    s.dd_object.value = "cup"
+    s.scene.dd_object.value = "cup"
     page.get_by_role("button", name="Plan", exact=True).click()
-    wait_for(lambda: s.job_id is not None, timeout=10, what="the job")
-    job = s.job_id
+    wait_for(lambda: s.plans.job_id is not None, timeout=10, what="the job")
+    job = s.plans.job_id
     page.close()  # gone before the plan is done
     wait_for(lambda: studio.store.read_job(job)["state"] == "done", timeout=180, what="the orphaned job")
     page2, s2 = open_page(studio, browser)
-    s2._refresh_stored()
-    s2.dd_stored.value = next(o for o in s2.dd_stored.options if o.startswith(job[:8]))
+    s2.plans.refresh_stored()
+    s2.plans.dd_stored.value = next(o for o in s2.plans.dd_stored.options if o.startswith(job[:8]))
     page2.get_by_role("button", name="Open stored plan").click()
-    wait_for(lambda: s2.doc is not None, timeout=20, what="the stored plan")
-    assert s2.doc.object.name == "cup"
+    wait_for(lambda: s2.timeline.doc is not None, timeout=20, what="the stored plan")
+    assert s2.timeline.doc.object.name == "cup"
     page2.close()
 
 
-def test_landing_and_report_pages(studio, browser):
+def test_landing_and_report_pages(launched, browser):
     import httpx
 
-    api = studio.api_url
+    api = launched.api_url
     jid = httpx.post(f"{api}/api/v1/plans", json={"object": "book", "mode": "direct"}).json()["id"]
     wait_for(lambda: httpx.get(f"{api}/api/v1/plans/{jid}").json()["state"] == "done", timeout=180, what="the plan")
     page = browser.new_page(viewport={"width": 1200, "height": 900})
@@ -325,7 +388,7 @@ def test_landing_and_report_pages(studio, browser):
     assert page.locator(".opblock").count() >= 15
     shot(page, "api-docs")
     r = httpx.get(f"{api}/studio", follow_redirects=False)
-    assert r.status_code == 307 and r.headers["location"] == studio.url
+    assert r.status_code == 307 and r.headers["location"] == launched.studio.url
     page.close()
 
 
@@ -333,49 +396,100 @@ def test_upload_a_mesh_and_its_annotation_from_the_browser(studio, browser, tmp_
     import trimesh
 
     page, s = open_page(studio, browser)
+    st = s.stage
     mesh = tmp_path / "Blue Block.stl"
     trimesh.creation.box(extents=(0.05, 0.04, 0.1)).export(mesh)
     page.locator("input[type=file]").nth(0).set_input_files(str(mesh))
-    wait_for(lambda: s.object_name.startswith("blue_block"), timeout=20, what="the uploaded object")
-    name = s.object_name
-    assert name in studio.store.uploaded_names() and name in s.dd_object.options
-    assert len(s.obj.mesh.faces) == 12
+    wait_for(lambda: st.object_name.startswith("blue_block"), timeout=20, what="the uploaded object")
+    name = st.object_name
+    assert name in studio.store.uploaded_names() and name in s.scene.dd_object.options
+    assert len(st.obj.mesh.faces) == 12
     ann = tmp_path / "object.yaml"
     ann.write_text("name: ignored\nmesh: x.stl\netiquette: {keep_upright: true}\n"
                    "parts:\n  - {name: top, role: receiver, center: [0, 0, 0.03], size: [0.05, 0.04, 0.04]}\n")
     page.locator("input[type=file]").nth(1).set_input_files(str(ann))
-    wait_for(lambda: s.obj.keep_upright and len(s.obj.parts) == 1, timeout=20, what="the annotation")
-    assert s.object_name == name
+    wait_for(lambda: st.obj.keep_upright and len(st.obj.parts) == 1, timeout=20, what="the annotation")
+    assert st.object_name == name
     page.get_by_role("button", name="Compute grasps").click()
-    wait_for(lambda: s.scored is not None and len(s.shown) > 0, what="grasps on the upload")
+    wait_for(lambda: s.grasps.scored is not None and len(s.grasps.shown) > 0, what="grasps on the upload")
     # a bad annotation is refused and the mesh stays
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\nmesh: x.stl\nparts: [{name: a, role: teapot, center: [0, 0, 0], size: [1, 1, 1]}]\n")
     page.locator("input[type=file]").nth(1).set_input_files(str(bad))
-    wait_for(lambda: "role" in s.last_error, timeout=20, what="the refusal")
+    wait_for(lambda: "role" in s.ctx.last_error, timeout=20, what="the refusal")
     wait_for(lambda: page.get_by_text("Not possible").count() > 0, timeout=10, what="the error notification")
     assert name in studio.store.uploaded_names()
     assert studio.store.load(name).keep_upright  # the earlier annotation is kept
     page.close()
 
 
-def test_dragging_the_person_and_the_object_replans_from_there(studio, browser):
-    page, s = open_page(studio, browser)
-    s.cb_drag.value = True
-    names = wait_for(lambda: (lambda n: n if "/drag/human" in n and "/drag/object" in n else None)(
-        page.evaluate("() => Object.keys(window.__viserMutable.nodeRefFromName)")), timeout=10, what="drag handles")
-    assert names
-    T = s.T_obj.copy()
-    T[1, 3] -= 0.06
-    from viser import transforms as vtf
+def drag(page, p_from, p_to, steps=12):
+    """Press the mouse on world point ``p_from``, move it to ``p_to`` in steps, release."""
+    x0, y0 = screen_xy(page, p_from)
+    x1, y1 = screen_xy(page, p_to)
+    page.mouse.move(x0, y0)
+    page.mouse.down()
+    for k in range(1, steps + 1):
+        page.mouse.move(x0 + (x1 - x0) * k / steps, y0 + (y1 - y0) * k / steps)
+        time.sleep(0.03)
+    page.mouse.up()
 
-    s.move_object(T[:3, 3], vtf.SO3.from_matrix(T[:3, :3]).wxyz)  # what the handle's callback does
-    s.move_human([1.0, 0.05], 185.0)
-    req = s.plan_request()
-    assert np.allclose(req["T_world_object"], T) and req["human"] == {"xy": [1.0, 0.05], "facing_deg": 185.0}
-    s.dd_mode.value = "direct"
+
+def cone_positions(page, name) -> np.ndarray:
+    """(K, 3) world positions of the arrow cones of the transform control ``name`` in the browser."""
+    return np.array(page.evaluate(
+        "(n) => { const m = window.__viserMutable, o = m.nodeRefFromName[n], root = m.nodeRefFromName[''];"
+        " const out = []; if (o) o.traverse(c => { if (c.isMesh && c.geometry.type === 'ConeGeometry') {"
+        " const p = c.getWorldPosition(c.position.clone()); root.worldToLocal(p); out.push([p.x, p.y, p.z]); } });"
+        " return out; }", name)).reshape(-1, 3)
+
+
+def drag_handle(page, s, name, p_world, R_world, axis: int, scale: float, distance: float) -> np.ndarray:
+    """Drag the transform control ``name`` (at ``p_world`` (3,), turned by ``R_world`` (3, 3)) with the mouse by
+    ``distance`` [m] along its own ``axis`` (0: x, 1: y), holding the arrow's cone (90 % of ``scale``
+    out), seen from above. Returns the axis (3,) in the world."""
+    u = np.asarray(R_world, float)[:, axis]
+    grip = np.asarray(p_world, float) + 0.9 * scale * u
+    wait_for(lambda: np.min(np.linalg.norm(cone_positions(page, name) - grip, axis=1), initial=1.0) < 1e-3,
+             timeout=10, what=f"the arrow of {name} drawn where it is grabbed")
+    set_camera(page, s, tuple(grip + np.array([0.0, -0.2, 1.0])), tuple(grip))
+    drag(page, grip, grip + distance * u)
+    return u
+
+
+def test_dragging_the_person_and_the_object_replans_from_there(studio, browser):
+    from studio.viewer.context import yaw_R
+
+    page, s = open_page(studio, browser)
+    st = s.stage
+    T_before, human_before = st.T_obj.copy(), st.human().position.copy()
+    s.scene.cb_drag.value = True
+    wait_for(lambda: (lambda n: "/drag/human" in n and "/drag/object" in n)(
+        page.evaluate("() => Object.keys(window.__viserMutable.nodeRefFromName)")), timeout=10, what="drag handles")
+    # the object: its y arrow 6 cm back, with the mouse; the browser's updates reach the session's callbacks
+    u = drag_handle(page, s, "/drag/object", T_before[:3, 3], T_before[:3, :3], axis=1, scale=0.2, distance=-0.06)
+    wait_for(lambda: np.linalg.norm(st.T_obj[:3, 3] - T_before[:3, 3]) > 0.03, timeout=10, what="the object to move")
+    moved = st.T_obj[:3, 3] - T_before[:3, 3]
+    assert np.linalg.norm(moved - (-0.06) * u) < 0.01, moved  # along the arrow, about as far as dragged
+    assert np.allclose(st.T_obj[:3, :3], T_before[:3, :3], atol=1e-6)  # slid, not turned
+    wait_for(lambda: np.allclose(node_position(page, "/object"), st.T_obj[:3, 3], atol=1e-4), timeout=10,
+             what="the object drawn where it was dragged")
+    # the person: 10 cm to their side
+    h = st.human()
+    v = drag_handle(page, s, "/drag/human", h.position + [0, 0, 0.05], yaw_R(h.facing), axis=1, scale=0.4,
+                    distance=0.10)
+    wait_for(lambda: st.human_xy is not None and np.linalg.norm(np.subtract(st.human_xy, human_before[:2])) > 0.05,
+             timeout=10, what="the person to move")
+    stepped = np.subtract(st.human_xy, human_before[:2])
+    assert np.linalg.norm(stepped - 0.10 * v[:2]) < 0.015, stepped
+    T_dragged, human_xy = st.T_obj.copy(), list(st.human_xy)
+    s.plans.dd_mode.value = "direct"
     page.get_by_role("button", name="Plan", exact=True).click()
-    wait_for(lambda: s.doc is not None, timeout=180, what="the plan from the moved poses")
-    assert np.allclose(s.doc.object.T_world_object_initial, T, atol=1e-9)
-    assert np.allclose(np.asarray(s.doc.human.T_world_human)[:2, 3], [1.0, 0.05])
+    wait_for(lambda: s.timeline.doc is not None, timeout=180, what="the plan from the dragged poses")
+    doc = s.timeline.doc
+    assert doc.status == "ok", doc.reason
+    assert np.allclose(doc.object.T_world_object_initial, T_dragged, atol=1e-9)
+    assert np.allclose(np.asarray(doc.human.T_world_human)[:2, 3], human_xy, atol=1e-9)
+    assert np.allclose(s.timeline.replay.at(0.0)[2], T_dragged)  # the replay starts from the dragged pose
+    shot(page, "studio-dragged")
     page.close()

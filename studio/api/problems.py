@@ -8,6 +8,7 @@ import logging
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from fastapi.routing import iter_route_contexts
 from pydantic import BaseModel
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
@@ -71,7 +72,7 @@ def install(app: FastAPI) -> None:
         if exc.status_code == 404 and detail == "Not Found":
             detail = f"no route {request.url.path[:200]}; see /docs for the API"
         if exc.status_code == 405:  # Starlette names only the first route's methods: list every route's on this path
-            routes = [r for r in request.app.routes if getattr(r, "methods", None)]
+            routes = [r for r in iter_route_contexts(request.app.routes) if r.methods]  # included routers' too
             same = [r for r in routes if r.path == request.url.path]  # a static path shadows /{id} routes
             methods = set()
             for r in same or [r for r in routes if r.path_regex.match(request.url.path)]:

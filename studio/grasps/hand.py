@@ -91,7 +91,7 @@ def object_check(obj: ObjectModel, R: np.ndarray, sites: Sites, opening: np.ndar
     if not mask.any():
         return hit, near
     spacing = collision_spacing(obj, cfg)
-    smp = surface_samples(obj, spacing, cfg.normal_smoothing_rings, seed=2)
+    smp = surface_samples(obj, spacing, cfg.normal_smoothing_rings, seed=2, max_angle_deg=cfg.smooth_max_angle_deg)
     raster = _raster(gripper, K, cfg, spacing)
     level = np.clip(np.ceil(backoff / raster.step - 1e-9).astype(int), 0, raster.L - 1)
     backoff[...] = level * raster.step  # the hand backs off by whole raster steps

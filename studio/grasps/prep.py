@@ -13,6 +13,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from ..config import load_planner_config
 from ..geometry import unit
 from ..objects import ObjectModel
 
@@ -46,48 +47,60 @@ def _cached(obj: ObjectModel, key, build):
     return obj.cache[key]
 
 
-SMOOTH_MAX_ANGLE_DEG = 30.0  # normals are averaged only across edges gentler than this (never across real edges)
+def _smooth_angle(max_angle_deg: float | None) -> float:
+    """[deg] the given smoothing angle, or the planner config's ``grasps.smooth_max_angle_deg``."""
+    return load_planner_config().grasps.smooth_max_angle_deg if max_angle_deg is None else float(max_angle_deg)
 
 
-def face_adjacency_matrix(obj: ObjectModel) -> sp.csr_matrix:
-    """Sparse (F, F) adjacency over edges whose two faces differ by less than ``SMOOTH_MAX_ANGLE_DEG``."""
+def face_adjacency_matrix(obj: ObjectModel, max_angle_deg: float | None = None) -> sp.csr_matrix:
+    """Sparse (F, F) adjacency over edges whose two faces differ by less than ``max_angle_deg``
+    (default ``grasps.smooth_max_angle_deg``): normals are never averaged across real edges."""
+    angle = _smooth_angle(max_angle_deg)
+
     def build():
         adj = obj.mesh.face_adjacency
         fn = obj.mesh.face_normals
-        adj = adj[np.einsum("ij,ij->i", fn[adj[:, 0]], fn[adj[:, 1]]) > np.cos(np.radians(SMOOTH_MAX_ANGLE_DEG))]
+        adj = adj[np.einsum("ij,ij->i", fn[adj[:, 0]], fn[adj[:, 1]]) > np.cos(np.radians(angle))]
         n = len(obj.mesh.faces)
         data = np.ones(len(adj) * 2)
         rows = np.concatenate([adj[:, 0], adj[:, 1]])
         cols = np.concatenate([adj[:, 1], adj[:, 0]])
         return sp.csr_matrix((data, (rows, cols)), shape=(n, n))
-    return _cached(obj, "adjacency", build)
+    return _cached(obj, ("adjacency", angle), build)
 
 
-def smoothed_normals(obj: ObjectModel, rings: int) -> np.ndarray:
-    """Face normals (F, 3) averaged, area-weighted, over ``rings`` rings of edge neighbours."""
+def smoothed_normals(obj: ObjectModel, rings: int, max_angle_deg: float | None = None) -> np.ndarray:
+    """Face normals (F, 3) averaged, area-weighted, over ``rings`` rings of edge neighbours (across
+    edges gentler than ``max_angle_deg``, see ``face_adjacency_matrix``)."""
+    angle = _smooth_angle(max_angle_deg)
+
     def build():
         m = obj.mesh
         n = m.face_normals * m.area_faces[:, None]
-        A = face_adjacency_matrix(obj)
+        A = face_adjacency_matrix(obj, angle)
         for _ in range(rings):
             n = n + A @ n
         out = unit(n)
         bad = np.linalg.norm(out, axis=1) < 0.5
         out[bad] = m.face_normals[bad]
         return out
-    return _cached(obj, ("normals", rings), build)
+    return _cached(obj, ("normals", rings, angle), build)
 
 
-def planar_facets(obj: ObjectModel, angle_tol_deg: float, rings: int, min_area: float) -> Facets:
+def planar_facets(obj: ObjectModel, angle_tol_deg: float, rings: int, min_area: float,
+                  max_angle_deg: float | None = None) -> Facets:
     """Cluster coplanar triangles into facets.
 
     Faces join across an edge when their smoothed normals differ by less than the tolerance; each
     connected group keeps the faces within the tolerance of its area-weighted mean normal. Groups
     whose kept area is below ``min_area`` or under 70 % of their area (curved patches) are dropped.
+    ``max_angle_deg``: the normals' smoothing angle (``smoothed_normals``).
     """
+    angle = _smooth_angle(max_angle_deg)
+
     def build():
         m = obj.mesh
-        nrm = smoothed_normals(obj, rings)
+        nrm = smoothed_normals(obj, rings, angle)
         cos_tol = np.cos(np.radians(angle_tol_deg))
         adj = m.face_adjacency
         ok = np.einsum("ij,ij->i", nrm[adj[:, 0]], nrm[adj[:, 1]]) > np.cos(np.radians(angle_tol_deg / 2))
@@ -119,11 +132,15 @@ def planar_facets(obj: ObjectModel, angle_tol_deg: float, rings: int, min_area: 
         dist = np.linalg.norm(m.triangles[sel].reshape(-1, 3) - cents[fl], axis=1)
         np.maximum.at(radii, fl, dist)
         return Facets(labels, unit(normals), cents, areas, radii)
-    return _cached(obj, ("facets", angle_tol_deg, rings, min_area), build)
+    return _cached(obj, ("facets", angle_tol_deg, rings, min_area, angle), build)
 
 
-def surface_samples(obj: ObjectModel, spacing: float, rings: int, seed: int = 0) -> Samples:
-    """About one sample per ``spacing``^2 of surface (capped at 60k), with smoothed normals."""
+def surface_samples(obj: ObjectModel, spacing: float, rings: int, seed: int = 0,
+                    max_angle_deg: float | None = None) -> Samples:
+    """About one sample per ``spacing``^2 of surface (capped at 60k), with smoothed normals
+    (``rings``, ``max_angle_deg``: see ``smoothed_normals``)."""
+    angle = _smooth_angle(max_angle_deg)
+
     def build():
         m = obj.mesh
         count = int(np.clip(m.area / spacing**2, 200, 60_000))
@@ -135,9 +152,9 @@ def surface_samples(obj: ObjectModel, spacing: float, rings: int, seed: int = 0)
         s1 = np.sqrt(r1)
         tri = m.triangles[faces]
         pts = (1 - s1)[:, None] * tri[:, 0] + (s1 * (1 - r2))[:, None] * tri[:, 1] + (s1 * r2)[:, None] * tri[:, 2]
-        nrm = smoothed_normals(obj, rings)[faces]
+        nrm = smoothed_normals(obj, rings, angle)[faces]
         return Samples(pts, nrm, faces, cKDTree(pts), spacing)
-    return _cached(obj, ("samples", spacing, rings, seed), build)
+    return _cached(obj, ("samples", spacing, rings, seed, angle), build)
 
 
 def ray_caster(obj: ObjectModel):

@@ -47,7 +47,8 @@ def _raw(c, y, w, fid, src):
 
 def facet_pair_sites(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, funnel: Funnel):
     """The paper's method on planar facets, with a grid of sites over large overlaps."""
-    fac = planar_facets(obj, cfg.facet_angle_tol_deg, cfg.normal_smoothing_rings, cfg.min_facet_area)
+    fac = planar_facets(obj, cfg.facet_angle_tol_deg, cfg.normal_smoothing_rings, cfg.min_facet_area,
+                        cfg.smooth_max_angle_deg)
     r_pad = pad_radius(gripper)
     # a facet narrower than half a pad is a strip of a curved surface: the ray pairs cover those
     wide = fac.areas / np.maximum(2 * fac.radii, 1e-9) >= 0.5 * r_pad
@@ -156,15 +157,16 @@ def ray_pair_sites(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, fun
 
     With ``rays_on_paired_facets`` off, samples on facets that already formed a facet-pair site are
     skipped. On a support plane (normal, offset), when little of the surface faces sideways (under
-    ``SIDE_SHARE_FOR_DENSE``: a flat tool lying down) that part is also sampled at a third of the
+    ``cfg.side_share_for_dense``: a flat tool lying down) that part is also sampled at a third of the
     spacing: the hand closes parallel to a table, so a flat tool's narrow sides carry its grasps.
     """
-    smp = surface_samples(obj, cfg.surface_sample_spacing, cfg.normal_smoothing_rings, seed=1)
-    nrm = smoothed_normals(obj, cfg.normal_smoothing_rings)
+    rings, angle = cfg.normal_smoothing_rings, cfg.smooth_max_angle_deg
+    smp = surface_samples(obj, cfg.surface_sample_spacing, rings, seed=1, max_angle_deg=angle)
+    nrm = smoothed_normals(obj, rings, angle)
     pts, nn, faces = smp.points, smp.normals, smp.faces
     side_share = 1.0 if plane is None else float(np.mean(np.abs(nn @ np.asarray(plane[0], float)) < 0.5))
-    if side_share < SIDE_SHARE_FOR_DENSE:
-        dense = surface_samples(obj, cfg.surface_sample_spacing / 3, cfg.normal_smoothing_rings, seed=3)
+    if side_share < cfg.side_share_for_dense:
+        dense = surface_samples(obj, cfg.surface_sample_spacing / 3, rings, seed=3, max_angle_deg=angle)
         side = np.abs(dense.normals @ np.asarray(plane[0], float)) < 0.5
         pts = np.vstack([pts, dense.points[side]])
         nn = np.vstack([nn, dense.normals[side]])
@@ -224,10 +226,6 @@ def select_sites(s: dict, keep: np.ndarray, max_sites: int, seed: int = 0) -> di
     return {k: v[idx] for k, v in s.items()}
 
 
-PAD_FACING_DEG = 45.0
-SIDE_SHARE_FOR_DENSE = 0.35
-
-
 def _pad_disc(r: float) -> np.ndarray:
     """37 points (G, 2) on three rings over a pad's disc of radius r."""
     disc = [np.zeros((1, 2))]
@@ -263,9 +261,9 @@ def _cast_pads(obj, gripper, cfg, nrm, disc, c, y, w):
     best_face[ray[outer]] = tri[outer]
     best_facing = np.full(R, -1.0)
     best_facing[ray[outer]] = facing[outer]
-    # a pad rests on bumps: a ray supports it where the surface faces it within PAD_FACING_DEG;
+    # a pad rests on bumps: a ray supports it where the surface faces it within cfg.pad_facing_deg;
     # the antipodal test uses the patch's mean normal (measure_pads)
-    valid = (best_face >= 0) & (best_facing > np.cos(np.radians(PAD_FACING_DEG)))
+    valid = (best_face >= 0) & (best_facing > np.cos(np.radians(cfg.pad_facing_deg)))
     t1, t2 = tmax[:R // 2].reshape(S, G), tmax[R // 2:].reshape(S, G)
     v1, v2 = valid[:R // 2].reshape(S, G), valid[R // 2:].reshape(S, G)
     centre_ok = v1[:, 0] & v2[:, 0]
@@ -288,7 +286,7 @@ def measure_pads(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, s: di
     edge of a thin blade or rim) is moved to their centroid and measured again; the better of the
     two placements is kept.
     """
-    nrm = smoothed_normals(obj, cfg.normal_smoothing_rings)
+    nrm = smoothed_normals(obj, cfg.normal_smoothing_rings, cfg.smooth_max_angle_deg)
     S = len(s["w"])
     r = pad_radius(gripper)
     disc = _pad_disc(r)

@@ -10,11 +10,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-MAX_JOINT_STEP = 0.25  # rad between consecutive samples: more is a joint jump
-CART_STEP = 0.01  # m between Cartesian samples
-ROT_STEP = np.radians(5.0)  # rad between Cartesian samples
-JOINT_STEP = 0.05  # rad between joint-space samples (max over joints)
-IK_SAFETY = 0.25  # s: a wall-clock limit on IK budgeted in iterations, reached only in a pathological case
+from ..config import MotionConfig
+
+# Steps, tolerances and budgets: ``configs/planner.yaml`` -> ``PlannerConfig.motion``; every
+# function takes the ``MotionConfig`` it uses (default: the built-in values).
+_DEFAULT = MotionConfig()
 
 
 @dataclass(frozen=True)
@@ -38,22 +38,24 @@ class Segment:
 
 @dataclass(frozen=True)
 class PathResult:
-    """ok; q (K, n); reason (why not); planner used; iterations (RRT-Connect's, when it ran)."""
+    """ok; q (K, n); reason (why not); planner used; iterations (RRT-Connect's, when it ran);
+    kind: the failure's kind when not ok ('no_ik', 'joint_jump', 'collision', 'no_path')."""
 
     ok: bool
     q: np.ndarray
     reason: str = ""
     planner: str = ""
     iterations: int = 0
+    kind: str = ""
 
 
-def interpolate_poses(Ta: np.ndarray, Tb: np.ndarray) -> np.ndarray:
-    """Poses (K, 4, 4) from Ta to Tb: position by lerp, orientation by slerp, spaced by CART_STEP
-    and ROT_STEP."""
+def interpolate_poses(Ta: np.ndarray, Tb: np.ndarray, mc: MotionConfig = _DEFAULT) -> np.ndarray:
+    """Poses (K, 4, 4) from Ta to Tb: position by lerp, orientation by slerp, spaced by
+    ``mc.cart_step`` [m] and ``mc.rot_step_deg``."""
     d = float(np.linalg.norm(Tb[:3, 3] - Ta[:3, 3]))
     rots = Rotation.from_matrix(np.stack([Ta[:3, :3], Tb[:3, :3]]))
     ang = float((rots[0].inv() * rots[1]).magnitude())
-    K = max(2, int(np.ceil(max(d / CART_STEP, ang / ROT_STEP))) + 1)
+    K = max(2, int(np.ceil(max(d / mc.cart_step, ang / np.radians(mc.rot_step_deg)))) + 1)
     s = np.linspace(0, 1, K)
     R = Slerp([0, 1], rots)(s).as_matrix()
     out = np.repeat(np.eye(4)[None], K, axis=0)
@@ -62,40 +64,42 @@ def interpolate_poses(Ta: np.ndarray, Tb: np.ndarray) -> np.ndarray:
     return out
 
 
-def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, check, max_iters: int = 40) -> PathResult:
+def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, check,
+                   mc: MotionConfig = _DEFAULT) -> PathResult:
     """IK along poses (K, 4, 4), each warm-started from the previous solution; ``check(q) -> str``
     returns '' when q is free, else why. Fails on an IK failure, a joint jump or a collision."""
     qs = [np.asarray(q_start, float)]
     for k in range(1, len(poses)):
-        res = robot.ik(arm, poses[k], q_seed=qs[-1], timeout=IK_SAFETY, max_iters=max_iters)
+        res = robot.ik(arm, poses[k], q_seed=qs[-1], timeout=mc.ik_safety, max_iters=mc.cart_ik_iters)
         if not res.success:
             return PathResult(False, np.array(qs), f"IK fails {k}/{len(poses) - 1} along the path ({res.reason})",
-                              "cartesian")
-        if np.abs(res.q - qs[-1]).max() > MAX_JOINT_STEP:
+                              "cartesian", kind="out_of_reach" if res.out_of_reach else "no_ik")
+        if np.abs(res.q - qs[-1]).max() > mc.max_joint_step:
             return PathResult(False, np.array(qs), f"joint jump of {np.abs(res.q - qs[-1]).max():.2f} rad at "
-                                                   f"sample {k}/{len(poses) - 1}", "cartesian")
+                                                   f"sample {k}/{len(poses) - 1}", "cartesian", kind="joint_jump")
         why = check(res.q)
         if why:
-            return PathResult(False, np.array(qs), f"{why} at sample {k}/{len(poses) - 1}", "cartesian")
+            return PathResult(False, np.array(qs), f"{why} at sample {k}/{len(poses) - 1}", "cartesian",
+                              kind="collision")
         qs.append(res.q)
     return PathResult(True, np.array(qs), "", "cartesian")
 
 
-def joint_path(qa: np.ndarray, qb: np.ndarray, check, step: float = JOINT_STEP) -> PathResult:
-    """Straight line in joint space, sampled every ``step`` rad (max over joints) and checked.
-    ``check.fast`` (yes/no) is used when present; ``check`` only words the reason."""
-    n = max(2, int(np.ceil(np.abs(qb - qa).max() / step)) + 1)
+def joint_path(qa: np.ndarray, qb: np.ndarray, check, mc: MotionConfig = _DEFAULT) -> PathResult:
+    """Straight line in joint space, sampled every ``mc.joint_step`` rad (max over joints) and
+    checked. ``check.fast`` (yes/no) is used when present; ``check`` only words the reason."""
+    n = max(2, int(np.ceil(np.abs(qb - qa).max() / mc.joint_step)) + 1)
     qs = qa + np.linspace(0, 1, n)[:, None] * (qb - qa)
     k = first_colliding(qs[1:], check) + 1
     if k > 0:
         return PathResult(False, qs[:k], f"{check(qs[k])} at sample {k}/{n - 1} of the straight joint path",
-                          "joint")
+                          "joint", kind="collision")
     return PathResult(True, qs, "", "joint")
 
 
 def first_colliding(Q: np.ndarray, check) -> int:
     """Index of the first state of Q (N, n) that ``check`` refuses, -1 if none: one batch call when
-    the check offers ``check.first`` (see ``handover._check_fn``), else state by state."""
+    the check offers ``check.first`` (see ``context.ArmCheck``), else state by state."""
     first = getattr(check, "first", None)
     if first is not None:
         return first(Q)
@@ -103,7 +107,7 @@ def first_colliding(Q: np.ndarray, check) -> int:
     return next((k for k in range(len(Q)) if fast(Q[k])), -1)
 
 
-def densify(qs: np.ndarray, step: float = JOINT_STEP) -> np.ndarray:
+def densify(qs: np.ndarray, step: float = _DEFAULT.joint_step) -> np.ndarray:
     """Insert samples so that no joint moves more than ``step`` between samples."""
     out = [qs[0]]
     for a, b in zip(qs[:-1], qs[1:]):
@@ -112,23 +116,24 @@ def densify(qs: np.ndarray, step: float = JOINT_STEP) -> np.ndarray:
     return np.array(out)
 
 
-def _edge_free(qa, qb, check, step: float = JOINT_STEP) -> bool:
+def _edge_free(qa, qb, check, step: float = _DEFAULT.joint_step) -> bool:
     n = max(1, int(np.ceil(np.abs(qb - qa).max() / step)))
     return first_colliding(qa + (qb - qa) * (np.arange(1, n + 1)[:, None] / n), check) < 0
 
 
-def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, step: float = 0.3,
+def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, mc: MotionConfig = _DEFAULT,
              coarse: bool = True) -> PathResult:
-    """RRT-Connect in the arm's joint space (a straight segment was blocked): edges checked every
-    2 × JOINT_STEP while the trees grow, then the shortcut path densified to JOINT_STEP and every
-    sample checked again; when that dense check fails, the search runs again with edges checked
-    every JOINT_STEP.
+    """RRT-Connect in the arm's joint space (a straight segment was blocked), extending by
+    ``mc.rrt_step``: edges checked every 2 × ``mc.joint_step`` while the trees grow, then the
+    shortcut path densified to ``mc.joint_step`` and every sample checked again; when that dense
+    check fails, the search runs again with edges checked every ``mc.joint_step``.
 
     Written here rather than taken from OMPL: OMPL's random stream can be seeded only once per
     process, so its paths depend on what ran before in the process, and plans must be
     deterministic for a given seed. Budgeted by iterations, not seconds, for the same reason.
     """
     rng = np.random.default_rng(seed)
+    step, js = mc.rrt_step, mc.joint_step
     qa, qb = np.asarray(qa, float), np.asarray(qb, float)
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
     trees = [([qa], [-1]), ([qb], [-1])]
@@ -145,7 +150,7 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, s
     def extend(tree, q):
         i = nearest(tree, q)
         q_new = steer(tree[0][i], q)
-        if not _edge_free(tree[0][i], q_new, check, step=(2 if coarse else 1) * JOINT_STEP):  # coarse while growing
+        if not _edge_free(tree[0][i], q_new, check, step=(2 if coarse else 1) * js):  # coarse while growing
             return None
         tree[0].append(q_new)
         tree[1].append(i)
@@ -172,20 +177,20 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, s
             if np.abs(b[0][j] - target).max() < 1e-9:
                 pa, pb = branch(a, i), branch(b, j)
                 path = pa[::-1] + pb[1:] if it % 2 == 0 else pb[::-1] + pa[1:]
-                path = _shortcut(np.array(path), check, rng)
-                qs = densify(path)
+                path = _shortcut(np.array(path), check, rng, js)
+                qs = densify(path, js)
                 bad = first_colliding(qs[1:], check) + 1  # the final, dense check
                 if bad == 0:
                     return PathResult(True, qs, "", "rrtconnect", it)
                 if coarse:  # a corner the coarse edge checks missed: search again, checking edges finely
-                    return rrt_path(qa, qb, lower, upper, check, seed, max_iter, step, coarse=False)
+                    return rrt_path(qa, qb, lower, upper, check, seed, max_iter, mc, coarse=False)
                 return PathResult(False, qs[:bad], f"RRT-Connect's path fails the dense re-check at sample {bad}",
-                                  "rrtconnect")
+                                  "rrtconnect", kind="collision")
     return PathResult(False, np.array([qa]), f"no collision-free joint path found by RRT-Connect in {max_iter} "
-                                             "iterations", "rrtconnect", max_iter)
+                                             "iterations", "rrtconnect", max_iter, kind="no_path")
 
 
-def _shortcut(path: np.ndarray, check, rng, tries: int = 60) -> np.ndarray:
+def _shortcut(path: np.ndarray, check, rng, step: float, tries: int = 60) -> np.ndarray:
     """Random shortcuts (seeded): replace a stretch by a straight edge when that edge is free."""
     path = list(path)
     for _ in range(tries):
@@ -194,7 +199,7 @@ def _shortcut(path: np.ndarray, check, rng, tries: int = 60) -> np.ndarray:
         i, j = sorted(rng.choice(len(path), size=2, replace=False))
         if j - i < 2:
             continue
-        if _edge_free(path[i], path[j], check):
+        if _edge_free(path[i], path[j], check, step):
             path = path[: i + 1] + path[j:]
     return np.array(path)
 

@@ -13,17 +13,18 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..errors import ConfigError, format_pydantic_error
+from ..schema import F, Vec3
 
-SCHEMA_VERSION = "1.0"
-F = Annotated[float, Field(allow_inf_nan=False)]
+SCHEMA_VERSION = "1.1"  # 1.1: typed funnel stages and failures (1.0 documents are read and upgraded)
 Mat4 = Annotated[list[Annotated[list[F], Field(min_length=4, max_length=4)]], Field(min_length=4, max_length=4)]
-Vec3 = Annotated[list[F], Field(min_length=3, max_length=3)]
 
 
 class _M(BaseModel):
+    """Like ``schema.Strict`` but not frozen: a loaded document may be amended before it is stored."""
+
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
@@ -64,6 +65,37 @@ class HumanGraspDoc(_M):
     point_object: Optional[Vec3] = None
 
 
+class CountDoc(_M):
+    id: str
+    label: str
+    n: int
+
+
+class FailureDoc(_M):
+    kind: str
+    status: str
+    stage: str
+    arm: str
+    detail: str
+    message: str
+
+
+class StageDoc(_M):
+    """A funnel stage: human-readable name and causes (``died``), a stable id, counts in order
+    (the first entered, the last survived), the failures met (most informative first), times [s]."""
+
+    id: str
+    name: str
+    unit: str
+    entered: int
+    survived: int
+    died: dict[str, int]
+    counts: list[CountDoc] = []
+    failures: list[FailureDoc] = []
+    time: Optional[F] = None
+    pair_search_time: Optional[F] = None
+
+
 class SegmentDoc(_M):
     kind: str
     arm: str
@@ -89,9 +121,27 @@ class PlanDoc(_M):
     T_world_object_handover: Optional[Mat4] = None
     T_world_object_midair: Optional[Mat4] = None
     segments: list[SegmentDoc]
-    funnel: list[dict]
+    funnel: list[StageDoc]
+    failures: list[FailureDoc] = []
     timing: dict[str, F]
     versions: dict[str, str]
+
+    @model_validator(mode="before")
+    @classmethod
+    def _upgrade(cls, raw):
+        """A 1.0 document's funnel ({stage, counts: {id: n}, entered, survived, died}) as 1.1 stages."""
+        if isinstance(raw, dict) and raw.get("schema_version") == "1.0" and isinstance(raw.get("funnel"), list):
+            raw = {**raw, "schema_version": SCHEMA_VERSION, "funnel": [_stage_1_0(f) for f in raw["funnel"]]}
+        return raw
+
+
+def _stage_1_0(f):
+    if not isinstance(f, dict) or "stage" not in f:
+        return f
+    counts = f.get("counts") if isinstance(f.get("counts"), dict) else {}
+    out = {k: v for k, v in f.items() if k in ("entered", "survived", "died", "time", "pair_search_time")}
+    return {**out, "id": f["stage"], "name": f["stage"], "unit": "grasps",
+            "counts": [{"id": k, "label": k.replace("_", " "), "n": v} for k, v in counts.items()]}
 
 
 def _r(a, nd=9):
@@ -147,8 +197,8 @@ def plan_document(plan, include_timing: bool = True) -> PlanDoc:
         T_world_object_handover=None if plan.T_world_object_handover is None else _r(plan.T_world_object_handover),
         T_world_object_midair=None if plan.T_world_object_midair is None else _r(plan.T_world_object_midair),
         segments=segs,
-        funnel=[_clean({k: v for k, v in f.items() if include_timing or k not in ("time", "pair_search_time")})
-                for f in plan.funnel],
+        funnel=[StageDoc.model_validate(_clean(f.to_dict(include_timing))) for f in plan.funnel],
+        failures=[FailureDoc(**f.to_dict()) for f in plan.failures],
         timing={k: round(float(v), 6) for k, v in plan.timing.items()} if include_timing else {},
         versions=versions())
 
@@ -186,12 +236,16 @@ def load_plan(path_or_text) -> PlanDoc:
         raise ConfigError(format_pydantic_error(str(p or "plan"), e)) from None
 
 
-def validate_plan(doc: PlanDoc, tol: float = 1e-5, max_step: float = 0.25) -> list[str]:
-    """Problems found by replaying the plan: each segment's q through FK must give its T_world_tcp,
-    times must increase, q must stay within the limits and change by at most ``max_step`` rad
-    between samples. Returns [] when the plan is sound."""
+def validate_plan(doc: PlanDoc, config=None) -> list[str]:
+    """Problems found by replaying the plan: each segment's q through FK must give its T_world_tcp
+    (within ``motion.fk_tol``), times must increase, q must stay within the limits and change by at
+    most ``motion.max_joint_step`` rad between samples — the planner's own limits, from the same
+    config (default ``configs/planner.yaml``). Returns [] when the plan is sound."""
+    from ..config import load_planner_config
     from ..robots import load_robot
 
+    mc = (config or load_planner_config()).motion
+    tol, max_step = mc.fk_tol, mc.max_joint_step
     problems = []
     if doc.schema_version != SCHEMA_VERSION:
         problems.append(f"schema_version {doc.schema_version!r}; this studio reads {SCHEMA_VERSION!r}")

@@ -1,6 +1,7 @@
 """Robots: definitions (``robots/<name>/robot.yaml``), kinematics on pinocchio, IK, collision."""
 
+from .build import load_robot, robot_names
 from .ik import IKResult
-from .model import Robot, load_robot, robot_names
+from .model import Robot
 
 __all__ = ["IKResult", "Robot", "load_robot", "robot_names"]

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import load_robot
+from .build import load_robot
 
 
 @dataclass(frozen=True)

@@ -18,10 +18,7 @@ from types import SimpleNamespace
 import numpy as np
 import pinocchio as pin
 
-
-def _se3(T):
-    T = np.asarray(T, float)
-    return pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
+from .shapes import gripper_shapes, se3
 
 
 class CollisionChecker:
@@ -47,7 +44,7 @@ class CollisionChecker:
         root_T_world = np.linalg.inv(robot.base)
         self.world_index = {}
         for name, geo, T in world:
-            gid = gm.addGeometryObject(pin.GeometryObject(f"world/{name}", 0, _se3(root_T_world @ T), geo))
+            gid = gm.addGeometryObject(pin.GeometryObject(f"world/{name}", 0, se3(root_T_world @ T), geo))
             self.world_index[name] = gid
             self.groups.append("world")
             self.names.append(f"world/{name}")
@@ -59,7 +56,7 @@ class CollisionChecker:
             f = model.frames[model.getFrameId(robot.arm_info(arm).tcp_frame)]
             self._tcp_placement = f.placement
             self.attached_id = gm.addGeometryObject(pin.GeometryObject(
-                f"attached/{name}", int(f.parentJoint), f.placement * _se3(T_tcp_obj), geo))
+                f"attached/{name}", int(f.parentJoint), f.placement * se3(T_tcp_obj), geo))
             self.groups.append("attached")
             self.names.append(f"attached/{name}")
         self.gm = gm
@@ -130,17 +127,15 @@ class CollisionChecker:
         model = self.robot.model
         info = self.robot.arm_info(arm)
         f = model.frames[model.getFrameId(info.tcp_frame)]
-        from .model import gripper_shapes
-
         for name, T, _ in gripper_shapes(info.gripper, float(opening)):
             gid = self.gm.getGeometryId(f"{arm}/gripper/{name}")
-            self.gm.geometryObjects[gid].placement = f.placement * _se3(T)
+            self.gm.geometryObjects[gid].placement = f.placement * se3(T)
             self._placed_anew(gid)
 
     def set_attached_pose(self, T_tcp_obj) -> None:
         """Move the held object within the hand (a different grasp)."""
         # read at every check (updateGeometryPlacements and the broad phase's update): no rebuild
-        self.gm.geometryObjects[self.attached_id].placement = self._tcp_placement * _se3(T_tcp_obj)
+        self.gm.geometryObjects[self.attached_id].placement = self._tcp_placement * se3(T_tcp_obj)
         self._placed_anew(self.attached_id)
 
     def _set_pairs(self, pairs):
@@ -212,9 +207,3 @@ class CollisionChecker:
         pin.computeCollisions(self.robot.model, self._local.data, self.gm, gd, np.asarray(q_full, float), False)
         return [(self.names[p.first], self.names[p.second])
                 for p, r in zip(self.gm.collisionPairs, gd.collisionResults) if r.isCollision()]
-
-    def set_world_pose(self, name: str, T_world) -> None:
-        """Move a world shape (e.g. an object being carried is detached and placed elsewhere)."""
-        gid = self.world_index[name]
-        self.gm.geometryObjects[gid].placement = _se3(np.linalg.inv(self.robot.base) @ np.asarray(T_world, float))
-        self._placed_anew(gid)

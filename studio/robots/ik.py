@@ -2,17 +2,20 @@
 step control, warm starts and restarts inside a time budget.
 
 What makes it fast and reliable (measured, see ``bench/ik.py``):
-- a table of 12,000 FK samples of the arm (drawn from the central 90 % of each joint range, with
-  its own random stream), looked up through a hash grid over TCP positions and ranked by pose
-  distance (position, plus 0.3 m per radian-ish of rotation-matrix difference);
+- a table of 12,000 FK samples of the arm (drawn from the central ``ik.seed_spread`` = 90 % of each
+  joint range, with its own random stream), looked up through a hash grid over TCP positions and
+  ranked by pose distance (position, plus ``ik.rot_weight`` = 0.3 m per radian-ish of
+  rotation-matrix difference);
 - a cold seed (the caller's, default mid-limits) competes with the nearest table pose: the nearer
   one starts; then the 8, later 48, nearest table poses; then uniform random seeds;
 - joint limits: clamped while the error is large, then *pinned* (a joint whose step would cross
   its limit is held there and the step re-solved for the others) once the error is below
-  ``PIN_BELOW`` — pinning throughout, or clamping throughout, converge less often;
+  ``ik.pin_below`` — pinning throughout, or clamping throughout, converge less often;
 - steps are scaled to at most 0.5 rad (norm); undamped solves, damped only when singular;
 - a seed is abandoned when its error has not halved within 4 iterations;
 - an optional null-space posture term pulls towards a preferred configuration.
+
+The ``ik`` section of the planner config (``studio.config.IKConfig``) holds those three values.
 """
 
 from __future__ import annotations
@@ -26,12 +29,15 @@ import pinocchio as pin
 from scipy.linalg.lapack import dposv
 from scipy.spatial import cKDTree
 
+from ..config import IKConfig, load_planner_config
+
 
 @dataclass(frozen=True)
 class IKResult:
     """q (n,) joint values (the best found when not successful); success within tolerance;
     pos_err [m] and rot_err [rad] of the returned q; iterations over all seeds; restarts (seeds
-    tried beyond the first); reason: '' on success, else why it failed; time [s]."""
+    tried beyond the first); reason: '' on success, else why it failed; time [s]; out_of_reach:
+    the target lies outside the arm's reach sphere (no solve was tried)."""
 
     q: np.ndarray
     success: bool
@@ -41,29 +47,30 @@ class IKResult:
     restarts: int = 0
     reason: str = ""
     time: float = 0.0
+    out_of_reach: bool = False
 
 
-ROT_WEIGHT = 0.3  # metres per radian when comparing poses for seeding
-PIN_BELOW = 0.05  # pin joints at their limits once the error (m + 0.3 m/rad) is below this; clamp before
 TABLE_SEED = 20_241_214  # the seed table draws from its own stream, unlike any user or benchmark seed
-SEED_SPREAD = 0.9  # share of each joint range the seed table is drawn from (centred)
 
 
 class SeedTable:
-    """FK samples of one arm: joint values (M, n) and pose features for a nearest-pose lookup."""
+    """FK samples of one arm: joint values (M, n) and pose features for a nearest-pose lookup
+    (``config``: ``seed_spread`` and ``rot_weight``; default the planner config's ``ik``)."""
 
     def __init__(self, model, frame_id: int, lower: np.ndarray, upper: np.ndarray, size: int = 4000,
-                 seed: int = TABLE_SEED):
+                 seed: int = TABLE_SEED, config: IKConfig | None = None):
+        config = config or load_planner_config().ik
+        self.rot_weight = rw = config.rot_weight  # [m/rad]
         rng = np.random.default_rng(seed)
         mid, span = (lower + upper) / 2, (upper - lower)
-        self.q = mid + SEED_SPREAD * (rng.random((size, len(lower))) - 0.5) * span
+        self.q = mid + config.seed_spread * (rng.random((size, len(lower))) - 0.5) * span
         data = model.createData()
         feats = np.empty((size, 12))
         for k, q in enumerate(self.q):
             pin.forwardKinematics(model, data, q)
             M = pin.updateFramePlacement(model, data, frame_id)
             feats[k, :3] = M.translation
-            feats[k, 3:] = ROT_WEIGHT * M.rotation.ravel()
+            feats[k, 3:] = rw * M.rotation.ravel()
         self.feats = feats
         self.tree = cKDTree(feats[:, :3])
         # a hash grid over TCP positions: a query looks at the 27 cells around the target (a KD-tree
@@ -83,14 +90,14 @@ class SeedTable:
         """The feature distance from the TCP pose at q to M."""
         pin.forwardKinematics(model, data, q)
         P = pin.updateFramePlacement(model, data, frame_id)
-        d = np.concatenate([P.translation - M.translation, ROT_WEIGHT * (P.rotation - M.rotation).ravel()])
+        d = np.concatenate([P.translation - M.translation, self.rot_weight * (P.rotation - M.rotation).ravel()])
         return float(np.sqrt(d @ d))
 
     def nearest(self, M: pin.SE3, k: int) -> tuple[np.ndarray, np.ndarray]:
         """The k table entries nearest to pose M, (q (k, n), distances (k,)) by the feature distance
-        (position, ROT_WEIGHT × rotation matrix), among the entries in the 27 grid cells around M
+        (position, rot_weight × rotation matrix), among the entries in the 27 grid cells around M
         (the KD-tree's nearest positions when those hold too few)."""
-        f = np.concatenate([M.translation, ROT_WEIGHT * M.rotation.ravel()])
+        f = np.concatenate([M.translation, self.rot_weight * M.rotation.ravel()])
         memo_key = (f.tobytes(), k)
         hit = self._recent.get(memo_key)
         if hit is not None:
@@ -118,15 +125,19 @@ class SeedTable:
 
 
 class DLSSolver:
-    """IK for one arm's chain (a pinocchio model holding only the arm's joints)."""
+    """IK for one arm's chain (a pinocchio model holding only the arm's joints); ``config``: the
+    ``ik`` section (default: the planner config's)."""
 
-    def __init__(self, model, frame_id: int, lower, upper, table_size: int = 12000, n_near: int = 48):
+    def __init__(self, model, frame_id: int, lower, upper, table_size: int = 12000, n_near: int = 48,
+                 config: IKConfig | None = None):
+        config = config or load_planner_config().ik
         self.model, self.fid = model, frame_id
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
         self.n = len(self.lower)
-        self.table = SeedTable(model, frame_id, self.lower, self.upper, table_size)
+        self.table = SeedTable(model, frame_id, self.lower, self.upper, table_size, config=config)
         self.n_near = n_near
-        self.stall, self.max_step, self.pin_below = 4, 0.5, PIN_BELOW
+        self.stall, self.max_step, self.pin_below = 4, 0.5, config.pin_below
+        self.rot_weight = config.rot_weight  # [m/rad]
         self.table_first = True
         self.rng = np.random.default_rng(1)
 
@@ -151,7 +162,8 @@ class DLSSolver:
         # bound once: the loop below is the hot path of every plan
         cjj, ufp, gfj, log6, LOCAL = pin.computeJointJacobians, pin.updateFramePlacement, pin.getFrameJacobian, \
             pin.log6, pin.LOCAL
-        now, stall, max_step, pin_below, rw = time.perf_counter, self.stall, self.max_step, self.pin_below, ROT_WEIGHT
+        now, stall, max_step, pin_below = time.perf_counter, self.stall, self.max_step, self.pin_below
+        rw = self.rot_weight
         use_posture = posture is not None and posture_gain > 0
         max_step2 = max_step * max_step
         while True:

@@ -8,32 +8,15 @@ lengths in metres, poses as ``{xyz, rpy}`` with rpy extrinsic x-y-z (as in URDF)
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Literal
 
-import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from ..config import read_yaml_mapping, validate_model
-from ..geometry import make_T, rpy_to_matrix
-
-F = Annotated[float, Field(allow_inf_nan=False)]
-Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-Vec3 = tuple[F, F, F]
+from ..schema import F, NonNeg, Pos, PoseSpec, Strict
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-class PoseSpec(_Strict):
-    xyz: Vec3 = (0.0, 0.0, 0.0)
-    rpy: Vec3 = (0.0, 0.0, 0.0)
-
-    def matrix(self) -> np.ndarray:
-        return make_T(rpy_to_matrix(self.rpy), np.asarray(self.xyz, float))
-
-
-class ShapeSpec(_Strict):
+class ShapeSpec(Strict):
     """A collision primitive in a link's (DH: a joint's) frame."""
 
     shape: Literal["box", "capsule", "sphere", "cylinder"]
@@ -52,7 +35,7 @@ class ShapeSpec(_Strict):
         return self
 
 
-class DHRow(_Strict):
+class DHRow(Strict):
     """One revolute joint. Standard DH: T = Rz(q + theta) Tz(d) Tx(a) Rx(alpha).
     Modified (Craig): T = Rx(alpha) Tx(a) Rz(q + theta) Tz(d)."""
 
@@ -64,7 +47,7 @@ class DHRow(_Strict):
     upper: F
     velocity: Pos = 2.0  # rad/s
     acceleration: Pos = 8.0  # rad/s^2
-    radius: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0  # capsule over the link (0: none)
+    radius: NonNeg = 0.0  # capsule over the link (0: none)
 
     @model_validator(mode="after")
     def _limits(self):
@@ -73,7 +56,7 @@ class DHRow(_Strict):
         return self
 
 
-class ArmSpec(_Strict):
+class ArmSpec(Strict):
     gripper: str = "parallel_85"
     tcp: PoseSpec = PoseSpec()  # tool frame relative to the DH flange / the URDF tip link
     home: list[F] | None = None  # joint values; default: mid-limits
@@ -90,14 +73,14 @@ class ArmSpec(_Strict):
     collision_links: list[str] | None = None  # default: the links of the chain below the base
 
 
-class URDFSource(_Strict):
+class URDFSource(Strict):
     package: str | None = None  # an installed package (pip: example-robot-data) or None
     path: str  # URDF path inside the package (or relative to robot.yaml when package is None)
     package_root: str | None = None  # folder inside the package that every mesh must stay in
     srdf: str | None = None  # an SRDF next to it: its <disable_collisions> pairs are never checked
 
 
-class RobotSpec(_Strict):
+class RobotSpec(Strict):
     name: str = Field(min_length=1)
     description: str = ""
     kind: Literal["dh", "urdf"]

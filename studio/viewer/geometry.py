@@ -71,34 +71,6 @@ def gripper_mesh(g, opening: float | None = None, slim: bool = False) -> trimesh
     return trimesh.util.concatenate(parts)
 
 
-def marker_boxes(g, opening: float):
-    """Centres (3, 3) and half sizes (3, 3) of the marker's boxes in the TCP frame."""
-    c, size = g.boxes(opening)
-    return np.asarray(c, float), np.asarray(size, float) / 2
-
-
-def ray_hits_boxes(origin, direction, T_world_tcp: np.ndarray, centres, halves) -> np.ndarray:
-    """(N,) distance along the ray to the first of each marker's boxes (inf where missed).
-    T_world_tcp (N, 4, 4); centres, halves (3, 3) in the TCP frame; slab test, vectorised."""
-    o = np.asarray(origin, float)
-    d = np.asarray(direction, float)
-    d = d / np.linalg.norm(d)
-    R = T_world_tcp[:, :3, :3]  # (N, 3, 3)
-    best = np.full(len(T_world_tcp), np.inf)
-    for c, h in zip(centres, halves):
-        cw = np.einsum("nij,j->ni", R, c) + T_world_tcp[:, :3, 3]
-        ol = np.einsum("nji,nj->ni", R, o - cw)  # ray in the box frame
-        dl = np.einsum("nji,j->ni", R, d)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t1 = (-h - ol) / dl
-            t2 = (h - ol) / dl
-        tmin = np.nanmax(np.minimum(t1, t2), axis=1)
-        tmax = np.nanmin(np.maximum(t1, t2), axis=1)
-        hit = (tmax >= np.maximum(tmin, 0))
-        best = np.where(hit, np.minimum(best, np.maximum(tmin, 0)), best)
-    return best
-
-
 class Replay:
     """A plan (PlanDoc) as functions of time: q of every arm, gripper openings, the object's pose.
 

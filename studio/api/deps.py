@@ -1,0 +1,95 @@
+"""The routes' dependencies, as ``Annotated`` aliases over ``app.state`` (set by ``create_app``):
+the settings, the data store, the planner config, the plan worker pool, the grasp lock, and the
+media-type checks of request bodies."""
+
+from __future__ import annotations
+
+import threading
+from typing import Annotated, Optional
+
+from fastapi import Depends, Request
+
+from ..config import PlannerConfig
+from ..jobs import PlanJobs
+from ..store import DataStore
+from .problems import ApiError
+from .settings import Settings
+
+
+class JobPool:
+    """The plan worker pool, started on first use (it also resumes the jobs a previous run left).
+    Calling it returns the running pool (``app.state.jobs_factory``, which the studio uses too)."""
+
+    def __init__(self, store: DataStore, settings: Settings, app_state):
+        self.store, self.settings, self.app_state = store, settings, app_state
+        self._jobs: Optional[PlanJobs] = None
+        self._lock = threading.Lock()
+
+    def __call__(self) -> PlanJobs:
+        with self._lock:
+            if self._jobs is None:
+                self._jobs = self.app_state.jobs = PlanJobs(self.store, self.settings.workers,
+                                                            self.settings.queue_size)
+            return self._jobs
+
+    def started(self) -> Optional[PlanJobs]:
+        """The pool if it runs, without starting it."""
+        return self._jobs
+
+    def shutdown(self) -> None:
+        with self._lock:
+            if self._jobs is not None:
+                self._jobs.shutdown()
+                self._jobs = None
+
+
+async def _settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+async def _store(request: Request) -> DataStore:
+    return request.app.state.store
+
+
+async def _config(request: Request) -> PlannerConfig:
+    return request.app.state.store.config
+
+
+def _jobs(request: Request) -> PlanJobs:  # sync: starting the pool must not block the event loop
+    return request.app.state.jobs_factory()
+
+
+async def _running_jobs(request: Request) -> Optional[PlanJobs]:
+    return request.app.state.jobs_factory.started()
+
+
+async def _grasp_lock(request: Request) -> threading.Lock:
+    return request.app.state.grasp_lock
+
+
+SettingsDep = Annotated[Settings, Depends(_settings)]
+StoreDep = Annotated[DataStore, Depends(_store)]
+ConfigDep = Annotated[PlannerConfig, Depends(_config)]
+JobsDep = Annotated[PlanJobs, Depends(_jobs)]
+RunningJobsDep = Annotated[Optional[PlanJobs], Depends(_running_jobs)]
+GraspLockDep = Annotated[threading.Lock, Depends(_grasp_lock)]
+
+
+def _media_type(request: Request) -> str:
+    return request.headers.get("content-type", "").split(";")[0].strip().lower()
+
+
+async def json_body(request: Request) -> None:
+    ct = _media_type(request)
+    if ct != "application/json":
+        raise ApiError(415, f"send the body as application/json (got {ct[:60] or 'no content type'!r})")
+
+
+async def multipart(request: Request) -> None:
+    ct = _media_type(request)
+    if ct != "multipart/form-data":
+        raise ApiError(415, f"upload as multipart/form-data with a 'mesh' file (got {ct[:60] or 'no content type'!r})")
+
+
+JSON_BODY = [Depends(json_body)]  # route ``dependencies=``: the body must be JSON…
+MULTIPART = [Depends(multipart)]  # …or multipart/form-data

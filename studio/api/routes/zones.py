@@ -1,0 +1,24 @@
+"""An object's human grasp zones (``/objects/{name}/zones``): object frame, metres."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from ..deps import JSON_BODY, StoreDep
+from ..problems import responses
+from ..schemas import ZonesIn, ZonesOut, zones_out
+
+router = APIRouter(tags=["objects"])
+
+
+@router.get("/objects/{name}/zones", responses=responses(404, 500))
+def get_zones(name: str, store: StoreDep) -> ZonesOut:
+    return ZonesOut(object=name, zones=zones_out(store.zones(name)))
+
+
+@router.put("/objects/{name}/zones", dependencies=JSON_BODY, responses=responses(404, 413, 415, 422, 500))
+def put_zones(name: str, body: ZonesIn, store: StoreDep) -> ZonesOut:
+    """Replace the object's human grasp zones (object frame, metres). Plans and grasp scores
+    use them when a request names none."""
+    zones = store.set_zones(name, [z.zone() for z in body.zones])
+    return ZonesOut(object=name, zones=zones_out(zones))

@@ -1,0 +1,171 @@
+"""The API's shared pydantic pieces: the number types, the request bodies (``ZoneIn``,
+``GraspRequest``, ``PlanRequest``), and the small responses (``Health``, ``ObjectSummary``,
+``ZonesOut``, ``JobOut``, ``PlanSchema``).
+
+Every model derives from ``studio.schema.Strict`` (unknown keys and NaN refused). Request bodies add
+strict types: ``true`` is no integer and ``"3"`` no number. Vectors are lists here, not
+``studio.schema.Vec3``'s tuples: FastAPI validates bodies from parsed JSON, where strict mode refuses
+a list for a tuple. The plan inside a job is ``studio.planner.plan_json.PlanDoc`` itself.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal, Optional, Union
+
+from pydantic import ConfigDict, Field
+
+from ..planner.plan_json import PlanDoc
+from ..schema import F, Strict
+from ..store import Zone
+
+Vec3 = Annotated[list[F], Field(min_length=3, max_length=3)]
+Mat3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
+Mat4 = Annotated[list[Annotated[list[F], Field(min_length=4, max_length=4)]], Field(min_length=4, max_length=4)]
+Label = Annotated[str, Field(min_length=1, max_length=64)]  # a name in a request (checked where it is used)
+Extent = Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)]  # [m]
+Weight = Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)]
+
+
+class Body(Strict):
+    """A request body: Strict, and no type coercion."""
+
+    model_config = ConfigDict(strict=True)
+
+
+# ---- request bodies ---------------------------------------------------------------------------
+class ZoneIn(Body):
+    """A human grasp zone in the object frame [m]: a box (size) or a sphere (radius)."""
+
+    name: Label
+    shape: Literal["box", "sphere"] = "box"
+    center: Vec3
+    size: Optional[Annotated[list[Extent], Field(min_length=3, max_length=3)]] = None
+    radius: Optional[Extent] = None
+    rpy: Vec3 = [0.0, 0.0, 0.0]
+
+    def zone(self) -> Zone:
+        return Zone.from_dict(self.model_dump(exclude_none=True))
+
+
+Zones = Annotated[list[ZoneIn], Field(max_length=64)]
+
+
+class ZonesIn(Body):
+    zones: Zones
+
+
+class Weights(Body):
+    shape: Weight = 1.0
+    collision: Weight = 1.0
+    functionality: Weight = 1.0
+    safety: Weight = 1.0
+    manners: Weight = 1.0
+
+
+class GraspRequest(Body):
+    object: Label
+    gripper: Optional[Label] = None
+    weights: Optional[Weights] = None
+    mid_air: bool = False
+    top: Optional[Annotated[int, Field(ge=1, le=100_000)]] = None
+    include_infeasible: bool = True
+    human_zones: Optional[Zones] = None
+
+
+class HumanPose(Body):
+    xy: Optional[Annotated[list[Annotated[float, Field(ge=-20, le=20, allow_inf_nan=False)]],
+                           Field(min_length=2, max_length=2)]] = None
+    facing_deg: Optional[Annotated[float, Field(ge=-360, le=360, allow_inf_nan=False)]] = None
+
+
+class PlanRequest(Body):
+    object: Label
+    robot: Optional[Label] = None
+    scene: Label = "default"
+    mode: Literal["auto", "direct", "h2g2"] = "auto"
+    human_zones: Optional[Zones] = None
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+    T_world_object: Optional[Mat4] = Field(
+        None, description="where the object is (4x4, metres); default: its scene pose or the default spot")
+    human: Optional[HumanPose] = Field(None, description="move the receiver (default: the scene's)")
+
+    def job_request(self) -> dict:
+        """The request as a plan job stores it (``studio.jobs.plan_request`` reads it): zones as dicts."""
+        body = self.model_dump()
+        if self.human_zones is not None:
+            body["human_zones"] = [z.zone().to_dict() for z in self.human_zones]
+        return body
+
+
+# ---- responses --------------------------------------------------------------------------------
+class Health(Strict):
+    status: str
+    version: str
+    jobs_pending: int
+    workers: int
+
+
+class ObjectSummary(Strict):
+    name: str
+    source: Literal["library", "upload"]
+
+
+class BoxZone(Strict):
+    """A stored box zone (``studio.store.Zone.to_dict``): size [m] full extents."""
+
+    name: str
+    shape: Literal["box"]
+    center: Vec3
+    rpy: Vec3
+    size: Vec3
+
+
+class SphereZone(Strict):
+    """A stored sphere zone (``studio.store.Zone.to_dict``): radius [m]."""
+
+    name: str
+    shape: Literal["sphere"]
+    center: Vec3
+    rpy: Vec3
+    radius: float
+
+
+ZoneOut = Annotated[Union[BoxZone, SphereZone], Field(discriminator="shape")]
+
+
+def zones_out(zones: list[Zone]) -> list[dict]:
+    """Zones as the responses carry them (validated by ``ZoneOut``)."""
+    return [z.to_dict() for z in zones]
+
+
+class ZonesOut(Strict):
+    object: str
+    zones: list[ZoneOut]
+
+
+class JobOut(Strict):
+    """A plan job; ``plan`` is the plan JSON document when it is done and asked for."""
+
+    id: str
+    state: Literal["queued", "running", "done", "error"]
+    created: Optional[float] = None
+    finished: Optional[float] = None
+    request: Optional[dict[str, Any]] = Field(None, description="the PlanRequest as stored, or {imported: true}")
+    status: Optional[str] = None
+    reason: Optional[str] = None
+    mode: Optional[str] = None
+    error: Optional[str] = None
+    links: dict[str, str] = {}
+    plan: Optional[PlanDoc] = None
+
+
+class PlanSchema(Strict):
+    """A JSON Schema (draft 2020-12) of an object, as pydantic writes it."""
+
+    model_config = ConfigDict(extra="allow")
+
+    defs: dict[str, Any] = Field(default_factory=dict, alias="$defs")
+    properties: dict[str, Any]
+    required: list[str]
+    title: str
+    type: Literal["object"]

@@ -1,0 +1,61 @@
+"""The composition root: the REST API (uvicorn, in a thread) and the 3D studio (viser) in one
+process, sharing one data folder and one plan-job pool. The two shells know only the core; this
+module alone knows both. ``hstudio serve``, the browser tests and docs/screenshot.py start here.
+Both servers bind ``settings.host`` (127.0.0.1 unless told otherwise)."""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+from .api import Settings, create_app
+from .viewer.server import Studio
+
+
+@dataclass
+class Launched:
+    """The running pair: ``studio`` (its ``url``), the API ``app`` at ``api_url``."""
+
+    studio: Studio
+    app: object
+    api_url: str
+    _api: object
+    _thread: threading.Thread
+
+    def stop(self, timeout: float = 10.0) -> None:
+        """Stop the API (its lifespan shuts the plan-job pool down), then the studio."""
+        self._api.should_exit = True
+        self._thread.join(timeout)
+        self.studio.stop()
+
+
+def launch(settings: Settings, *, studio_port: int = 8080, default_object: str = "mug") -> Launched:
+    """Start the API on ``settings.port`` and the studio on ``studio_port`` (0: any free port)."""
+    app = create_app(settings)
+    studio = Studio(app.state.store, app.state.jobs_factory, host=settings.host, port=studio_port,
+                    default_object=default_object)
+    app.state.studio_url = studio.url  # the API's /studio link
+    try:
+        api, thread, api_url = _start_api(app, settings.host, settings.port)
+    except BaseException:
+        studio.stop()
+        raise
+    return Launched(studio, app, api_url, api, thread)
+
+
+def _start_api(app, host: str, port: int, timeout: float = 30.0):
+    """uvicorn serving ``app`` in a daemon thread, once it listens: (server, thread, its URL)."""
+    import uvicorn
+
+    server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True, name="api")
+    thread.start()
+    t_end = time.monotonic() + timeout
+    while not server.started:
+        if not thread.is_alive() or time.monotonic() > t_end:
+            server.should_exit = True
+            raise RuntimeError(f"the API could not start on {host}:{port} (is the port taken? set --api-port)")
+        time.sleep(0.05)
+    bound = server.servers[0].sockets[0].getsockname()[1]
+    return server, thread, f"http://{host}:{bound}"

@@ -1,0 +1,107 @@
+"""What one planning call shares: the scene, robot and object, the collision checkers (built once
+per call, the object's BVH once per object), the search budget, the memo, timing and the funnel.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..config import PlannerConfig
+from ..funnel import Stage
+from ..robots.collision import CollisionChecker
+from ..scene import object_bvh
+from .grasp_policy import cached_grasps, table_plane, toward_person
+
+
+class SearchBudget:
+    """RRT-Connect iterations of the current pass and what ran out (see ``handover.run_passes``).
+
+    iters: the pass's budget; exhausted: some search of this pass ran out; escalate: H2G2's
+    exchange, where a search that runs out goes on to the full budget at once; exhaust_count: all
+    searches that ran out; exhausted_at: H2G2 poses where one did; retry: the poses the full pass
+    revisits (None: all)."""
+
+    def __init__(self, budgets: tuple[int, int]):
+        self.budgets = tuple(budgets)
+        self.iters: int = self.budgets[-1]
+        self.exhausted = False
+        self.escalate = False
+        self.exhaust_count = 0
+        self.exhausted_at: set = set()
+        self.retry: set | None = None
+
+
+class ArmCheck:
+    """``check(q_arm) -> '' | reason`` for ``arm`` moving while the other arms stay at ``q_full``;
+    ``fast(q)`` says only yes/no ('collision' or ''), ``first(Q)`` finds the first colliding state
+    of a batch Q (N, n) in one call (-1: none). Building one sets the arm's gripper ``opening`` [m]
+    on the checker when given."""
+
+    def __init__(self, robot, checker: CollisionChecker, arm: str, q_full, opening: float | None = None):
+        self.checker = checker
+        self.idx = robot.arm_info(arm).idx
+        self.qf = np.array(q_full, float)
+        if opening is not None:
+            checker.set_gripper_opening(arm, opening)
+
+    def __call__(self, q) -> str:
+        self.qf[self.idx] = q
+        if self.checker.in_collision(self.qf):
+            pairs = self.checker.colliding_pairs(self.qf)  # the names cost ~20 checks: only for reasons
+            return "collision " + ", ".join(f"{a} ~ {b}" for a, b in pairs[:2])
+        return ""
+
+    def fast(self, q) -> str:
+        self.qf[self.idx] = q
+        return "collision" if self.checker.in_collision(self.qf) else ""
+
+    def first(self, Q) -> int:
+        Qf = np.repeat(self.qf[None], len(Q), axis=0)
+        Qf[:, self.idx] = Q
+        return self.checker.first_collision(Qf)
+
+
+class PlanContext:
+    """One planning call's shared state. ``T_obj`` (4, 4) is the object's pose at rest;
+    ``d_world`` (3,) the horizontal direction to the person; ``plane`` the table in the object
+    frame; ``funnel`` the stages recorded so far; ``memo`` results reused within the call."""
+
+    def __init__(self, scene, robot, name: str, obj, T_obj: np.ndarray, zones, config: PlannerConfig, seed: int):
+        self.scene, self.robot, self.name, self.obj, self.T_obj = scene, robot, name, obj, T_obj
+        self.zones, self.config, self.seed = list(zones or ()), config, seed
+        self.hc, self.mc = config.handover, config.motion
+        self.timing: dict[str, float] = {}
+        self.funnel: list[Stage] = []
+        self.world_wo = scene.world_shapes(exclude=(name,))
+        self.base_ck = CollisionChecker(robot, [])
+        self.pick_ck = CollisionChecker(robot, scene.world_shapes(), self_pairs_from=self.base_ck)
+        self._carry: dict = {}
+        self.memo: dict = {}
+        self.budget = SearchBudget(self.hc.rrt_budgets)
+        self.geo = object_bvh(obj)
+        self.plane = table_plane(scene, obj, T_obj)
+        self.d_world = toward_person(scene)
+
+    def tick(self, key: str, t0: float) -> None:
+        self.timing[key] = self.timing.get(key, 0.0) + time.perf_counter() - t0
+
+    def carry(self, arm: str, T_tcp_obj, ignore=("table",), both_hands=False) -> CollisionChecker:
+        """The checker with the object held by ``arm`` at T_tcp_obj (4, 4) (the world without it),
+        built once per (arm, ignore, both_hands) and re-posed on every call."""
+        key = (arm, tuple(ignore), both_hands)
+        if key not in self._carry:
+            self._carry[key] = CollisionChecker(self.robot, self.world_wo, attached=(
+                arm, self.name, self.geo, T_tcp_obj, tuple(ignore), both_hands), self_pairs_from=self.base_ck)
+        ck = self._carry[key]
+        ck.set_attached_pose(T_tcp_obj)
+        return ck
+
+    def check(self, checker: CollisionChecker, arm: str, q_full, opening: float | None = None) -> ArmCheck:
+        return ArmCheck(self.robot, checker, arm, q_full, opening)
+
+    def grasps(self, gripper, on_table: bool):
+        """Grasp candidates at rest on the table (``on_table``) or mid-air, cached on the object."""
+        return cached_grasps(self.obj, gripper, self.plane if on_table else None, self.config, self.seed,
+                             self.timing)

@@ -1,0 +1,157 @@
+"""Direct mode (paper §4): one hand picks the object and presents it.
+
+A grasp must be collision-free and reachable at the pick (table and neighbours), along its
+approach, and at the presentation pose, where GC5 is scored with the presentation direction.
+Grasp-orientation trials are ranked by the GC5 total, the orientation's etiquette and a motion
+cost (how far the gripper turns), and the best ``max_direct_trials`` of each arm are tried.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..funnel import make_stage
+from ..gc5 import score_grasps
+from .failures import Failure, rank
+from .grasp_policy import arms_by_distance
+from .moves import arm_ok, ik_free, present, raised, reach_pick, turn_angles
+from .outcome import Outcome, failed, used_grasp
+from .presentation import object_pose, orientations, positions
+from .segments import PickMotion, arm_segments, held_at_end
+
+COUNTS = (("candidates_all_arms", "candidates (all arms)"), ("gc5_feasible_reachable", "GC5-feasible, within reach"),
+          ("pick", "reached at the pick"), ("lift", "lifted"), ("present", "presented"),
+          ("motion", "six segments planned"))
+
+
+@dataclass(frozen=True)
+class Trial:
+    """A (grasp, presentation orientation) pair of one arm: rank (GC5 total + etiquette − motion
+    cost), i the candidate, j the orientation."""
+
+    rank: float
+    i: int
+    j: int
+
+
+class _Tally:
+    """The direct stage's counts (summed over the arms tried) and causes of death."""
+
+    def __init__(self):
+        self.counts = {k: 0 for k, _ in COUNTS}
+        self.died: dict[str, int] = {}
+        self.failures: list[Failure] = []
+
+    def die(self, cause: str, n: int = 1) -> None:
+        self.died[cause] = self.died.get(cause, 0) + n
+
+    def stage(self):
+        return make_stage("direct", "Direct: one hand picks it and presents it", "grasps",
+                          [(k, label, self.counts[k]) for k, label in COUNTS], self.died, rank(self.failures))
+
+
+def plan_direct(ctx) -> Outcome:
+    """Single-arm plans, the arm nearest the object first."""
+    t0 = time.perf_counter()
+    oris = orientations(ctx.obj, ctx.d_world)
+    pos = positions(ctx.scene.human)
+    tally = _Tally()
+    fails = [Failure("no_grasp", "", "", "no grasp candidate")]
+    for arm in arms_by_distance(ctx.robot, ctx.T_obj[:3, 3]):
+        out = _arm(ctx, arm, oris, pos, tally, fails)
+        if out is not None:
+            ctx.tick("direct", t0)
+            ctx.funnel.append(tally.stage())
+            return out
+    ctx.tick("direct", t0)
+    ctx.funnel.append(tally.stage())
+    return failed(fails)
+
+
+def _arm(ctx, arm, oris, pos, tally, fails) -> Outcome | None:
+    cands = ctx.grasps(ctx.robot.arm_info(arm).gripper, on_table=True)
+    tally.counts["candidates_all_arms"] += len(cands)
+    if not len(cands):
+        tally.die("no collision-free grasp at rest")
+        return None
+    t1 = time.perf_counter()
+    scored = [score_grasps(ctx.obj, cands, direction=p.direction_obj, up=p.up_obj, zones=ctx.zones,
+                           config=ctx.config) for p in oris[:4]]
+    ctx.tick("gc5", t1)
+    trials = _trials(ctx, arm, cands, scored, oris, pos)
+    tally.counts["gc5_feasible_reachable"] += len({t.i for t in trials})
+    if not trials:
+        if not any(s.feasible.any() for s in scored):
+            reasons = sorted(set(scored[0].reasons) - {""})
+            fails.append(Failure("no_grasp", "", arm, "no grasp satisfies GC5 at the presentation: "
+                                 + "; ".join(reasons[:3])))
+        else:
+            fails.append(Failure("out_of_reach", "", arm, f"{arm}: no GC5-feasible grasp is within the arm's reach "
+                                 "at both the pick and the presentation"))
+        return None
+    n = ctx.hc.max_direct_trials
+    untried = len({t.i for t in trials} - {t.i for t in trials[:n]})
+    if untried:
+        tally.die(f"not tried (beyond the best {n} grasp-orientation pairs of the arm)", untried)
+    q_home = ctx.robot.home()
+    for t in trials[:n]:
+        out = _try(ctx, arm, cands, scored[t.j], t.i, oris[t.j], pos, q_home, tally)
+        if isinstance(out, Outcome):
+            return out
+        tally.die(out.cause)
+        tally.failures.append(out)
+        fails.append(out)
+    return None
+
+
+def _trials(ctx, arm, cands, scored, oris, pos) -> list[Trial]:
+    """Every feasible (grasp, orientation) pair within the arm's reach, best first."""
+    robot, hc = ctx.robot, ctx.hc
+    Ts_pick = ctx.T_obj @ cands.Ts_object_tcp
+    pick_ok = arm_ok(ctx, arm, Ts_pick)
+    turn_pick = turn_angles(robot.fk(arm, robot.home(arm))[:3, :3], Ts_pick[:, :3, :3])
+    trials = []
+    for j, s in enumerate(scored):
+        Ts_hand = object_pose(ctx.obj, oris[j].R_world_object, pos[0]) @ cands.Ts_object_tcp
+        ok = s.feasible & pick_ok & arm_ok(ctx, arm, Ts_hand)
+        # motion cost: how far the gripper turns, from home to the pick and on to the presentation
+        cost = hc.motion_cost * (turn_pick + turn_angles(Ts_pick[:, :3, :3], Ts_hand[:, :3, :3]))
+        rank = s.total + hc.etiquette_weight * oris[j].etiquette - cost
+        trials.extend(Trial(float(rank[i]), int(i), j) for i in np.flatnonzero(ok))
+    trials.sort(key=lambda t: (-t.rank, t.i, t.j))
+    return trials
+
+
+def _try(ctx, arm, cands, scored, i, ori, pos, q_home, tally) -> Outcome | Failure:
+    """One trial through pick, lift, presentation and the six segments."""
+    hc = ctx.hc
+    T_obj_tcp = cands.Ts_object_tcp[i]
+    opening, width = float(cands.openings[i]), float(cands.widths[i])
+    T_pick = ctx.T_obj @ T_obj_tcp
+    chk_open = ctx.check(ctx.pick_ck, arm, q_home, opening)
+    reach, fail = reach_pick(ctx, arm, T_pick, chk_open)
+    if reach is None:
+        return fail
+    tally.counts["pick"] += 1
+    T_tcp_obj = np.linalg.inv(T_obj_tcp)
+    chk_lift = ctx.check(ctx.carry(arm, T_tcp_obj, ignore=("table",)), arm, q_home, width)
+    q_lift, fail = ik_free(ctx, arm, raised(T_pick, hc.lift), reach.q_pick, chk_lift, f"lifting {hc.lift * 100:.0f} cm")
+    if q_lift is None:
+        return fail
+    tally.counts["lift"] += 1
+    chk_carry = ctx.check(ctx.carry(arm, T_tcp_obj, ignore=()), arm, q_home, width)
+    shown, fail = present(ctx, arm, ori, pos, T_obj_tcp, q_lift, chk_carry)
+    if shown is None:
+        return fail.at(stage=f"presenting {ori.label}")
+    tally.counts["present"] += 1
+    pm = PickMotion(arm, T_pick, reach.q_pre, reach.q_pick, q_lift, opening, width, chk_open, chk_lift)
+    segs, fail = arm_segments(ctx, pm, q_home, shown.q, shown.T_world_object @ T_obj_tcp, chk_carry, free_end=True)
+    if segs is None:
+        return fail
+    tally.counts["motion"] += 1
+    return Outcome(grasps=(used_grasp(arm, cands, scored, i, "pick_and_present"),), segments=segs,
+                   T_world_object_handover=held_at_end(ctx, segs[-1], T_obj_tcp),
+                   human_grasp_point_object=scored.human.C[i], failures=tuple(tally.failures))

@@ -1,0 +1,35 @@
+"""Mid-air object poses for the regrasp, between the robot's arms."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..presentation import object_pose
+
+HUMANOID_REACH = 0.734  # [m] the humanoid's reach sphere, which the pose distances below were measured on
+_RX = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0.0]])
+_RY = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]])
+_RZ = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
+# (ahead of the shoulders' midpoint [m], below the shoulders [m]), where a two-arm reachability map
+# of the humanoid peaks
+_SPOTS = ((0.40, -0.10), (0.36, -0.15), (0.44, -0.05))
+
+
+def midair_poses(ctx) -> list[np.ndarray]:
+    """T_world_object (4, 4) candidates: on the robot's midline 0.36–0.44 m ahead of and 0.05–0.15 m
+    below the shoulders, in four object orientations (as at rest, turned 90° about z, x and y); for
+    longer arms (Baxter) also up to ``midair_scale_max`` times further ahead, where their hands meet
+    without folding against the body."""
+    robot = ctx.robot
+    mid = np.array([robot.reach_sphere(a)[0] for a in robot.arms]).mean(axis=0)
+    fwd = robot.base[:3, 0]
+    rest_R = ctx.T_obj[:3, :3]
+    reach = np.mean([robot.reach_sphere(a)[1] for a in robot.arms])
+    scale = float(np.clip(reach / HUMANOID_REACH, 1.0, ctx.hc.midair_scale_max))
+    out = []
+    for sc in ((1.0,) if scale < 1.1 else (1.0, scale)):  # (the humanoid itself is at 1.0005)
+        for f, dz in _SPOTS:
+            p = mid + f * sc * fwd + np.array([0, 0, dz])
+            for R in (rest_R, _RZ @ rest_R, _RX @ rest_R, _RY @ rest_R):
+                out.append(object_pose(ctx.obj, R, p))
+    return out

@@ -1,0 +1,141 @@
+"""H2G2's grasp sets for one hand order: set 1 (hand 1's grasps that pick the object at rest and
+carry it to mid-air: GC5 without functionality and manners) and set 2 (hand 2's grasps that
+satisfy all of GC5 at some presentation orientation, reachable at mid-air)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...gc5 import ScoredGrasps, score_grasps
+from ..moves import arm_ok, ik_free, raised, reach_pick
+from ..presentation import object_pose, orientations, positions
+
+
+@dataclass(frozen=True)
+class Order:
+    """One hand order: a1 picks, a2 presents. c1 / c2: their candidates (at rest / mid-air);
+    s1: set 1's scores; s2s: set 2's, one per presentation orientation in ``oris``; pos (P, 3)
+    presentation positions; q_home the robot's full home configuration."""
+
+    a1: str
+    a2: str
+    c1: object
+    c2: object
+    s1: ScoredGrasps
+    s2s: tuple
+    oris: tuple
+    pos: np.ndarray
+    q_home: np.ndarray
+
+
+@dataclass(frozen=True)
+class Pick:
+    """A grasp of set 1 reached at rest: candidate i of c1; q_pre, q_pick, q_lift (n,)."""
+
+    i: int
+    q_pre: np.ndarray
+    q_pick: np.ndarray
+    q_lift: np.ndarray
+
+
+@dataclass(frozen=True)
+class Held:
+    """Hand 1 holding the object at the mid-air pose with ``pick``'s grasp: q_mid (n,)."""
+
+    pick: Pick
+    q_mid: np.ndarray
+
+
+@dataclass(frozen=True)
+class Taker:
+    """A grasp of set 2: score (GC5 total + etiquette), candidate i of c2, orientation j."""
+
+    score: float
+    i: int
+    j: int
+
+
+def order(ctx, a1: str, a2: str) -> Order:
+    """The grasps and scores of one hand order (GC5 timed as 'gc5')."""
+    robot = ctx.robot
+    c1 = ctx.grasps(robot.arm_info(a1).gripper, on_table=True)
+    c2 = ctx.grasps(robot.arm_info(a2).gripper, on_table=False)
+    oris = orientations(ctx.obj, ctx.d_world)
+    t1 = time.perf_counter()
+    s1 = score_grasps(ctx.obj, c1, exclude=("functionality", "manners"), zones=ctx.zones, config=ctx.config)
+    s2s = tuple(score_grasps(ctx.obj, c2, direction=p.direction_obj, up=p.up_obj, zones=ctx.zones,
+                             config=ctx.config) for p in oris[:3])
+    ctx.tick("gc5", t1)
+    return Order(a1, a2, c1, c2, s1, s2s, tuple(oris), positions(ctx.scene.human), robot.home())
+
+
+def pick_set(ctx, o: Order) -> tuple[tuple[Pick, ...], dict]:
+    """Set 1 at the pick (independent of the mid-air pose, computed once per call): the first
+    ``max_pick`` feasible grasps, best first, with a reachable pick, pre-grasp and lift (at most 3×
+    as many tried); and {candidate: its pre-grasp is on a straight joint line from home}."""
+    cached = ctx.memo.get(("set1", o.a1))
+    if cached is not None:
+        return cached
+    t1 = time.perf_counter()
+    hc, c1 = ctx.hc, o.c1
+    picks, straight = [], {}
+    ok1 = o.s1.feasible & arm_ok(ctx, o.a1, ctx.T_obj @ c1.Ts_object_tcp)
+    attempts = 0
+    for i in o.s1.order:
+        if not ok1[i]:
+            continue
+        if len(picks) >= hc.max_pick or attempts >= 3 * hc.max_pick:
+            break
+        attempts += 1
+        T_pick = ctx.T_obj @ c1.Ts_object_tcp[i]
+        chk = ctx.check(ctx.pick_ck, o.a1, o.q_home, float(c1.openings[i]))
+        reach, _ = reach_pick(ctx, o.a1, T_pick, chk, tries=1, iters=hc.ik_iters_set1)
+        straight[int(i)] = reach is not None and reach.straight
+        if reach is None:
+            continue
+        lift_ck = ctx.carry(o.a1, np.linalg.inv(c1.Ts_object_tcp[i]), ignore=("table",))
+        chk_lift = ctx.check(lift_ck, o.a1, o.q_home, float(c1.widths[i]))
+        q_lift, _ = ik_free(ctx, o.a1, raised(T_pick, hc.lift), reach.q_pick, chk_lift, "lift", tries=1, name=False)
+        if q_lift is None:
+            continue
+        picks.append(Pick(int(i), reach.q_pre, reach.q_pick, q_lift))
+    ctx.memo[("set1", o.a1)] = out = (tuple(picks), straight)
+    ctx.tick("h2g2 set 1 at the pick", t1)
+    return out
+
+
+def hold_at_midair(ctx, o: Order, picks, T_mid: np.ndarray) -> list[Held]:
+    """Set 1 at mid-air: the picks whose hand can hold the object at T_mid (4, 4) collision-free."""
+    out = []
+    for p in picks:
+        T_obj_tcp = o.c1.Ts_object_tcp[p.i]
+        ck = ctx.carry(o.a1, np.linalg.inv(T_obj_tcp), ignore=())
+        chk = ctx.check(ck, o.a1, o.q_home, float(o.c1.widths[p.i]))
+        q, _ = ik_free(ctx, o.a1, T_mid @ T_obj_tcp, p.q_lift, chk, "hold at mid-air", tries=1, name=False)
+        if q is not None:
+            out.append(Held(p, q))
+    return out
+
+
+def takers(ctx, o: Order, T_mid: np.ndarray) -> list[Taker]:
+    """Set 2: hand 2's grasps feasible under full GC5 at some presentation orientation, within
+    reach at mid-air and at the presentation, each once at its best orientation, best first."""
+    c2, hc = o.c2, ctx.hc
+    reach2 = arm_ok(ctx, o.a2, T_mid @ c2.Ts_object_tcp, slack=hc.midair_facing_slack)
+    cand = []
+    for j, s2 in enumerate(o.s2s):
+        T_o = object_pose(ctx.obj, o.oris[j].R_world_object, o.pos[0])
+        ok2 = s2.feasible & reach2 & arm_ok(ctx, o.a2, T_o @ c2.Ts_object_tcp)
+        for i2 in s2.order:
+            if ok2[i2]:
+                cand.append(Taker(float(s2.total[i2]) + hc.etiquette_weight * o.oris[j].etiquette, int(i2), j))
+    cand.sort(key=lambda x: (-x.score, x.i, x.j))
+    seen, uniq = set(), []
+    for c in cand:
+        if c.i not in seen:
+            seen.add(c.i)
+            uniq.append(c)
+    return uniq

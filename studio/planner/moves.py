@@ -1,0 +1,206 @@
+"""The reusable moves of both modes: IK with collision, the pick reach, the presentation, and a
+path between two configurations (Cartesian, straight in joint space, RRT-Connect).
+
+Each returns its result or a ``Failure``; none raises for a planning failure.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .failures import Failure
+from .motion import PathResult, cartesian_path, interpolate_poses, joint_path, rrt_path
+from .presentation import object_pose
+
+
+@dataclass(frozen=True)
+class PickReach:
+    """A grasp at rest reached: q_pick, q_pre (n,) at the pick and the pre-grasp; straight: the
+    pre-grasp lies on a free straight joint line from home (``move`` needs no search)."""
+
+    q_pick: np.ndarray
+    q_pre: np.ndarray
+    straight: bool
+
+
+@dataclass(frozen=True)
+class Presented:
+    """The object held out: q (n,) of the presenting arm; T_world_object (4, 4)."""
+
+    q: np.ndarray
+    T_world_object: np.ndarray
+
+
+def backed(T: np.ndarray, dist: float) -> np.ndarray:
+    """T moved back along its approach axis (−z) by dist [m]."""
+    out = T.copy()
+    out[:3, 3] -= dist * T[:3, 2]
+    return out
+
+
+def raised(T: np.ndarray, dz: float) -> np.ndarray:
+    """T moved up (+z world) by dz [m]."""
+    out = T.copy()
+    out[2, 3] += dz
+    return out
+
+
+def turn_angles(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
+    """(N,) rotation angles [rad] from Ra (3, 3) or (N, 3, 3) to Rb (N, 3, 3)."""
+    tr = np.einsum("...ij,...ij->...", np.broadcast_to(Ra, Rb.shape), Rb)  # trace(Ra^T Rb)
+    return np.arccos(np.clip((tr - 1) / 2, -1.0, 1.0))
+
+
+def arm_ok(ctx, arm: str, Ts: np.ndarray, slack: float | None = None) -> np.ndarray:
+    """(N,) cheap pre-test of TCP poses Ts (N, 4, 4) for ``arm``: within ``reach_margin`` of its
+    reach sphere and approached from the arm's side (the approach axis does not point back at its
+    shoulder by more than ``slack``; default the pick's)."""
+    slack = ctx.hc.pick_facing_slack if slack is None else slack
+    c, r = ctx.robot.reach_sphere(arm)
+    d = Ts[:, :3, 3] - c
+    dist = np.linalg.norm(d, axis=1)
+    facing = np.einsum("nj,nj->n", Ts[:, :3, 2], d) / np.maximum(dist, 1e-9)
+    return (dist <= ctx.hc.reach_margin * r) & (facing > slack)
+
+
+def ik_failure(res, stage: str, arm: str) -> Failure:
+    """The Failure of an unsuccessful IKResult."""
+    return Failure("out_of_reach" if res.out_of_reach else "no_ik", stage, arm, "IK: " + res.reason)
+
+
+def _seeds(ctx, arm: str, T: np.ndarray, n: int) -> list:
+    """n joint vectors from the arm's IK seed table whose poses are near T, spread over the 48 nearest."""
+    if n <= 0:
+        return []
+    near = ctx.robot.nearest_seeds(arm, T, 48)
+    return list(near[:: max(1, len(near) // n)][:n])
+
+
+def _solve(ctx, arm, T, q_seed, iters):
+    return ctx.robot.ik(arm, T, q_seed=q_seed, timeout=ctx.mc.ik_safety, max_iters=iters)
+
+
+def ik_free(ctx, arm: str, T: np.ndarray, seed_q, check, stage: str, iters: int | None = None, tries: int = 3,
+            name: bool = True):
+    """IK for T collision-free under ``check``: warm-started from seed_q, then from ``tries`` other
+    seeds spread over the arm's seed-table poses nearest T (other IK branches: elbow out, …).
+    (q, None) or (None, Failure at ``stage``); ``name=False``: a collision's detail is just
+    'collision' (naming the pairs costs ~20 checks, worth it only for a reason someone reads)."""
+    iters = iters or ctx.hc.ik_iters
+    res = _solve(ctx, arm, T, seed_q, iters)
+    hit = None
+    if not res.success:
+        fail = ik_failure(res, stage, arm)
+        if res.out_of_reach:
+            return None, fail
+    elif not check.fast(res.q):
+        return res.q, None
+    else:
+        fail, hit = None, res.q
+    for q0 in _seeds(ctx, arm, T, tries):
+        res = _solve(ctx, arm, T, q0, iters)
+        if res.success:
+            if not check.fast(res.q):
+                return res.q, None
+            hit = res.q
+    if hit is None:
+        return None, fail
+    return None, Failure("collision", stage, arm, check(hit) if name else "collision")
+
+
+def reach_pick(ctx, arm: str, T_pick: np.ndarray, check, tries: int = 3, iters: int | None = None):
+    """(PickReach, None) or (None, Failure) for a grasp at rest: IK at the pick and at the
+    pre-grasp ``pre_grasp`` back from it, both collision-free under ``check``. IK branches are
+    tried from home, then from ``tries`` seed-table poses near the pick; the first branch whose
+    pre-grasp lies on a free straight joint line from home wins, else the first branch found. (A
+    branch that is far round, a shoulder turned 160°, is often unreachable from home at all: every
+    pose that used it paid a failed RRT search.) The failure reported is the first one met."""
+    qh = ctx.robot.home(arm)
+    T_pre = backed(T_pick, ctx.hc.pre_grasp)
+    first, fail, hit = None, None, None
+    for q0 in [qh, *_seeds(ctx, arm, T_pick, tries)]:
+        res = _solve(ctx, arm, T_pick, q0, iters or ctx.hc.ik_iters)
+        if not res.success:
+            fail = fail or ik_failure(res, "the pick pose", arm)
+            if res.out_of_reach:
+                break
+            continue
+        if check.fast(res.q):
+            if fail is None:  # the first failure is the one reported; its pairs are named at the end
+                fail, hit = Failure("collision", "the pick pose", arm), res.q
+            continue
+        q_pre, f = ik_free(ctx, arm, T_pre, res.q, check, "pre-grasp", tries=0)
+        if q_pre is None:
+            fail = f.at(stage=f"the pre-grasp pose {ctx.hc.pre_grasp * 100:.0f} cm back")
+            continue
+        if joint_path(qh, q_pre, check, ctx.mc).ok:
+            return PickReach(res.q, q_pre, True), None
+        first = first or PickReach(res.q, q_pre, False)
+    if first is not None:
+        return first, None
+    if hit is not None and fail.kind == "collision" and fail.stage == "the pick pose":
+        fail = fail.at(detail=check(hit))
+    return None, fail
+
+
+def present(ctx, arm: str, ori, pos: np.ndarray, T_obj_tcp: np.ndarray, q_seed, check, tries: int = 0):
+    """(Presented, None) at the first presentation position (in ``pos`` order) at which ``arm``
+    holds the object in orientation ``ori`` collision-free, or (None, Failure) as found at the
+    first position (the region's centre). One IK per position, warm-started from q_seed: over
+    every plan of bench/plan.py a further seed-table start found 1 presentation in 1,980 tries and
+    doubled the cost of a failure."""
+    fail = Failure("out_of_reach", "presentation", arm, "no presentation position reachable")
+    for k, p in enumerate(pos):
+        T_o = object_pose(ctx.obj, ori.R_world_object, p)
+        q, f = ik_free(ctx, arm, T_o @ T_obj_tcp, q_seed, check, "presentation", tries=tries, name=k == 0)
+        if q is not None:
+            return Presented(q, T_o), None
+        if k == 0:
+            fail = f
+    return None, fail
+
+
+def path_failure(r: PathResult, stage: str, arm: str) -> Failure:
+    return Failure(r.kind or "no_path", stage, arm, r.reason)
+
+
+def connect(ctx, arm: str, qa, qb, check, cart=None, free_end: bool = False) -> PathResult:
+    """A path from qa to qb: Cartesian between the given poses when ``cart`` = (Ta, Tb), else/then
+    straight in joint space, then RRT-Connect under the call's budget. ``free_end``: the last
+    segment of an arm (nothing was checked against qb but qb itself), so a free Cartesian path that
+    reaches Tb on another IK branch beats a joint-space search."""
+    r_cart = None
+    if cart is not None:
+        r = cartesian_path(ctx.robot, arm, interpolate_poses(*cart, ctx.mc), qa, check, ctx.mc)
+        if r.ok and np.abs(r.q[-1] - qb).max() < 1e-3:
+            return r
+        # a Cartesian path that ends on another IK branch is not used where later checks (the other
+        # hand's, the next segment's) were made against qb
+        r_cart = r if r.ok and free_end else None
+    r = joint_path(qa, qb, check, ctx.mc)
+    if r.ok:
+        return r
+    if r_cart is not None:
+        return r_cart  # (a wrist turned the other way round: 4 of the TV remote's 5 blocked handovers)
+    return _search(ctx, arm, qa, qb, check)
+
+
+def _search(ctx, arm, qa, qb, check) -> PathResult:
+    b = ctx.budget
+    lo, hi = ctx.robot.joint_limits(arm)
+    r = rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=b.iters, mc=ctx.mc)
+    if not r.ok and r.iterations >= b.iters and b.escalate and b.iters < b.budgets[-1]:
+        # (same seed: the first iterations repeat, then it goes on); a failure now is final for
+        # this exchange: no second pass is owed to it
+        return rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=b.budgets[-1], mc=ctx.mc)
+    if not r.ok and r.iterations >= b.iters:
+        b.exhausted = True
+        b.exhaust_count += 1
+    return r
+
+
+def cartesian(ctx, arm: str, Ta: np.ndarray, Tb: np.ndarray, q_start, check) -> PathResult:
+    """A Cartesian path from Ta to Tb (lerp + slerp), IK warm-started from q_start."""
+    return cartesian_path(ctx.robot, arm, interpolate_poses(Ta, Tb, ctx.mc), q_start, check, ctx.mc)

@@ -1,0 +1,130 @@
+"""Segment assembly: the six segments of one arm (paper §4) — ``move`` (above the object),
+``approach`` (down to it, gripper open), ``decide_grasp_site`` (onto the site), ``grip``,
+``lift``, and the carry (``handover``, or H2G2's ``transfer``) — each a checked joint path,
+time-parameterized under the arm's limits.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .motion import Segment, joint_path, time_parameterize
+from .moves import backed, cartesian, connect, path_failure, raised
+
+
+@dataclass(frozen=True)
+class PickMotion:
+    """One arm's grasp at rest and its IK: T_pick (4, 4) world TCP pose; q_pre, q_pick, q_lift (n,)
+    at the pre-grasp, the pick and the lift; opening / width [m] of the gripper before and after
+    the grip; check_open / check_lift: collision checks with the gripper open (the object on the
+    table) and closed on the lifted object (the table ignored)."""
+
+    arm: str
+    T_pick: np.ndarray
+    q_pre: np.ndarray
+    q_pick: np.ndarray
+    q_lift: np.ndarray
+    opening: float
+    width: float
+    check_open: object
+    check_lift: object
+
+    @property
+    def key(self) -> tuple:
+        """The memo key: the pick's segments depend on nothing else."""
+        return pick_key(self.arm, self.T_pick, self.q_pre, self.q_pick, self.q_lift, self.opening, self.width)
+
+
+def pick_key(arm, T_pick, q_pre, q_pick, q_lift, opening, width) -> tuple:
+    return ("pick", arm, T_pick.tobytes(), q_pre.tobytes(), q_pick.tobytes(), q_lift.tobytes(), opening, width)
+
+
+def segment(ctx, kind: str, arm: str, qs: np.ndarray, opening, t0: float, planner: str) -> Segment:
+    """A segment through the joint samples qs (K, n), timed from t0 [s]; opening [m] scalar or (K,)."""
+    a = ctx.robot.arm_info(arm)
+    t = time_parameterize(qs, a.velocity, a.acceleration) + t0
+    Ts = np.array([ctx.robot.fk(arm, q) for q in qs])
+    grip = np.broadcast_to(np.asarray(opening, float), (len(qs),)).copy() if np.ndim(opening) == 0 \
+        else np.asarray(opening)
+    return Segment(kind, arm, t, np.asarray(qs), grip, Ts, planner)
+
+
+def hold(robot, kind: str, arm: str, q, g_from: float, g_to: float, t0: float, duration: float = 0.5,
+         n: int = 6) -> Segment:
+    """The arm stays at q while its gripper goes from g_from to g_to [m] (grip, release)."""
+    return Segment(kind, arm, t0 + np.linspace(0, duration, n), np.repeat(q[None], n, axis=0),
+                   np.linspace(g_from, g_to, n), np.repeat(robot.fk(arm, q)[None], n, axis=0), "hold")
+
+
+def pick_segments(ctx, pm: PickMotion, q_home: np.ndarray):
+    """(move, approach, decide_grasp_site, grip, lift) for one grasp at rest, or (None, Failure).
+    They depend only on the grasp and its IK solutions, not on where the object goes next, so they
+    are computed once per planning call and reused by every presentation and mid-air pose that uses
+    the grasp — a blocked pick fails once, not once per pose. Same inputs, same seed: the same
+    result as recomputing. A pick's searches that run out wait for the full pass."""
+    if pm.key in ctx.memo:
+        return ctx.memo[pm.key]
+    escalate, ctx.budget.escalate = ctx.budget.escalate, False
+    try:
+        ctx.memo[pm.key] = out = _pick_segments(ctx, pm, q_home)
+    finally:
+        ctx.budget.escalate = escalate
+    return out
+
+
+def _pick_segments(ctx, pm: PickMotion, q_home: np.ndarray):
+    robot, arm, chk = ctx.robot, pm.arm, pm.check_open
+    T_pre, T_near = backed(pm.T_pick, ctx.hc.pre_grasp), backed(pm.T_pick, ctx.hc.near)
+    r = connect(ctx, arm, q_home[robot.arm_info(arm).idx], pm.q_pre, chk)
+    steps = [("move", r)]
+    if r.ok:  # approach: Cartesian to the near pose, joints follow
+        steps.append(("approach", cartesian(ctx, arm, T_pre, T_near, pm.q_pre, chk)))
+    if steps[-1][1].ok:
+        q_near = steps[-1][1].q[-1]
+        steps.append(("decide_grasp_site", connect(ctx, arm, q_near, pm.q_pick, chk, (T_near, pm.T_pick))))
+    segs, t = [], 0.0
+    for kind, r in steps:
+        if not r.ok:
+            return None, path_failure(r, kind, arm)
+        segs.append(segment(ctx, kind, arm, r.q, pm.opening, t, r.planner))
+        t = segs[-1].t[-1]
+    q_cur = steps[-1][1].q[-1]
+    segs.append(hold(robot, "grip", arm, q_cur, pm.opening, pm.width, t))
+    T_cur = robot.fk(arm, q_cur)
+    r = cartesian(ctx, arm, T_cur, raised(T_cur, ctx.hc.lift), q_cur, pm.check_lift)
+    if not r.ok:  # the warm-started IK drifted to a blocked branch: go to the checked lift pose instead
+        r2 = joint_path(q_cur, pm.q_lift, pm.check_lift, ctx.mc)
+        r = r2 if r2.ok else r
+    if not r.ok:
+        return None, path_failure(r, "lift", arm)
+    segs.append(segment(ctx, "lift", arm, r.q, pm.width, segs[-1].t[-1], r.planner))
+    return tuple(segs), None
+
+
+def arm_segments(ctx, pm: PickMotion, q_home: np.ndarray, q_to: np.ndarray, T_to_tcp: np.ndarray, check_carry,
+                 free_end: bool = False, kind: str = "handover"):
+    """The six segments of one arm, or (None, Failure): the pick part (``pick_segments``), then
+    the carry (``kind``) to ``q_to`` — ``free_end``: or to wherever a free Cartesian path reaches
+    T_to_tcp (see ``moves.connect``)."""
+    t1 = time.perf_counter()
+    segs, fail = pick_segments(ctx, pm, q_home)
+    if segs is None:
+        ctx.tick("motion", t1)
+        return None, fail
+    q_end = segs[-1].q[-1]
+    r = connect(ctx, pm.arm, q_end, q_to, check_carry, (ctx.robot.fk(pm.arm, q_end), T_to_tcp), free_end)
+    ctx.tick("motion", t1)
+    if not r.ok:
+        return None, path_failure(r, kind, pm.arm)
+    return (*segs, segment(ctx, kind, pm.arm, r.q, pm.width, segs[-1].t[-1], r.planner)), None
+
+
+def held_at_end(ctx, seg: Segment, T_obj_tcp: np.ndarray) -> np.ndarray:
+    """The object's pose at the end of a segment, where FK puts it: the presentation target within
+    the IK tolerance (1e-5), and exactly what the plan's replay shows, also when the segment ended
+    on another IK branch than the presentation's (``moves.connect``'s free end)."""
+    return ctx.robot.fk(seg.arm, seg.q[-1]) @ np.linalg.inv(T_obj_tcp)
+

@@ -1,0 +1,230 @@
+"""Building a ``Robot`` from its definition: DH tables (``build_dh``) or a URDF (``build_urdf``),
+and ``load_robot``, which builds each library robot once per process.
+"""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..config import GripperSpec, load_gripper
+from ..errors import ConfigError, UnknownNameError
+from ..paths import data_root
+from .dh import joint_placements, link_segments
+from .model import ArmInfo, Robot
+from .shapes import coal_shape, frame_with_z, gripper_shapes, se3
+from .spec import RobotSpec, read_robot_spec
+
+
+def robots_dir() -> Path:
+    return data_root() / "robots"
+
+
+def robot_names() -> list[str]:
+    return sorted(p.parent.name for p in robots_dir().glob("*/robot.yaml"))
+
+
+def _add_gripper(shapes, model, arm: str, g: GripperSpec):
+    import coal
+
+    f = model.frames[model.getFrameId(f"tcp_{arm}")]
+    for name, T, size in gripper_shapes(g):
+        shapes.append((f"{arm}/gripper/{name}", f.parentJoint, f.placement * se3(T), coal.Box(*size), arm))
+
+
+def build_dh(spec: RobotSpec, folder: Path) -> Robot:
+    import coal
+
+    model = pin.Model()
+    model.name = spec.name
+    arms, shapes = {}, []
+    for body, lst in spec.body.items():
+        for k, s in enumerate(lst):
+            shapes.append((f"body/{body}/{k}", 0, se3(s.pose.matrix()), coal_shape(s), "body"))
+    for arm_name, arm in spec.arms.items():
+        P, flange = joint_placements(arm)
+        segs = link_segments(arm)
+        parent = 0
+        names = []
+        for k, (row, Pk) in enumerate(zip(arm.dh, P), start=1):
+            jname = f"{arm_name}_j{k}"
+            parent = model.addJoint(parent, pin.JointModelRZ(), se3(Pk), jname,
+                                    np.array([100.0]), np.array([row.velocity]), np.array([row.lower]),
+                                    np.array([row.upper]))
+            model.addJointFrame(parent, -1)
+            names.append(jname)
+            seg = segs[k - 1]
+            L = float(np.linalg.norm(seg))
+            if row.radius > 0 and L > 1e-6:
+                R = frame_with_z(seg / L)
+                shapes.append((f"{arm_name}/link{k}", parent, pin.SE3(R, seg / 2), coal.Capsule(row.radius, L), arm_name))
+        flange_T = flange @ arm.tcp.matrix()
+        fid_parent = model.getFrameId(names[-1])
+        model.addFrame(pin.Frame(f"tcp_{arm_name}", parent, fid_parent, se3(flange_T), pin.FrameType.OP_FRAME))
+        for k, s in enumerate(arm.hand):
+            shapes.append((f"{arm_name}/hand/{k}", parent, se3(flange @ s.pose.matrix()), coal_shape(s), arm_name))
+        lower = np.array([r.lower for r in arm.dh])
+        upper = np.array([r.upper for r in arm.dh])
+        idx = np.array([model.joints[model.getJointId(n)].idx_q for n in names])
+        home = np.clip(np.array(arm.home, float), lower, upper) if arm.home else (lower + upper) / 2
+        g = load_gripper(arm.gripper)
+        arms[arm_name] = ArmInfo(arm_name, tuple(names), idx, lower, upper,
+                                 np.array([r.velocity for r in arm.dh]), np.array([r.acceleration for r in arm.dh]),
+                                 home, g, f"tcp_{arm_name}")
+    for arm_name in spec.arms:
+        _add_gripper(shapes, model, arm_name, arms[arm_name].gripper)
+    return Robot(spec, folder, model, arms, shapes)
+
+
+def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
+    import coal
+
+    from .urdf import collision_shapes, package_folder
+
+    src = spec.urdf
+    if src.package:
+        pkg = package_folder(src.package)
+        urdf_path = (pkg / src.path).resolve()
+        root = (pkg / (src.package_root or "")).resolve()
+        packages = {src.package: pkg}
+    else:
+        urdf_path = (folder / src.path).resolve()
+        root = (folder / (src.package_root or "")).resolve()
+        packages = {folder.name: folder}
+    from ..paths import inside
+
+    if not inside(urdf_path, root):
+        from ..errors import PathEscapeError
+
+        raise PathEscapeError(f"{spec.name}: urdf path {src.path!r} is outside the package folder {root}")
+    if not urdf_path.is_file():
+        raise ConfigError(f"{spec.name}: URDF not found: {urdf_path}")
+    full = pin.buildModelFromXML(urdf_path.read_text())
+    # the joints on each arm's chain, base -> tip
+    arm_joints = {}
+    for arm_name, arm in spec.arms.items():
+        for link in (arm.base, arm.tip):
+            if not full.existFrame(link):
+                links = sorted({f.name for f in full.frames if f.type == pin.FrameType.BODY})
+                raise UnknownNameError(f"link of {spec.name}", link, links)
+        jb = full.frames[full.getFrameId(arm.base)].parentJoint
+        j = full.frames[full.getFrameId(arm.tip)].parentJoint
+        chain = []
+        while j != jb and j != 0:
+            chain.append(j)
+            j = full.parents[j]
+        if j != jb:
+            raise ConfigError(f"{spec.name}: arm {arm_name!r}: link {arm.tip!r} is not below {arm.base!r}")
+        arm_joints[arm_name] = [full.names[j] for j in reversed(chain) if full.joints[j].nq == 1]
+    keep = {n for v in arm_joints.values() for n in v}
+    q_ref = pin.neutral(full)
+    lock_ids = []
+    for j in range(1, full.njoints):
+        name = full.names[j]
+        if name in keep:
+            continue
+        lock_ids.append(j)
+        if full.joints[j].nq == 1:
+            iq = full.joints[j].idx_q
+            v = spec.lock.get(name, 0.0)
+            q_ref[iq] = np.clip(v, full.lowerPositionLimit[iq], full.upperPositionLimit[iq])
+    unknown = set(spec.lock) - {full.names[j] for j in range(1, full.njoints)}
+    if unknown:
+        raise UnknownNameError(f"joint of {spec.name}", sorted(unknown)[0], list(full.names)[1:])
+    model = pin.buildReducedModel(full, lock_ids, q_ref)
+    model.name = spec.name
+    arms = {}
+    link_groups: dict[str, str] = {}
+    for arm_name, arm in spec.arms.items():
+        names = arm_joints[arm_name]
+        tip = model.frames[model.getFrameId(arm.tip)]
+        model.addFrame(pin.Frame(f"tcp_{arm_name}", tip.parentJoint, model.getFrameId(arm.tip),
+                                 tip.placement * se3(arm.tcp.matrix()), pin.FrameType.OP_FRAME))
+        ids = [model.getJointId(n) for n in names]
+        idx = np.array([model.joints[j].idx_q for j in ids])
+        lower, upper = model.lowerPositionLimit[idx].copy(), model.upperPositionLimit[idx].copy()
+        vel = model.velocityLimit[[model.joints[j].idx_v for j in ids]].copy()
+        home = np.clip(np.array(arm.home, float), lower, upper) if arm.home else (lower + upper) / 2
+        if arm.home is not None and len(arm.home) != len(names):
+            raise ConfigError(f"{spec.name}: arm {arm_name!r}: home has {len(arm.home)} values for "
+                              f"{len(names)} joints ({', '.join(names)})")
+        g = load_gripper(arm.gripper)
+        arms[arm_name] = ArmInfo(arm_name, tuple(names), idx, lower, upper, vel, np.full(len(names), arm.acceleration),
+                                 home, g, f"tcp_{arm_name}")
+        for link in arm.collision_links or []:
+            link_groups[link] = arm_name
+    for link in spec.body_links:
+        link_groups.setdefault(link, "body")
+    for link in list(link_groups) + list(spec.shapes):
+        if not model.existFrame(link):
+            links = sorted({f.name for f in model.frames if f.type == pin.FrameType.BODY})
+            raise UnknownNameError(f"link of {spec.name}", link, links)
+    shapes = []
+    display: dict = {}  # shape name -> (vertices, faces) of the URDF mesh, for drawing
+    from_urdf = collision_shapes(urdf_path, set(link_groups) - set(spec.shapes), packages, root)
+    for s in from_urdf:
+        f = model.frames[model.getFrameId(s.link)]
+        if s.kind == "box":
+            geo = coal.Box(*s.params)
+        elif s.kind == "sphere":
+            geo = coal.Sphere(*s.params)
+        elif s.kind == "cylinder":
+            geo = coal.Cylinder(*s.params)
+        else:
+            pts = coal.StdVec_Vec3s()
+            for v in s.params[0]:
+                pts.append(np.asarray(v, float))
+            geo = coal.Convex.convexHull(pts, False, None)
+        k = sum(1 for x in shapes if x[0].startswith(s.link + "/"))
+        shapes.append((f"{s.link}/{k}", f.parentJoint, f.placement * se3(s.origin), geo, link_groups[s.link]))
+        if s.display is not None:
+            display[f"{s.link}/{k}"] = s.display
+    for link, lst in spec.shapes.items():
+        f = model.frames[model.getFrameId(link)]
+        for k, s in enumerate(lst):
+            shapes.append((f"{link}/{k}", f.parentJoint, f.placement * se3(s.pose.matrix()), coal_shape(s),
+                           link_groups.get(link, "body")))
+    for arm_name in spec.arms:
+        _add_gripper(shapes, model, arm_name, arms[arm_name].gripper)
+    if src.srdf:
+        import xml.etree.ElementTree as ET
+
+        srdf_path = ((pkg if src.package else folder) / src.srdf).resolve()
+        if not inside(srdf_path, root):
+            from ..errors import PathEscapeError
+
+            raise PathEscapeError(f"{spec.name}: srdf path {src.srdf!r} is outside the package folder {root}")
+        pairs = [(f"{e.get('link1')}/", f"{e.get('link2')}/")
+                 for e in ET.parse(srdf_path).getroot().iter("disable_collisions")]
+        spec = spec.model_copy(update={"allow_contact": list(spec.allow_contact) + pairs})
+    return Robot(spec, folder, model, arms, shapes, meta={"urdf": str(urdf_path), "display": display})
+
+
+_CACHE: dict[str, Robot] = {}
+_CACHE_LOCK = threading.Lock()
+
+
+def load_robot(name_or_path) -> Robot:
+    """A robot by library name (``robots/<name>/robot.yaml``) or by a path to a robot.yaml.
+
+    Library robots are built once per process and shared (IK seed tables included).
+    """
+    p = Path(str(name_or_path))
+    if p.suffix in (".yaml", ".yml") or p.is_file():
+        path = p.resolve()
+    elif str(name_or_path) in robot_names():
+        path = robots_dir() / str(name_or_path) / "robot.yaml"
+    else:
+        raise UnknownNameError("robot", str(name_or_path), robot_names())
+    key = str(path)
+    with _CACHE_LOCK:
+        if key in _CACHE:
+            return _CACHE[key]
+    spec = read_robot_spec(path)
+    robot = build_dh(spec, path.parent) if spec.kind == "dh" else build_urdf(spec, path.parent)
+    with _CACHE_LOCK:
+        _CACHE[key] = robot
+    return robot

@@ -1,0 +1,121 @@
+"""The Scene folder: the robot, the scene and the object (a library one or an uploaded mesh with
+its object.yaml), and the drag handles that move the person and the object on the table."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import viser.transforms as vtf
+
+from ..errors import StudioError
+from .context import SessionContext, wxyz, yaw_R
+from .stage import Stage
+
+
+class ScenePanel:
+    """Changes the ``stage``, then says what changed: ``on_robot()`` (a new robot, at home),
+    ``on_object()`` (a new object or annotation), ``on_object_moved()``, ``on_human_moved()``."""
+
+    def __init__(self, ctx: SessionContext, stage: Stage, *, robot_names: list[str], scene_names: list[str],
+                 on_robot: Callable[[], None], on_object: Callable[[], None],
+                 on_object_moved: Callable[[], None], on_human_moved: Callable[[], None]):
+        self.ctx, self.stage = ctx, stage
+        self.on_robot, self.on_object = on_robot, on_object
+        self.on_object_moved, self.on_human_moved = on_object_moved, on_human_moved
+        self._uploaded: str | None = None  # the last uploaded mesh's object name
+        gui, on = ctx.gui, ctx.on
+        with gui.add_folder("Scene"):
+            self.dd_robot = gui.add_dropdown("Robot", robot_names, initial_value=stage.robot.name)
+            self.dd_scene = gui.add_dropdown("Scene", scene_names, initial_value=stage.scene_name)
+            self.dd_object = gui.add_dropdown("Object", stage.store.object_names(), initial_value=stage.object_name)
+            self.up_mesh = gui.add_upload_button("Upload mesh", icon=None, hint="STL, OBJ, PLY, OFF, GLB, glTF, 3MF")
+            self.up_yaml = gui.add_upload_button("Upload object.yaml", hint="annotation for the last uploaded mesh")
+            self.cb_drag = gui.add_checkbox("Drag person and object", False)
+            self.md_scene = gui.add_markdown("")
+        self.dd_robot.on_update(on(self._robot))
+        self.dd_scene.on_update(on(self._scene))
+        self.dd_object.on_update(on(lambda: self.set_object(self.dd_object.value)))
+        self.up_mesh.on_upload(on(self._upload_mesh))
+        self.up_yaml.on_upload(on(self._upload_yaml))
+        self.cb_drag.on_update(on(self._drag_toggle))
+
+    # ---- choices ------------------------------------------------------------------------------
+    def set_object(self, name: str) -> None:
+        self.stage.set_object(name)
+        self.object_set()
+
+    def object_set(self) -> None:
+        """Describe the stage's object and say it is new."""
+        o = self.stage.obj
+        self.md_scene.content = (f"**{o.name}**: {len(o.mesh.faces)} faces, {o.mass:.2f} kg"
+                                 + (", keep upright" if o.keep_upright else "")
+                                 + "".join(f"\n\n⚠ {w}" for w in o.warnings))
+        self.on_object()
+
+    def _robot(self) -> None:
+        from ..robots import load_robot
+
+        self.stage.set_robot(load_robot(self.dd_robot.value))
+        self.on_robot()
+
+    def _scene(self) -> None:
+        """Another scene: its robot (unless the dropdown already names it), then the object in it."""
+        self.stage.set_scene(self.dd_scene.value)
+        self.dd_robot.value = self.stage.robot.name
+        self._robot()
+        self.set_object(self.stage.object_name)
+
+    def _upload_mesh(self) -> None:
+        f = self.up_mesh.value
+        obj = self.stage.store.upload_object(f.content, f.name, None, name=self.stage.unique_name(f.name))
+        self._uploaded = obj.name
+        self.dd_object.options = self.stage.store.object_names()
+        self.dd_object.value = obj.name
+        self.ctx.notify("Uploaded", f"{obj.name}: {len(obj.mesh.faces)} faces")
+
+    def _upload_yaml(self) -> None:
+        if self._uploaded is None:
+            raise StudioError("upload the mesh first; the object.yaml then annotates it")
+        try:
+            text = self.up_yaml.value.content.decode("utf-8")
+        except UnicodeDecodeError:
+            raise StudioError("object.yaml must be UTF-8 text") from None
+        obj = self.stage.store.annotate(self._uploaded, text)  # checked before it replaces the old one
+        self.set_object(obj.name)
+        self.ctx.notify("Annotated", f"{obj.name}: {len(obj.parts)} parts")
+
+    # ---- direct manipulation ------------------------------------------------------------------
+    def _drag_toggle(self) -> None:
+        """Transform controls on the person (slide on the floor, turn) and the object (slide, turn)."""
+        sc = self.ctx.scene
+        if not self.cb_drag.value:
+            sc.remove_by_name("/drag/human")
+            sc.remove_by_name("/drag/object")
+            return
+        h, T = self.stage.human(), self.stage.T_obj
+        th = sc.add_transform_controls("/drag/human", scale=0.4, position=h.position + [0, 0, 0.05],
+                                       wxyz=wxyz(yaw_R(h.facing)), active_axes=(True, True, False),
+                                       disable_rotations=False)
+        th.on_update(lambda _: self.ctx.guard(lambda: self.move_human(th.position[:2], _yaw_deg(th.wxyz))))
+        to = sc.add_transform_controls("/drag/object", scale=0.2, position=T[:3, 3], wxyz=wxyz(T[:3, :3]),
+                                       active_axes=(True, True, False))
+        to.on_update(lambda _: self.ctx.guard(lambda: self.move_object(to.position, to.wxyz)))
+
+    def move_human(self, xy, facing_deg: float) -> None:
+        """The person stands at ``xy`` (2,) [m] facing ``facing_deg`` (yaw)."""
+        self.stage.move_human(xy, facing_deg)
+        self.on_human_moved()
+
+    def move_object(self, position, wxyz_) -> None:
+        """The object's mesh frame at ``position`` (3,) [m], turned by the quaternion ``wxyz_`` (4,)."""
+        T = np.eye(4)
+        T[:3, :3] = vtf.SO3(np.asarray(wxyz_, float)).as_matrix()
+        T[:3, 3] = position
+        self.stage.move_object(T)
+        self.on_object_moved()
+
+
+def _yaw_deg(q_wxyz) -> float:
+    R = vtf.SO3(np.asarray(q_wxyz, float)).as_matrix()
+    return float(np.degrees(np.arctan2(R[1, 0], R[0, 0])))

@@ -1,0 +1,80 @@
+"""Typed planning failures: statuses come from kinds, the most informative failure leads, and a
+presentation whose IK does not converge is an IK failure, not an unreachable pose."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from studio.planner.failures import KINDS, SEVERITY, STATUSES, Failure, rank
+
+
+def test_every_kind_maps_to_a_status_and_a_readable_cause():
+    for kind, (status, label) in KINDS.items():
+        f = Failure(kind, "lift", "left", "details")
+        assert f.status == status and status in STATUSES
+        assert f.cause == f"lift: {label}" and f.message == "left: lift: details"
+    with pytest.raises(ValueError, match="valid: no_grasp"):
+        Failure("bad_luck", "lift")
+
+
+def test_rank_puts_the_furthest_failure_first_and_the_latest_among_equals():
+    a = Failure("no_ik", "pick", "left", "1")
+    b = Failure("collision", "lift", "left", "2")
+    c = Failure("no_ik", "presentation", "left", "3")
+    d = Failure("no_path", "move", "left", "4")  # status 'collision', like b, and later
+    assert rank([a, b, c, d]) == (d, b, c, a)
+    assert rank([]) == ()
+
+
+def test_a_placed_failure_keeps_its_kind_and_says_where():
+    f = Failure("joint_jump", "approach", "right", "joint jump of 0.4 rad").at(context="hand 2 (right)")
+    assert f.kind == "joint_jump" and f.status == "ik_fail"
+    assert f.message == "hand 2 (right): approach: joint jump of 0.4 rad"
+    assert f.cause == "hand 2 (right): approach: joint jump"  # the funnel's cause: no numbers, so causes add up
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    from studio.config import load_planner_config
+    from studio.planner.context import PlanContext
+    from studio.scene import load_scene
+
+    sc = load_scene("default")
+    so = sc.object("mug")
+    return PlanContext(sc, sc.robot, so.name, so.model, so.T_world_object, (), load_planner_config(), 0)
+
+
+def test_a_presentation_whose_ik_does_not_converge_is_ik_fail_not_unreachable(ctx):
+    """Inside the reach sphere (so not 'out of reach') but no IK solution: the message ends 'the pose
+    may be unreachable', which a string match used to report as status 'unreachable'."""
+    from studio.planner.moves import present
+    from studio.planner.presentation import orientations
+
+    robot, arm = ctx.robot, ctx.robot.arms[0]
+    c, r = robot.reach_sphere(arm)
+    p = c + np.array([0.0, 0.0, 0.6])  # straight above the shoulder, inside the sphere: no IK solution
+    ori = orientations(ctx.obj, ctx.d_world)[0]
+    T_obj_tcp = np.eye(4)
+    check = ctx.check(ctx.base_ck, arm, robot.home())
+    shown, fail = present(ctx, arm, ori, p[None], T_obj_tcp, robot.home(arm), check)
+    assert shown is None
+    assert fail.kind == "no_ik" and fail.status == "ik_fail", fail
+    assert "unreachable" in fail.detail  # the solver's own words, no longer parsed
+    far = c + np.array([r + 0.2, 0.0, 0.0])
+    _, fail = present(ctx, arm, ori, far[None], T_obj_tcp, robot.home(arm), check)
+    assert fail.kind == "out_of_reach" and fail.status == "unreachable"
+
+
+def test_a_failed_plan_keeps_every_failure_with_the_reported_one_first():
+    from studio.planner import plan_handover
+
+    p = plan_handover("kitchen_knife", mode="direct")  # the knife lies against the hammer
+    assert p.status == "collision"
+    assert p.failures and p.reason == p.failures[0].message
+    sev = [SEVERITY[f.status] for f in p.failures]
+    assert sev == sorted(sev, reverse=True)
+    stage = p.stage("direct")
+    assert stage.name.startswith("Direct") and stage.count("candidates_all_arms") == stage.entered
+    assert sum(stage.died.values()) >= len(stage.failures) > 0
+    assert all(f.cause in stage.died for f in stage.failures)
