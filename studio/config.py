@@ -160,8 +160,8 @@ class HandoverConfig(Strict):  # PlannerConfig.handover
     rrt_budgets: tuple[PosInt, PosInt] = (300, 1500)  # [iterations] RRT-Connect: a quick pass, then a full one
     bent_pick: NonNeg = 0.5  # [1] H2G2 pair rank: cost of a pick whose move is not a straight joint line
     reach_margin: Share = 0.98  # [1] share of the reach sphere's radius a pose may use in the pre-test
-    pick_facing_slack: F = -0.1  # [1] cosine: the pick's approach may point this far back at the shoulder
-    midair_facing_slack: F = 0.2  # [1] cosine: the same for mid-air poses
+    facing_slack: F = -0.1  # [1] cosine: how far back at its shoulder an arm's approach may point (pre-test)
+    hand2_midair_facing_slack: F = 0.2  # [1] cosine: the same for hand 2 taking the object at mid-air
     pair_separation_weight: NonNeg = 2.0  # [1/m] H2G2 pair rank: reward per metre between the two hands
     pair_separation_cap: Pos = 0.15  # [m] separation beyond this earns nothing more
 

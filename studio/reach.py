@@ -55,7 +55,7 @@ def can_reach(scene, arm: str, T_world_tcp, q_seed=None, q_others=None, timeout:
         if not res.success:
             if first is None:
                 first = ReachResult("no IK solution", res.q, res.reason)
-            if "out of reach" in res.reason:
+            if res.out_of_reach:
                 break
         else:
             q_full[idx] = res.q

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from studio.planner.failures import KINDS, SEVERITY, STATUSES, Failure, rank
+from studio.planner.failures import KINDS, SEVERITY, STATUSES, Failure, plan_status, rank
 
 
 def test_every_kind_maps_to_a_status_and_a_readable_cause():
@@ -25,6 +25,13 @@ def test_rank_puts_the_furthest_failure_first_and_the_latest_among_equals():
     d = Failure("no_path", "move", "left", "4")  # status 'collision', like b, and later
     assert rank([a, b, c, d]) == (d, b, c, a)
     assert rank([]) == ()
+
+
+def test_in_h2g2_every_failure_is_a_failed_regrasp_and_its_kind_says_why():
+    f = Failure("no_path", "move", "left")
+    assert plan_status(f, "direct") == "collision"
+    assert plan_status(f, "h2g2") == "regrasp_fail" and f.kind == "no_path"
+    assert plan_status(None, "h2g2") == "ok"
 
 
 def test_a_placed_failure_keeps_its_kind_and_says_where():
@@ -56,7 +63,7 @@ def test_a_presentation_whose_ik_does_not_converge_is_ik_fail_not_unreachable(ct
     p = c + np.array([0.0, 0.0, 0.6])  # straight above the shoulder, inside the sphere: no IK solution
     ori = orientations(ctx.obj, ctx.d_world)[0]
     T_obj_tcp = np.eye(4)
-    check = ctx.check(ctx.base_ck, arm, robot.home())
+    check = ctx.arm_check(ctx.base_ck, arm, robot.home())
     shown, fail = present(ctx, arm, ori, p[None], T_obj_tcp, robot.home(arm), check)
     assert shown is None
     assert fail.kind == "no_ik" and fail.status == "ik_fail", fail

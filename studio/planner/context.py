@@ -98,7 +98,11 @@ class PlanContext:
         ck.set_attached_pose(T_tcp_obj)
         return ck
 
-    def check(self, checker: CollisionChecker, arm: str, q_full, opening: float | None = None) -> ArmCheck:
+    def arm_check(self, checker: CollisionChecker, arm: str, q_full, opening: float | None = None) -> ArmCheck:
+        """A check of ``arm`` moving on ``checker`` with the other arms at q_full. Side effects: it
+        sets the arm's gripper ``opening`` on the checker now, and the checker is shared within the
+        call (``carry`` re-poses the held object on it): a check holds until another ``arm_check``
+        or ``carry`` on the same checker changes its opening or held pose."""
         return ArmCheck(self.robot, checker, arm, q_full, opening)
 
     def grasps(self, gripper, on_table: bool):

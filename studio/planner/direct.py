@@ -38,7 +38,8 @@ class Trial:
 
 
 class _Tally:
-    """The direct stage's counts (summed over the arms tried) and causes of death."""
+    """The direct stage's counts (summed over the arms tried), causes of death, and every failure
+    met (in order: the most informative is picked when the stage ends)."""
 
     def __init__(self):
         self.counts = {k: 0 for k, _ in COUNTS}
@@ -59,19 +60,19 @@ def plan_direct(ctx) -> Outcome:
     oris = orientations(ctx.obj, ctx.d_world)
     pos = positions(ctx.scene.human)
     tally = _Tally()
-    fails = [Failure("no_grasp", "", "", "no grasp candidate")]
     for arm in arms_by_distance(ctx.robot, ctx.T_obj[:3, 3]):
-        out = _arm(ctx, arm, oris, pos, tally, fails)
+        out = _arm(ctx, arm, oris, pos, tally)
         if out is not None:
             ctx.tick("direct", t0)
             ctx.funnel.append(tally.stage())
             return out
     ctx.tick("direct", t0)
     ctx.funnel.append(tally.stage())
-    return failed(fails)
+    return failed(tally.failures or [Failure("no_grasp", "", "", "no grasp candidate")])
 
 
-def _arm(ctx, arm, oris, pos, tally, fails) -> Outcome | None:
+def _arm(ctx, arm, oris, pos, tally: "_Tally") -> Outcome | None:
+    """One arm's trials, best first: an ok Outcome, or None with its failures in ``tally``."""
     cands = ctx.grasps(ctx.robot.arm_info(arm).gripper, on_table=True)
     tally.counts["candidates_all_arms"] += len(cands)
     if not len(cands):
@@ -86,11 +87,11 @@ def _arm(ctx, arm, oris, pos, tally, fails) -> Outcome | None:
     if not trials:
         if not any(s.feasible.any() for s in scored):
             reasons = sorted(set(scored[0].reasons) - {""})
-            fails.append(Failure("no_grasp", "", arm, "no grasp satisfies GC5 at the presentation: "
+            tally.failures.append(Failure("no_grasp", "", arm, "no grasp satisfies GC5 at the presentation: "
                                  + "; ".join(reasons[:3])))
         else:
-            fails.append(Failure("out_of_reach", "", arm, f"{arm}: no GC5-feasible grasp is within the arm's reach "
-                                 "at both the pick and the presentation"))
+            tally.failures.append(Failure("out_of_reach", "reach pre-test", arm, "no GC5-feasible grasp is within the arm's "
+                                 "reach at both the pick and the presentation"))
         return None
     n = ctx.hc.max_direct_trials
     untried = len({t.i for t in trials} - {t.i for t in trials[:n]})
@@ -103,7 +104,6 @@ def _arm(ctx, arm, oris, pos, tally, fails) -> Outcome | None:
             return out
         tally.die(out.cause)
         tally.failures.append(out)
-        fails.append(out)
     return None
 
 
@@ -131,21 +131,21 @@ def _try(ctx, arm, cands, scored, i, ori, pos, q_home, tally) -> Outcome | Failu
     T_obj_tcp = cands.Ts_object_tcp[i]
     opening, width = float(cands.openings[i]), float(cands.widths[i])
     T_pick = ctx.T_obj @ T_obj_tcp
-    chk_open = ctx.check(ctx.pick_ck, arm, q_home, opening)
+    chk_open = ctx.arm_check(ctx.pick_ck, arm, q_home, opening)
     reach, fail = reach_pick(ctx, arm, T_pick, chk_open)
     if reach is None:
         return fail
     tally.counts["pick"] += 1
     T_tcp_obj = np.linalg.inv(T_obj_tcp)
-    chk_lift = ctx.check(ctx.carry(arm, T_tcp_obj, ignore=("table",)), arm, q_home, width)
+    chk_lift = ctx.arm_check(ctx.carry(arm, T_tcp_obj, ignore=("table",)), arm, q_home, width)
     q_lift, fail = ik_free(ctx, arm, raised(T_pick, hc.lift), reach.q_pick, chk_lift, f"lifting {hc.lift * 100:.0f} cm")
     if q_lift is None:
         return fail
     tally.counts["lift"] += 1
-    chk_carry = ctx.check(ctx.carry(arm, T_tcp_obj, ignore=()), arm, q_home, width)
+    chk_carry = ctx.arm_check(ctx.carry(arm, T_tcp_obj, ignore=()), arm, q_home, width)
     shown, fail = present(ctx, arm, ori, pos, T_obj_tcp, q_lift, chk_carry)
     if shown is None:
-        return fail.at(stage=f"presenting {ori.label}")
+        return fail.at(stage="presentation", detail=f"{ori.label}: {fail.detail}")
     tally.counts["present"] += 1
     pm = PickMotion(arm, T_pick, reach.q_pre, reach.q_pick, q_lift, opening, width, chk_open, chk_lift)
     segs, fail = arm_segments(ctx, pm, q_home, shown.q, shown.T_world_object @ T_obj_tcp, chk_carry, free_end=True)
@@ -154,4 +154,4 @@ def _try(ctx, arm, cands, scored, i, ori, pos, q_home, tally) -> Outcome | Failu
     tally.counts["motion"] += 1
     return Outcome(grasps=(used_grasp(arm, cands, scored, i, "pick_and_present"),), segments=segs,
                    T_world_object_handover=held_at_end(ctx, segs[-1], T_obj_tcp),
-                   human_grasp_point_object=scored.human.C[i], failures=tuple(tally.failures))
+                   human_grasp_point_object=scored.human.C[i])

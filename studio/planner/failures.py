@@ -13,9 +13,10 @@ from typing import Literal
 
 STATUSES = ("ok", "no_grasp", "ik_fail", "collision", "regrasp_fail", "unreachable")
 
-Kind = Literal["no_grasp", "payload", "out_of_reach", "no_ik", "joint_jump", "collision", "no_path", "no_pair",
-               "one_arm"]
-# kind -> (status of a direct plan that ends on it, the cause shown in the funnel)
+Kind = Literal["no_grasp", "payload", "out_of_reach", "no_ik", "joint_jump", "collision", "no_path", "no_pick",
+               "no_pair", "one_arm"]
+# kind -> (status of a plan that ends on it, the cause shown in the funnel); in H2G2 mode every failure
+# is a failed regrasp: the plan's status is then 'regrasp_fail' whatever the kind (``plan_status``)
 KINDS: dict[str, tuple[str, str]] = {
     "no_grasp": ("no_grasp", "no grasp"),
     "payload": ("no_grasp", "too heavy"),
@@ -24,6 +25,7 @@ KINDS: dict[str, tuple[str, str]] = {
     "joint_jump": ("ik_fail", "joint jump"),
     "collision": ("collision", "in collision"),
     "no_path": ("collision", "no collision-free path"),
+    "no_pick": ("regrasp_fail", "no grasp picks it"),
     "no_pair": ("regrasp_fail", "no compatible pair of grasps"),
     "one_arm": ("regrasp_fail", "one arm only"),
 }
@@ -71,8 +73,8 @@ class Failure:
                        self.detail if detail is None else detail, self.context if context is None else context)
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind, "status": self.status, "stage": self.stage, "arm": self.arm,
-                "detail": self.detail, "message": self.message}
+        return {"kind": self.kind, "stage": self.stage, "arm": self.arm, "detail": self.detail,
+                "context": self.context, "message": self.message}
 
 
 def rank(failures) -> tuple[Failure, ...]:
@@ -82,6 +84,9 @@ def rank(failures) -> tuple[Failure, ...]:
     return tuple(f for _, f in indexed)
 
 
-def worst(failures) -> Failure | None:
-    r = rank(failures)
-    return r[0] if r else None
+def plan_status(failure: Failure | None, mode: str) -> str:
+    """A plan's status: 'ok' without a failure; in H2G2 mode 'regrasp_fail' (the kind says why the
+    regrasp failed); else the kind's."""
+    if failure is None:
+        return "ok"
+    return "regrasp_fail" if mode == "h2g2" else failure.status

@@ -19,8 +19,9 @@ from ..geometry import make_T
 from ..objects import load_object
 from .context import PlanContext
 from .direct import plan_direct
-from .failures import STATUSES, Failure
+from .failures import STATUSES, Failure, plan_status
 from .h2g2 import plan_h2g2
+from .h2g2.search import pose_stage_id
 from .outcome import Outcome, UsedGrasp
 from .placement import default_pose
 
@@ -35,8 +36,9 @@ class HandoverPlan:
     status in STATUSES; reason ('' when ok: the message of ``failures[0]``); mode 'direct' |
     'h2g2' (the mode tried last when not ok); mode_rule: why that mode; segments in execution
     order, ``t`` absolute from the plan's start; funnel: ``studio.funnel.Stage`` records (H2G2:
-    one per mid-air pose); failures: every ``Failure`` of the mode reported, most informative
-    first; human_grasp_point_object (3,) the receiver's site C.
+    one per mid-air pose, each with the failures met there); failures: when not ok, every
+    ``Failure`` of the mode reported, most informative first; human_grasp_point_object (3,) the
+    receiver's site C.
     """
 
     status: str
@@ -95,8 +97,6 @@ def run_passes(ctx: PlanContext, search, name: str) -> Outcome:
             return out
         ctx.tick(f"{name}: quick pass (RRT-Connect {budget} iterations)", t0)
         if b.exhausted_at:  # H2G2: only the mid-air poses where a search ran out are tried again
-            from .h2g2.search import pose_stage_id
-
             b.retry = set(b.exhausted_at)
             ids = {pose_stage_id(*key) for key in b.retry}
             ctx.funnel[start:] = [f for f in ctx.funnel[start:] if f.id not in ids]
@@ -141,18 +141,13 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
     if robot is not None:
         sc = scene_with_robot(sc, robot if isinstance(robot, Robot) else load_robot(robot))
     sc, name, model, T_obj = _place(obj, sc, config)
-    rb, h = sc.robot, sc.human
-    T_world_human = make_T(np.column_stack([h.facing, np.cross([0, 0, 1.0], h.facing), [0, 0, 1.0]]), h.position)
-    base = dict(seed=seed, object_name=name, T_world_object_initial=T_obj, robot_name=rb.name,
-                arm_joints={a: list(rb.arm_info(a).joints) for a in rb.arms}, T_world_human=T_world_human,
-                hand_position=h.hand)
-    ctx = PlanContext(sc, rb, name, model, T_obj, human_zones, config, seed)
+    base = _identity(sc, name, T_obj, seed)
+    ctx = PlanContext(sc, sc.robot, name, model, T_obj, human_zones, config, seed)
     ctx.tick("setup", t_start)
-    if all(model.mass > rb.arm_info(a).gripper.payload for a in rb.arms):
-        g = rb.arm_info(rb.arms[0]).gripper
-        f = Failure("payload", "", "", f"the object ({model.mass:.2f} kg) is heavier than the gripper's payload "
-                    f"({g.payload:.2f} kg)")
-        return _plan(Outcome(f, failures=(f,)), "direct", "payload rule: too heavy for one hand", base, ctx, t_start)
+    heavy = _too_heavy(sc.robot, model)
+    if heavy is not None:
+        return _plan(Outcome(heavy, failures=(heavy,)), "direct", "payload rule: too heavy for one hand", base, ctx,
+                     t_start)
     direct_reason = ""
     if mode in ("auto", "direct"):
         out = run_passes(ctx, plan_direct, "direct")
@@ -167,15 +162,26 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
     return _plan(out, "h2g2", rule, base, ctx, t_start)
 
 
-def _status(out: Outcome, mode: str) -> str:
-    """ok; in H2G2 every failure is a failed regrasp (its kind says why); else the kind's status."""
-    if out.ok:
-        return "ok"
-    return "regrasp_fail" if mode == "h2g2" else out.failure.status
+def _identity(sc, name: str, T_obj: np.ndarray, seed: int) -> dict:
+    """The plan's inputs: seed, object and its initial pose, robot and its joints, the person."""
+    rb, h = sc.robot, sc.human
+    T_world_human = make_T(np.column_stack([h.facing, np.cross([0, 0, 1.0], h.facing), [0, 0, 1.0]]), h.position)
+    return dict(seed=seed, object_name=name, T_world_object_initial=T_obj, robot_name=rb.name,
+                arm_joints={a: list(rb.arm_info(a).joints) for a in rb.arms}, T_world_human=T_world_human,
+                hand_position=h.hand)
+
+
+def _too_heavy(robot, model) -> Failure | None:
+    """The payload rule: a Failure when the object is heavier than every gripper's payload."""
+    if not all(model.mass > robot.arm_info(a).gripper.payload for a in robot.arms):
+        return None
+    g = robot.arm_info(robot.arms[0]).gripper
+    return Failure("payload", "", "", f"the object ({model.mass:.2f} kg) is heavier than the gripper's payload "
+                   f"({g.payload:.2f} kg)")
 
 
 def _plan(out: Outcome, mode: str, rule: str, base: dict, ctx: PlanContext, t_start: float) -> HandoverPlan:
-    plan = HandoverPlan(_status(out, mode), "" if out.ok else out.failure.message, mode, rule, **base,
+    plan = HandoverPlan(plan_status(out.failure, mode), "" if out.ok else out.failure.message, mode, rule, **base,
                         grasps=out.grasps, segments=out.segments, T_world_object_handover=out.T_world_object_handover,
                         T_world_object_midair=out.T_world_object_midair,
                         human_grasp_point_object=out.human_grasp_point_object, funnel=tuple(ctx.funnel),

@@ -57,7 +57,7 @@ def arm_ok(ctx, arm: str, Ts: np.ndarray, slack: float | None = None) -> np.ndar
     """(N,) cheap pre-test of TCP poses Ts (N, 4, 4) for ``arm``: within ``reach_margin`` of its
     reach sphere and approached from the arm's side (the approach axis does not point back at its
     shoulder by more than ``slack``; default the pick's)."""
-    slack = ctx.hc.pick_facing_slack if slack is None else slack
+    slack = ctx.hc.facing_slack if slack is None else slack
     c, r = ctx.robot.reach_sphere(arm)
     d = Ts[:, :3, 3] - c
     dist = np.linalg.norm(d, axis=1)
@@ -116,7 +116,8 @@ def reach_pick(ctx, arm: str, T_pick: np.ndarray, check, tries: int = 3, iters: 
     tried from home, then from ``tries`` seed-table poses near the pick; the first branch whose
     pre-grasp lies on a free straight joint line from home wins, else the first branch found. (A
     branch that is far round, a shoulder turned 160°, is often unreachable from home at all: every
-    pose that used it paid a failed RRT search.) The failure reported is the first one met."""
+    pose that used it paid a failed RRT search.) The failure reported is the first one met at the
+    pick, unless a later branch got as far as the pre-grasp: then its failure there."""
     qh = ctx.robot.home(arm)
     T_pre = backed(T_pick, ctx.hc.pre_grasp)
     first, fail, hit = None, None, None

@@ -33,8 +33,9 @@ def used_grasp(arm: str, cands, scored, i: int, role: str) -> UsedGrasp:
 @dataclass(frozen=True)
 class Outcome:
     """ok when ``failure`` is None. grasps (UsedGrasp, …); segments in execution order; poses
-    (4, 4) world; human_grasp_point_object (3,) the receiver's site C; failures: every one met,
-    most informative first; progress (H2G2): how far the search got (0 pick, 1 pairs, 3 exchange)."""
+    (4, 4) world; human_grasp_point_object (3,) the receiver's site C; failures (when not ok):
+    every one met, most informative first (a plan that succeeded keeps the failures it met in its
+    funnel's stages); progress (H2G2): how far the search got (0 pick, 1 pairs, 3 exchange)."""
 
     failure: Failure | None = None
     grasps: tuple = ()
@@ -53,4 +54,6 @@ class Outcome:
 def failed(failures, progress: int = 0) -> Outcome:
     """The Outcome of a search that met ``failures`` (in the order met): the most informative leads."""
     ranked = rank(failures)
+    if not ranked:
+        raise ValueError("a failed Outcome needs at least one Failure")
     return Outcome(ranked[0], failures=ranked, progress=progress)

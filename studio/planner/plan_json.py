@@ -72,11 +72,14 @@ class CountDoc(_M):
 
 
 class FailureDoc(_M):
+    """A typed failure (``planner.failures``): its kind, the step, the arm, what was found, where
+    in the plan (context), and the whole message."""
+
     kind: str
-    status: str
     stage: str
     arm: str
     detail: str
+    context: str = ""
     message: str
 
 

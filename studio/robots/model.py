@@ -19,7 +19,6 @@ import pinocchio as pin
 from ..config import GripperSpec, load_planner_config
 from ..errors import ConfigError, UnknownNameError
 from .ik import DLSSolver, IKResult
-from .shapes import gripper_shapes  # noqa: F401  (imported from here by studio.viewer)
 from .spec import RobotSpec
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from ..robots.model import gripper_shapes
+from ..robots.shapes import gripper_shapes
 
 # viridis at 9 stops (matplotlib's), interpolated: colour-blind safe, dark = low, yellow = high
 _VIRIDIS = np.array([[68, 1, 84], [71, 44, 122], [59, 81, 139], [44, 113, 142], [33, 144, 141],

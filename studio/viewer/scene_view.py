@@ -7,7 +7,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..robots.model import gripper_shapes
+from ..robots.shapes import gripper_shapes
 from .context import SessionContext, wxyz, yaw_R
 from .geometry import ARM_COLOURS
 from .stage import Stage

@@ -15,10 +15,13 @@ import numpy as np
 
 from ...geometry import unit
 from ..failures import Failure
-from ..moves import backed, cartesian, connect, ik_free, path_failure, present
+from ...robots.collision import CollisionChecker
+from ..context import ArmCheck
+from ..motion import PathResult
+from ..moves import Presented, backed, cartesian, connect, ik_free, path_failure, present
 from ..outcome import Outcome, used_grasp
 from ..segments import PickMotion, arm_segments, held_at_end, hold, segment
-from .sets import Held, Order, Taker
+from .sets import Held, HandOrder, Taker
 
 
 @dataclass(frozen=True)
@@ -37,7 +40,7 @@ class _Retreat:
 
     T: np.ndarray | None
     q: np.ndarray
-    path: object = None
+    path: PathResult | None = None
 
 
 def _hand(k: int, arm: str) -> str:
@@ -64,7 +67,7 @@ class _Hands:
     o2: float
 
     @classmethod
-    def of(cls, o: Order, pair: Pair) -> "_Hands":
+    def of(cls, o: HandOrder, pair: Pair) -> "_Hands":
         i1, i2 = pair.held.pick.i, pair.taker.i
         return cls(o.c1.Ts_object_tcp[i1], o.c2.Ts_object_tcp[i2], float(o.c1.widths[i1]), float(o.c1.openings[i1]),
                    float(o.c2.widths[i2]), float(o.c2.openings[i2]))
@@ -77,17 +80,17 @@ class _MidAir:
     checks the remaining motions reuse (ck2: the object held by hand 2)."""
 
     ret: _Retreat
-    r_ret: object
-    shown: object
+    r_ret: PathResult
+    shown: Presented
     q_pre2: np.ndarray
-    r_app: object
-    r_dec: object
-    chk2_open: object
-    chk_carry1: object
-    ck2: object
+    r_app: PathResult
+    r_dec: PathResult
+    chk2_open: ArmCheck
+    chk_carry1: ArmCheck
+    ck2: CollisionChecker
 
 
-def exchange(ctx, o: Order, T_mid: np.ndarray, pair: Pair) -> Outcome | Failure:
+def exchange(ctx, o: HandOrder, T_mid: np.ndarray, pair: Pair) -> Outcome | Failure:
     """All segments of both hands for ``pair`` at the mid-air pose T_mid (4, 4), or the first Failure."""
     h = _Hands.of(o, pair)
     at = _at_midair(ctx, o, T_mid, pair, h)
@@ -95,8 +98,8 @@ def exchange(ctx, o: Order, T_mid: np.ndarray, pair: Pair) -> Outcome | Failure:
         return at
     # hand 1: pick, lift and transfer to mid-air (hand 2 at home)
     a1, pick, q_home = o.a1, pair.held.pick, o.q_home
-    chk_open1 = ctx.check(ctx.pick_ck, a1, q_home, h.o1)
-    chk_lift1 = ctx.check(ctx.carry(a1, np.linalg.inv(h.T1), ignore=("table",)), a1, q_home, h.w1)
+    chk_open1 = ctx.arm_check(ctx.pick_ck, a1, q_home, h.o1)
+    chk_lift1 = ctx.arm_check(ctx.carry(a1, np.linalg.inv(h.T1), ignore=("table",)), a1, q_home, h.w1)
     pm = PickMotion(a1, ctx.T_obj @ h.T1, pick.q_pre, pick.q_pick, pick.q_lift, h.o1, h.w1, chk_open1, chk_lift1)
     segs, fail = arm_segments(ctx, pm, q_home, pair.held.q_mid, T_mid @ h.T1, at.chk_carry1, kind="transfer")
     if segs is None:
@@ -107,36 +110,35 @@ def exchange(ctx, o: Order, T_mid: np.ndarray, pair: Pair) -> Outcome | Failure:
     return out
 
 
-def _at_midair(ctx, o: Order, T_mid, pair: Pair, h: _Hands) -> _MidAir | Failure:
+def _at_midair(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands) -> _MidAir | Failure:
     """Hand 1's back-off pose, hand 2's presentation, hand 2 coming in and hand 1's retreat."""
     robot, a1, a2, q_home = ctx.robot, o.a1, o.a2, o.q_home
     q_mid1, q_mid2, i2, j = pair.held.q_mid, pair.q_mid2, pair.taker.i, pair.taker.j
     ck2 = ctx.carry(a2, np.linalg.inv(h.T2), ignore=())
     q_full_mid = _with(q_home, robot, **{a1: q_mid1, a2: q_mid2})
-    chk_ret = ctx.check(ck2, a1, q_full_mid, h.o1)
-    ck2.set_attached_pose(np.linalg.inv(h.T2))
+    chk_ret = ctx.arm_check(ck2, a1, q_full_mid, h.o1)
     ret = _back_off(ctx, a1, T_mid @ h.T1, q_mid1, chk_ret)
     if isinstance(ret, Failure):
         return ret
     # presentation by hand 2 (hand 1 retreated)
     q_after = _with(q_home, robot, **{a1: ret.q})
-    shown, fail = present(ctx, a2, o.oris[j], o.pos, h.T2, q_mid2, ctx.check(ck2, a2, q_after, h.w2))
+    shown, fail = present(ctx, a2, o.oris[j], o.pos, h.T2, q_mid2, ctx.arm_check(ck2, a2, q_after, h.w2))
     if shown is None:
-        # the presentation pose does not depend on the mid-air pose: other poses skip this grasp
-        ctx.memo[("present_fail", a2, i2, j)] = (False,)  # (kept across passes: no search involved)
-        return fail.at(stage=f"presenting ({o.oris[j].label})", context=_hand(2, a2))
+        # a heuristic: the presentation's target does not depend on the mid-air pose (its IK seed and
+        # hand 1's retreat do), so other poses skip this grasp (kept across passes: no search involved)
+        ctx.memo[("present_fail", a2, i2, j)] = (False,)
+        return fail.at(stage="presentation", detail=f"{o.oris[j].label}: {fail.detail}", context=_hand(2, a2))
     t1 = time.perf_counter()
     carry1 = ctx.carry(a1, np.linalg.inv(h.T1), ignore=())
-    chk_carry1 = ctx.check(carry1, a1, q_home, h.w1)  # (sets hand 1 closed on the object: it holds it)
-    chk2_open = ctx.check(carry1, a2, _with(q_home, robot, **{a1: q_mid1}), h.o2)
+    chk_carry1 = ctx.arm_check(carry1, a1, q_home, h.w1)  # (sets hand 1 closed on the object: it holds it)
+    chk2_open = ctx.arm_check(carry1, a2, _with(q_home, robot, **{a1: q_mid1}), h.o2)
     come = _come_in(ctx, a2, T_mid @ h.T2, q_mid2, chk2_open)
     if isinstance(come, Failure):
         ctx.tick("motion", t1)
         return come
     q_pre2, r_app, r_dec = come
     q_full_mid[robot.arm_info(a2).idx] = r_dec.q[-1]
-    chk_ret = ctx.check(ck2, a1, q_full_mid, h.o1)
-    ck2.set_attached_pose(np.linalg.inv(h.T2))
+    chk_ret = ctx.arm_check(ck2, a1, q_full_mid, h.o1)
     r_ret = ret.path if ret.T is None else cartesian(ctx, a1, robot.fk(a1, q_mid1), ret.T, q_mid1, chk_ret)
     ctx.tick("motion", t1)
     if not r_ret.ok:
@@ -144,7 +146,7 @@ def _at_midair(ctx, o: Order, T_mid, pair: Pair, h: _Hands) -> _MidAir | Failure
     return _MidAir(ret, r_ret, shown, q_pre2, r_app, r_dec, chk2_open, chk_carry1, ck2)
 
 
-def _hand2(ctx, o: Order, T_mid, pair: Pair, h: _Hands, at: _MidAir, segs: list) -> Outcome | Failure:
+def _hand2(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands, at: _MidAir, segs: list) -> Outcome | Failure:
     """After hand 1's transfer: hand 2's move, approach, decide_grasp_site and grip, hand 1's
     release and retreat, hand 2's handover."""
     robot, a1, a2 = ctx.robot, o.a1, o.a2
@@ -159,7 +161,7 @@ def _hand2(ctx, o: Order, T_mid, pair: Pair, h: _Hands, at: _MidAir, segs: list)
     segs.append(hold(robot, "grip", a2, qg, h.o2, h.w2, t))
     segs.append(hold(robot, "release", a1, pair.held.q_mid, h.w1, h.o1, segs[-1].t[-1]))
     segs.append(segment(ctx, "retreat", a1, at.r_ret.q, h.o1, segs[-1].t[-1], at.r_ret.planner))
-    chk_present = ctx.check(at.ck2, a2, _with(o.q_home, robot, **{a1: at.r_ret.q[-1]}), h.w2)
+    chk_present = ctx.arm_check(at.ck2, a2, _with(o.q_home, robot, **{a1: at.r_ret.q[-1]}), h.w2)
     r = connect(ctx, a2, qg, at.shown.q, chk_present, (robot.fk(a2, qg), at.shown.T_world_object @ h.T2),
                 free_end=True)
     if not r.ok:
@@ -189,7 +191,7 @@ def _back_off(ctx, a1: str, T_held: np.ndarray, q_mid1, chk_ret) -> _Retreat | F
     r0 = connect(ctx, a1, q_mid1, robot.home(a1), chk_ret)
     if not r0.ok:
         return Failure(r0.kind or "no_path", "back off after the regrasp", a1,
-                       f"{fail.message}; to home: {r0.reason}", _hand(1, a1))
+                       f"{fail.detail}; to home: {r0.reason}", _hand(1, a1))
     return _Retreat(None, robot.home(a1), r0)
 
 

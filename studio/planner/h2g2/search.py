@@ -19,15 +19,16 @@ from ..segments import pick_key
 from .exchange import Pair, exchange
 from .pairs import gripper_clash, pair_order
 from .poses import midair_poses
-from .sets import Order, hold_at_midair, order, pick_set, takers
+from .sets import HandOrder, hand_order, hold_at_midair, pick_set, takers
 
 COUNTS = (("set1_candidates", "set 1: candidates at rest"),
           ("set1_gc5_without_functionality_manners", "set 1: GC5-feasible (without functionality and manners)"),
           ("set1_pick", "set 1: picked from the table"), ("set1_midair", "set 1: held at mid-air"),
           ("set2_candidates", "set 2: candidates in mid-air"),
           ("set2_gc5", "set 2: GC5-feasible at a presentation, within reach"),
-          ("set2_midair", "set 2: reached at mid-air beside hand 1"),
-          ("pairs_boxes", "pairs: grippers apart (box test)"), ("pairs_robot", "pairs: hand 2 reached beside hand 1"),
+          ("pairs_boxes", "pairs: grippers apart (box test)"),
+          ("set2_midair", "set 2: reached at mid-air beside hand 1 (one per pair)"),
+          ("pairs_robot", "pairs: hand 2 reached beside hand 1"),
           ("pairs_present", "pairs: exchange and presentation planned"))
 
 
@@ -66,7 +67,7 @@ def plan_h2g2(ctx) -> Outcome:
 class _Pose:
     """One mid-air pose's tally: counts, causes of death, failures, and its times."""
 
-    def __init__(self, o: Order, m: int, n1_feasible: int, n_pick: int):
+    def __init__(self, o: HandOrder, m: int, n1_feasible: int, n_pick: int):
         self.o, self.m = o, m
         self.counts = {k: 0 for k, _ in COUNTS}
         self.counts.update(set1_candidates=len(o.c1), set1_gc5_without_functionality_manners=n1_feasible,
@@ -95,16 +96,11 @@ class _Pose:
 def _order_search(ctx, a1: str, a2: str):
     """H2G2 with hand a1 picking and a2 presenting, as a generator: it yields None after each
     mid-air pose that failed and, last, the answer (an Outcome, ok or not)."""
-    o = order(ctx, a1, a2)
+    o = hand_order(ctx, a1, a2)
     picks, straight = pick_set(ctx, o)
     n1_feasible = int(o.s1.feasible.sum())
-    hand1 = f"hand 1 ({a1})"
     if not picks:
-        counts = [(k, label, n) for (k, label), n in zip(COUNTS[:3], (len(o.c1), n1_feasible, 0))]
-        ctx.funnel.append(make_stage(f"h2g2 {a1}->{a2} pick", f"H2G2 {a1} hand to {a2} hand: set 1 at the pick",
-                                     "grasps", counts, {"no reachable, collision-free pick": 1}))
-        yield failed([Failure("no_grasp", "cannot pick the object", a1, "no grasp reachable and collision-free "
-                              "at rest", hand1)], progress=0)
+        yield _no_pick(ctx, o, n1_feasible)
         return
     poses = midair_poses(ctx)
     best, seen = None, []
@@ -113,9 +109,7 @@ def _order_search(ctx, a1: str, a2: str):
             continue  # the quick pass found this pose failing for good
         exhausted = ctx.budget.exhaust_count
         tally = _Pose(o, m, n1_feasible, len(picks))  # (set 1 as picked, before the drop below)
-        picks = tuple(p for p in picks if ctx.memo.get(pick_key(
-            a1, ctx.T_obj @ o.c1.Ts_object_tcp[p.i], p.q_pre, p.q_pick, p.q_lift, float(o.c1.openings[p.i]),
-            float(o.c1.widths[p.i])), (1,))[0] is not None)  # drop picks whose motion failed
+        picks = _movable(ctx, o, picks)
         if not picks:
             tally.die("every pick's motion is blocked")
             ctx.funnel.append(tally.stage())
@@ -126,33 +120,57 @@ def _order_search(ctx, a1: str, a2: str):
         if out is not None and out.ok:
             yield out
             return
-        if out is not None:
-            best = out
+        best = out or best
         if ctx.budget.exhaust_count > exhausted:  # an RRT-Connect search ran out here (see run_passes)
             ctx.budget.exhausted_at.add((a1, a2, m))
         yield None
-    if best is not None:  # a pair was found; the exchange failed
-        yield Outcome(best.failure, failures=(best.failure, *rank(f for f in seen if f is not best.failure)),
-                      progress=3)
-        return
-    no_pair = Failure("no_pair", "", a1, f"no mid-air pose has a compatible pair of grasps for {a1} -> {a2} "
+    yield _no_exchange(o, best, seen)
+
+
+def _no_pick(ctx, o: HandOrder, n1_feasible: int) -> Outcome:
+    """Set 1 is empty: the funnel's pick stage and the failed Outcome."""
+    a1, a2 = o.a1, o.a2
+    counts = [(k, label, n) for (k, label), n in zip(COUNTS[:3], (len(o.c1), n1_feasible, 0))]
+    ctx.funnel.append(make_stage(f"h2g2 {a1}->{a2} pick", f"H2G2 {a1} hand to {a2} hand: set 1 at the pick",
+                                 "grasps", counts, {"no reachable, collision-free pick": 1}))
+    return failed([Failure("no_pick", "pick", a1, "no grasp of set 1 is reachable and collision-free at rest",
+                           f"hand 1 ({a1})")], progress=0)
+
+
+def _movable(ctx, o: HandOrder, picks) -> tuple:
+    """The picks whose motion (move … lift) has not failed in this call (``segments.pick_segments``)."""
+    def blocked(p):
+        key = pick_key(o.a1, ctx.T_obj @ o.c1.Ts_object_tcp[p.i], p.q_pre, p.q_pick, p.q_lift,
+                       float(o.c1.openings[p.i]), float(o.c1.widths[p.i]))
+        return ctx.memo.get(key, (1,))[0] is None
+
+    return tuple(p for p in picks if not blocked(p))
+
+
+def _no_exchange(o: HandOrder, best: Outcome | None, seen: list) -> Outcome:
+    """The order's answer when no pose planned: the last failed exchange when a pair got that far
+    (progress 3), else no compatible pair (progress 1); every failure met kept behind it."""
+    if best is not None:
+        return Outcome(best.failure, failures=(best.failure, *rank(f for f in seen if f is not best.failure)),
+                       progress=3)
+    no_pair = Failure("no_pair", "", o.a1, f"no mid-air pose has a compatible pair of grasps for {o.a1} -> {o.a2} "
                       "(see the funnel)")
-    yield Outcome(no_pair, failures=(no_pair, *rank(seen)), progress=1)
+    return Outcome(no_pair, failures=(no_pair, *rank(seen)), progress=1)
 
 
-def _pose_order(ctx, o: Order, picks, poses) -> list[int]:
+def _pose_order(ctx, o: HandOrder, picks, poses) -> list[int]:
     """Most promising mid-air poses first: how many of each set pass the cheap reach test there."""
     pick_T = o.c1.Ts_object_tcp[[p.i for p in picks]]
     feas2 = np.zeros(len(o.c2), bool)
     for s2 in o.s2s:
         feas2 |= s2.feasible
-    slack = ctx.hc.midair_facing_slack
+    slack = ctx.hc.hand2_midair_facing_slack
     promise = [min(int(arm_ok(ctx, o.a1, T @ pick_T).sum()),
                    int(arm_ok(ctx, o.a2, T @ o.c2.Ts_object_tcp[feas2], slack=slack).sum())) for T in poses]
     return sorted(range(len(poses)), key=lambda k: (-promise[k], k))
 
 
-def _at_pose(ctx, o: Order, T_mid: np.ndarray, picks, straight, tally: _Pose) -> Outcome | None:
+def _at_pose(ctx, o: HandOrder, T_mid: np.ndarray, picks, straight, tally: _Pose) -> Outcome | None:
     """The pose's sets and pairs: the first pair whose exchange plans (an ok Outcome), the last
     failed exchange (an Outcome with its failure), or None when no pair got that far."""
     held = hold_at_midair(ctx, o, picks, T_mid)
@@ -179,7 +197,7 @@ def _at_pose(ctx, o: Order, T_mid: np.ndarray, picks, straight, tally: _Pose) ->
     return out
 
 
-def _pairs(ctx, o: Order, T_mid, held, top, clash, flat_order, tally: _Pose) -> Outcome | None:
+def _pairs(ctx, o: HandOrder, T_mid, held, top, clash, flat_order, tally: _Pose) -> Outcome | None:
     """Pairs in rank order: hand 2's IK beside hand 1 (the full robot check), then the exchange of
     at most ``max_finish_tries`` pairs within ``max_pair_tries`` IK attempts."""
     robot, hc = ctx.robot, ctx.hc
@@ -195,7 +213,7 @@ def _pairs(ctx, o: Order, T_mid, held, top, clash, flat_order, tally: _Pose) -> 
         q_full = o.q_home.copy()
         q_full[robot.arm_info(o.a1).idx] = h.q_mid
         ck1 = ctx.carry(o.a1, np.linalg.inv(o.c1.Ts_object_tcp[h.pick.i]), ignore=())
-        chk2 = ctx.check(ck1, o.a2, q_full, float(o.c2.openings[t.i]))
+        chk2 = ctx.arm_check(ck1, o.a2, q_full, float(o.c2.openings[t.i]))
         tries += 1
         q2, fail = ik_free(ctx, o.a2, T_mid @ o.c2.Ts_object_tcp[t.i], robot.home(o.a2), chk2, "hand 2 at mid-air",
                            tries=2, name=False)

@@ -15,7 +15,7 @@ from ..presentation import object_pose, orientations, positions
 
 
 @dataclass(frozen=True)
-class Order:
+class HandOrder:
     """One hand order: a1 picks, a2 presents. c1 / c2: their candidates (at rest / mid-air);
     s1: set 1's scores; s2s: set 2's, one per presentation orientation in ``oris``; pos (P, 3)
     presentation positions; q_home the robot's full home configuration."""
@@ -58,7 +58,7 @@ class Taker:
     j: int
 
 
-def order(ctx, a1: str, a2: str) -> Order:
+def hand_order(ctx, a1: str, a2: str) -> HandOrder:
     """The grasps and scores of one hand order (GC5 timed as 'gc5')."""
     robot = ctx.robot
     c1 = ctx.grasps(robot.arm_info(a1).gripper, on_table=True)
@@ -69,10 +69,10 @@ def order(ctx, a1: str, a2: str) -> Order:
     s2s = tuple(score_grasps(ctx.obj, c2, direction=p.direction_obj, up=p.up_obj, zones=ctx.zones,
                              config=ctx.config) for p in oris[:3])
     ctx.tick("gc5", t1)
-    return Order(a1, a2, c1, c2, s1, s2s, tuple(oris), positions(ctx.scene.human), robot.home())
+    return HandOrder(a1, a2, c1, c2, s1, s2s, tuple(oris), positions(ctx.scene.human), robot.home())
 
 
-def pick_set(ctx, o: Order) -> tuple[tuple[Pick, ...], dict]:
+def pick_set(ctx, o: HandOrder) -> tuple[tuple[Pick, ...], dict]:
     """Set 1 at the pick (independent of the mid-air pose, computed once per call): the first
     ``max_pick`` feasible grasps, best first, with a reachable pick, pre-grasp and lift (at most 3×
     as many tried); and {candidate: its pre-grasp is on a straight joint line from home}."""
@@ -91,13 +91,13 @@ def pick_set(ctx, o: Order) -> tuple[tuple[Pick, ...], dict]:
             break
         attempts += 1
         T_pick = ctx.T_obj @ c1.Ts_object_tcp[i]
-        chk = ctx.check(ctx.pick_ck, o.a1, o.q_home, float(c1.openings[i]))
+        chk = ctx.arm_check(ctx.pick_ck, o.a1, o.q_home, float(c1.openings[i]))
         reach, _ = reach_pick(ctx, o.a1, T_pick, chk, tries=1, iters=hc.ik_iters_set1)
         straight[int(i)] = reach is not None and reach.straight
         if reach is None:
             continue
         lift_ck = ctx.carry(o.a1, np.linalg.inv(c1.Ts_object_tcp[i]), ignore=("table",))
-        chk_lift = ctx.check(lift_ck, o.a1, o.q_home, float(c1.widths[i]))
+        chk_lift = ctx.arm_check(lift_ck, o.a1, o.q_home, float(c1.widths[i]))
         q_lift, _ = ik_free(ctx, o.a1, raised(T_pick, hc.lift), reach.q_pick, chk_lift, "lift", tries=1, name=False)
         if q_lift is None:
             continue
@@ -107,24 +107,24 @@ def pick_set(ctx, o: Order) -> tuple[tuple[Pick, ...], dict]:
     return out
 
 
-def hold_at_midair(ctx, o: Order, picks, T_mid: np.ndarray) -> list[Held]:
+def hold_at_midair(ctx, o: HandOrder, picks, T_mid: np.ndarray) -> list[Held]:
     """Set 1 at mid-air: the picks whose hand can hold the object at T_mid (4, 4) collision-free."""
     out = []
     for p in picks:
         T_obj_tcp = o.c1.Ts_object_tcp[p.i]
         ck = ctx.carry(o.a1, np.linalg.inv(T_obj_tcp), ignore=())
-        chk = ctx.check(ck, o.a1, o.q_home, float(o.c1.widths[p.i]))
+        chk = ctx.arm_check(ck, o.a1, o.q_home, float(o.c1.widths[p.i]))
         q, _ = ik_free(ctx, o.a1, T_mid @ T_obj_tcp, p.q_lift, chk, "hold at mid-air", tries=1, name=False)
         if q is not None:
             out.append(Held(p, q))
     return out
 
 
-def takers(ctx, o: Order, T_mid: np.ndarray) -> list[Taker]:
+def takers(ctx, o: HandOrder, T_mid: np.ndarray) -> list[Taker]:
     """Set 2: hand 2's grasps feasible under full GC5 at some presentation orientation, within
     reach at mid-air and at the presentation, each once at its best orientation, best first."""
     c2, hc = o.c2, ctx.hc
-    reach2 = arm_ok(ctx, o.a2, T_mid @ c2.Ts_object_tcp, slack=hc.midair_facing_slack)
+    reach2 = arm_ok(ctx, o.a2, T_mid @ c2.Ts_object_tcp, slack=hc.hand2_midair_facing_slack)
     cand = []
     for j, s2 in enumerate(o.s2s):
         T_o = object_pose(ctx.obj, o.oris[j].R_world_object, o.pos[0])
