@@ -100,14 +100,14 @@ def test_unreachable_poses_fail_within_the_budget_without_raising():
     r = load_robot("humanoid")
     far = make_T(np.eye(3), [2.0, 0.0, 1.0])
     res = r.ik("left", far, timeout=0.005)
-    assert not res.success and "out of reach" in res.reason
+    assert not res.success and res.out_of_reach and "out of reach" in res.reason
     # within the reach sphere, but at the shoulder's centre: the folded arm stays >= 11 mm away
     c, _ = r.reach_sphere("left")
     back = make_T(rpy_to_matrix((0, np.pi / 2, 0)), c)
     t = time.perf_counter()
     res = r.ik("left", back, timeout=0.005)
     elapsed = time.perf_counter() - t
-    assert not res.success and res.reason and res.q.shape == (7,)
+    assert not res.success and not res.out_of_reach and res.reason and res.q.shape == (7,)
     assert elapsed < 0.005 + 0.05  # returns once the budget is spent (generous slack for a busy CI)
 
 
