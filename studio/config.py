@@ -123,6 +123,8 @@ class GC5Config(Strict):
 
 class HumanSiteConfig(Strict):  # PlannerConfig.human: the receiver's grasp site C
     snap_spacing: Pos = 0.0025  # [m] spacing of the surface samples that C is snapped to
+    finger_width: Pos = 0.02  # [m] C keeps this far from hazard and functional parts, and this deep
+    #                           inside a receiver part along its length (at most half its length)
 
 
 class IKConfig(Strict):  # PlannerConfig.ik: read when an arm's IK solver and seed table are built

@@ -4,7 +4,9 @@ From the robot's grasp site ``P_ic``, along the presentation direction ``d`` (ob
 the object frame): ``MAX`` is the object's extreme on the robot side, the robot's site is
 ``A = (P_ic + MAX) / 2``, ``B`` is the extreme nearest the human and the human's site is
 ``C = (A + B) / 2``, moved onto the surface. Where receiver parts or user-marked zones exist, C lies
-in them.
+in them — where a hand can close around it: at least a finger's width (``human.finger_width``) from
+every hazard and functional part and that deep inside the region along its length, not on the
+boundary a handle shares with a blade or a shaft.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import PlannerConfig, load_planner_config
-from .geometry import unit
+from .geometry import point_obb_distance, unit
 from .grasps.prep import ray_hits, smoothed_normals, surface_samples
 from .objects import ObjectModel, Part
 
@@ -81,34 +83,70 @@ def human_grasp_sites(obj: ObjectModel, P: np.ndarray, direction: np.ndarray | N
     A = 0.5 * (P + MAX)
     C0 = 0.5 * (A + B)
     smp = surface_samples(obj, config.human.snap_spacing, 2, seed=3, max_angle_deg=angle)
-    C, zone = _snap(smp, C0, list(obj.parts_with_role("receiver")) + list(zones))
+    avoid = list(obj.parts_with_role("hazard")) + list(obj.parts_with_role("functional"))
+    C, zone = _snap(smp, C0, list(obj.parts_with_role("receiver")) + list(zones), avoid,
+                    config.human.finger_width)
     return HumanGraspSites(P, MAX, A, B, C, zone, d)
 
 
-def _snap(smp, C0: np.ndarray, regions: list[Part]) -> tuple[np.ndarray, np.ndarray]:
-    """C0 (N, 3) moved to the nearest surface sample (of ``smp``), inside the regions when any."""
+def box_distance(part: Part, pts: np.ndarray) -> np.ndarray:
+    """(N,) Euclidean distance [m] from object-frame points (N, 3) to the part's box (0 inside)."""
+    return point_obb_distance(pts, part.center, part.R, part.size / 2)
+
+
+def length_depth(part: Part, pts: np.ndarray) -> np.ndarray:
+    """(N,) how far [m] points lie inside the part's box along its longest axis (negative: beyond)."""
+    k = int(np.argmax(part.size))
+    return part.size[k] / 2 - np.abs((np.atleast_2d(pts) - part.center) @ part.R[:, k])
+
+
+def _eligible(points: np.ndarray, owner: np.ndarray, regions: list[Part], avoid: list[Part],
+              width: float) -> list[np.ndarray]:
+    """Masks over ``points``, strictest first: in a region, clear of ``avoid`` by ``width`` and that
+    deep along the region's length (at most half of it); in a region and clear; in a region."""
+    inside = owner >= 0
+    clear = np.ones(len(points), bool)
+    for part in avoid:
+        clear &= box_distance(part, points) >= width
+    deep = np.zeros(len(points), bool)
+    for r, part in enumerate(regions):
+        m = owner == r
+        deep[m] = length_depth(part, points[m]) >= min(width, float(np.max(part.size)) / 4)
+    return [inside & clear & deep, inside & clear, inside]
+
+
+def _snap(smp, C0: np.ndarray, regions: list[Part], avoid: list[Part] = (),
+          width: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """C0 (N, 3) moved to the nearest surface sample (of ``smp``): inside the regions when any,
+    preferring samples a hand can close around (``_eligible``); without regions, clear of ``avoid``
+    by ``width`` where the surface allows."""
+    from scipy.spatial import cKDTree
+
     names = np.full(len(C0), "", dtype=object)
-    if not regions:
-        _, k = smp.tree.query(C0)
-        return smp.points[k], names
-    inside = np.zeros(len(smp.points), bool)
     owner = np.full(len(smp.points), -1)
     for r, part in enumerate(regions):
-        m = part.contains(smp.points, inflate=0.002) & (owner < 0)
-        owner[m] = r
-        inside |= m
-    if not inside.any():  # zones off the surface: the sample nearest each zone's centre
+        owner[part.contains(smp.points, inflate=0.002) & (owner < 0)] = r
+    if regions and not (owner >= 0).any():  # zones off the surface: the sample nearest each zone's centre
         centres = np.array([p.center for p in regions])
         _, k = smp.tree.query(centres)
         best = np.argmin(np.linalg.norm(C0[:, None] - centres[None], axis=2), axis=1)
         names[:] = [regions[b].name for b in best]
         return smp.points[k[best]], names
-    idx = np.flatnonzero(inside)
-    from scipy.spatial import cKDTree
-
+    if regions:
+        masks = _eligible(smp.points, owner, regions, avoid, width)
+    else:
+        clear = np.ones(len(smp.points), bool)
+        for part in avoid:
+            clear &= box_distance(part, smp.points) >= width
+        masks = [clear]
+    idx = next((np.flatnonzero(m) for m in masks if m.any()), None)
+    if idx is None:  # nothing is clear of the parts to avoid: the nearest sample
+        _, k = smp.tree.query(C0)
+        return smp.points[k], names
     _, k = cKDTree(smp.points[idx]).query(C0)
     chosen = idx[k]
-    names[:] = [regions[o].name for o in owner[chosen]]
+    if regions:
+        names[:] = [regions[o].name for o in owner[chosen]]
     return smp.points[chosen], names
 
 

@@ -85,3 +85,17 @@ def test_a_failed_plan_keeps_every_failure_with_the_reported_one_first():
     assert stage.name.startswith("Direct") and stage.count("candidates_all_arms") == stage.entered
     assert sum(stage.died.values()) >= len(stage.failures) > 0
     assert all(f.cause in stage.died for f in stage.failures)
+
+
+def test_a_one_arm_robot_in_auto_mode_reports_why_direct_failed():
+    """H2G2 needs two hands: auto mode on a one-arm robot reports the direct failure itself."""
+    from studio.planner import plan_handover
+
+    p = plan_handover("kitchen_knife", "panda", mode="auto")  # the Panda's grasps of it are out of its reach
+    direct = plan_handover("kitchen_knife", "panda", mode="direct")
+    assert not p.ok and p.mode == "direct" and (p.status, p.reason) == (direct.status, direct.reason)
+    assert p.status == "unreachable"
+    assert "one arm" in p.mode_rule and "H2G2" not in p.reason
+    assert p.reason == p.failures[0].message
+    forced = plan_handover("kitchen_knife", "panda", mode="h2g2")
+    assert forced.status == "regrasp_fail" and forced.failures[0].kind == "one_arm"

@@ -11,6 +11,7 @@ from studio.config import load_planner_config
 from studio.errors import ConfigError, UnknownNameError
 from studio.gc5 import TERMS, score_grasps
 from studio.human import default_direction, human_grasp_site, make_zone
+from tests.conftest import write_object
 
 
 
@@ -97,4 +98,38 @@ def test_human_site_lies_in_receiver_zones_and_zones_forbid_robot_fingers(tmp_pa
     touching = zone.contains(c.contacts[:, 0]) | zone.contains(c.contacts[:, 1])
     assert touching.any() and not s.feasible[touching].any()
     assert "fingers on human zone 'zone_1'" in set(s.reasons)
+    assert s.feasible.any()
+
+
+def _tool(tmp_path):
+    """A 0.2 m bar along x: a receiver handle [-0.1, 0] touching a hazard shaft [0, 0.1]."""
+    path = write_object(tmp_path / "tool", trimesh.creation.box([0.2, 0.03, 0.03]), name="tool", parts=[
+        {"name": "handle", "role": "receiver", "center": [-0.05, 0, 0], "size": [0.1, 0.03, 0.03]},
+        {"name": "shaft", "role": "hazard", "center": [0.05, 0, 0], "size": [0.1, 0.03, 0.03]}])
+    return load_object(path)
+
+
+def test_the_receivers_site_is_inside_the_handle_a_finger_clear_of_the_touching_shaft(tmp_path):
+    """Robot grasps all along the bar, presented handle first: C = (A + B) / 2 falls near or on the
+    boundary the two boxes share for grasps near the tip; C must still lie inside the handle, at least
+    a finger's width from the shaft and from the handle's far end."""
+    from studio.human import box_distance, human_grasp_sites
+
+    o = _tool(tmp_path)
+    handle, shaft = [p for p in o.parts if p.name == "handle"][0], [p for p in o.parts if p.name == "shaft"][0]
+    P = np.column_stack([np.linspace(-0.09, 0.09, 19), np.zeros(19), np.full(19, 0.015)])
+    h = human_grasp_sites(o, P, direction=[-1.0, 0, 0])
+    width = load_planner_config().human.finger_width
+    assert handle.contains(h.C, inflate=0.002).all() and set(h.zone) == {"handle"}
+    assert (box_distance(shaft, h.C) >= width - 1e-9).all(), box_distance(shaft, h.C)
+    assert (h.C[:, 0] >= -0.1 + width - 1e-9).all()  # not at the handle's far end either
+    near_tip = P[:, 0] > 0.05  # their C0 = (A + B) / 2 lies within a finger of the shared boundary
+    assert near_tip.any() and (np.abs(0.5 * (h.A + h.B)[near_tip, 0]) < width).all()
+
+
+def test_a_tool_held_mid_air_keeps_grasps_whose_receiver_site_is_off_the_hazard(tmp_path):
+    o = _tool(tmp_path)
+    c = compute_grasps(o, support=None)
+    s = score_grasps(o, c, direction=[-1.0, 0, 0])
+    assert "receiver's grasp site C on hazard part 'shaft'" not in set(s.reasons)
     assert s.feasible.any()

@@ -151,9 +151,11 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
     direct_reason = ""
     if mode in ("auto", "direct"):
         out = run_passes(ctx, plan_direct, "direct")
-        if out.ok or mode == "direct":
+        one_arm = len(sc.robot.arms) < 2
+        if out.ok or mode == "direct" or one_arm:
             rule = ("forced: mode='direct'" if mode == "direct" else
-                    "direct: a single grasp satisfies GC5 at the pick and at the presentation")
+                    "direct: a single grasp satisfies GC5 at the pick and at the presentation" if out.ok else
+                    f"direct: {sc.robot.name} has one arm, so H2G2 (a regrasp with two hands) cannot help")
             return _plan(out, "direct", rule, base, ctx, t_start)
         direct_reason = out.failure.message
     out = run_passes(ctx, plan_h2g2, "h2g2")
