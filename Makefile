@@ -13,9 +13,9 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
-# the test suite and the benchmarks also need the URDF robots (pip extra "robots")
+# the test suite and the benchmarks also need the URDF robots (pip extra "robots") and the YCB scans ("ycb")
 $(FULL): $(STAMP)
-	$(BIN)/python -m pip install -q -e '.[test,robots]'
+	$(BIN)/python -m pip install -q -e '.[test,robots,ycb]'
 	touch $(FULL)
 
 install: $(STAMP)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Optional
 
@@ -10,7 +11,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from .errors import StudioError
+from .errors import ConfigError, StudioError
 
 app = typer.Typer(help="Handover Studio: plan polite, safe robot-to-human handovers.", no_args_is_help=True,
                   add_completion=False)
@@ -207,14 +208,20 @@ def plan(
     mode: str = typer.Option("auto", help="auto | direct | h2g2"),
     seed: int = typer.Option(0, help="random seed (plans are deterministic per seed)"),
     out: Optional[Path] = typer.Option(None, "-o", "--out", help="write the plan JSON here"),
+    at: Optional[str] = typer.Option(None, "--at", metavar="X Y [YAW]",
+                                     help="put the object on the table at world X Y [m], turned YAW [deg] from its "
+                                          "resting pose (also X,Y[,YAW])"),
 ) -> None:
     """Plan the handover of OBJECT: grasp(s), presentation, the six-segment (or H2G2) motion."""
     from .planner import plan_handover
     from .planner.plan_json import write_plan
 
     try:
+        target, sc = obj, scene
+        if at is not None:
+            target, sc = _placed(obj, robot, scene, at)
         with console.status(f"planning the handover of {obj} ({mode})…"):
-            p = plan_handover(obj, robot, scene, mode=mode, seed=seed)
+            p = plan_handover(target, robot, sc, mode=mode, seed=seed)
     except StudioError as exc:
         _fail(exc)
     colour = "green" if p.ok else "red"
@@ -351,5 +358,56 @@ def config_cmd(
     print(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False), end="")
 
 
+def _placed(obj: str, robot: Optional[str], scene: str, at: str):
+    """(object name, scene) with the object resting on the scene's table where ``--at`` says."""
+    from .objects import load_object
+    from .planner.placement import on_table
+    from .robots import load_robot
+    from .scene import load_scene, scene_with, scene_with_robot
+
+    try:
+        vals = [float(v) for v in at.replace(",", " ").split()]
+    except ValueError:
+        vals = []
+    if len(vals) not in (2, 3):
+        raise ConfigError(f"--at takes X Y [YAW]: two or three numbers (metres, degrees), got {at!r}")
+    sc = load_scene(scene)
+    if robot is not None:
+        sc = scene_with_robot(sc, load_robot(robot))
+    in_scene = any(o.name == obj for o in sc.objects)
+    model = sc.object(obj).model if in_scene else load_object(obj)
+    T = on_table(sc, model, *vals)
+    name = obj if in_scene else model.name
+    return name, scene_with(sc, object_name=name, object_model=model, T_world_object=T)
+
+
+def main() -> None:
+    """The ``hstudio`` command: ``--at X Y [YAW]`` may be given as separate numbers."""
+    app(args=_join_at(sys.argv[1:]), prog_name="hstudio")
+
+
+def _join_at(argv: list[str]) -> list[str]:
+    """``--at 0.4 0.1 30`` → ``--at '0.4 0.1 30'`` (a typer option takes one value)."""
+    out, k = [], 0
+    while k < len(argv):
+        out.append(argv[k])
+        if argv[k] == "--at" and k + 1 < len(argv) and _is_number(argv[k + 1]):
+            vals = []
+            while k + 1 < len(argv) and len(vals) < 3 and _is_number(argv[k + 1]):
+                vals.append(argv[k + 1])
+                k += 1
+            out.append(" ".join(vals))
+        k += 1
+    return out
+
+
+def _is_number(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
+
+
 if __name__ == "__main__":
-    app()
+    main()

@@ -17,7 +17,7 @@ from ..funnel import make_stage
 from ..gc5 import score_grasps
 from .failures import Failure, rank
 from .grasp_policy import arms_by_distance
-from .moves import arm_ok, ik_free, present, raised, reach_pick, turn_angles
+from .moves import arm_ok, ik_free, present, raised, reach_pick, reach_shortfall, turn_angles
 from .outcome import Outcome, failed, used_grasp
 from .presentation import object_pose, orientations, positions
 from .segments import PickMotion, arm_segments, held_at_end
@@ -90,8 +90,10 @@ def _arm(ctx, arm, oris, pos, tally: "_Tally") -> Outcome | None:
             tally.failures.append(Failure("no_grasp", "", arm, "no grasp satisfies GC5 at the presentation: "
                                  + "; ".join(reasons[:3])))
         else:
-            tally.failures.append(Failure("out_of_reach", "reach pre-test", arm, "no GC5-feasible grasp is within the arm's "
-                                 "reach at both the pick and the presentation"))
+            feasible = np.any([s.feasible for s in scored], axis=0)
+            short = reach_shortfall(ctx, arm, ctx.T_obj @ cands.Ts_object_tcp[feasible])
+            tally.failures.append(Failure("out_of_reach", "reach pre-test", arm, short or "no GC5-feasible grasp is "
+                                          "within the arm's reach at both the pick and the presentation"))
         return None
     n = ctx.hc.max_direct_trials
     untried = len({t.i for t in trials} - {t.i for t in trials[:n]})

@@ -117,7 +117,7 @@ def _place(obj, sc, config):
         return sc, so.name, so.model, so.T_world_object
     model = load_object(obj, config=config)
     name = model.name if not any(o.name == model.name for o in sc.objects) else f"{model.name}_planned"
-    T_obj = default_pose(sc, model)
+    T_obj = default_pose(sc, model, config)
     return scene_with(sc, object_name=name, object_model=model, T_world_object=T_obj), name, model, T_obj
 
 

@@ -65,6 +65,22 @@ def arm_ok(ctx, arm: str, Ts: np.ndarray, slack: float | None = None) -> np.ndar
     return (dist <= ctx.hc.reach_margin * r) & (facing > slack)
 
 
+def reach_shortfall(ctx, arm: str, Ts: np.ndarray) -> str:
+    """'' when some TCP pose of Ts (N, 4, 4) lies within ``arm``'s reach (``reach_margin`` of its
+    reach sphere), else a sentence naming the nearest one's distance from the shoulder, the reach
+    and how far to move the object."""
+    if not len(Ts):
+        return ""
+    centre, r = ctx.robot.reach_sphere(arm)
+    reach = ctx.hc.reach_margin * r
+    d = np.linalg.norm(Ts[:, :3, 3] - centre, axis=1)
+    k = int(np.argmin(d))
+    if d[k] <= reach:
+        return ""
+    return (f"the nearest grasp is {d[k]:.2f} m from the {arm} shoulder, reach {reach:.2f} m: move the object "
+            f"{max(1, int(np.ceil((d[k] - reach) * 100)))} cm towards the {arm} shoulder")
+
+
 def ik_failure(res, stage: str, arm: str) -> Failure:
     """The Failure of an unsuccessful IKResult."""
     return Failure("out_of_reach" if res.out_of_reach else "no_ik", stage, arm, "IK: " + res.reason)

@@ -1,23 +1,122 @@
-"""Where an object is placed when the scene does not say: the scene's default spot."""
+"""Where an object is placed when the scene does not say: a spot on the table that the robot's
+arms reach, for the robot and the object's size; or a spot the user names (``on_table``).
+
+A 12 cm library model fits anywhere near the table's edge, but a 0.3 m spatula laid there leaves
+its handle beyond the shoulders' reach: the default spot is the table's near half, centred, while
+the arms reach most of the object's grasps there, else the nearest spot where they reach nearly
+the most (counted with the planner's own grasp candidates and reach pre-test).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..config import PlannerConfig, load_planner_config
 from ..errors import StudioError
-from ..geometry import make_T
+from ..geometry import make_T, rotation_about
 from ..objects import ObjectModel
 
+GRID_STEP = 0.03  # [m] candidate spots on the table top
+KEEP_BASE = 0.8  # the near-half centre is kept while its worst arm reaches this share of the best spot's grasps
+NEAR_BEST = 0.95  # else: the spot nearest it where the worst arm reaches this share of the best
+YAWS_DEG = (0.0, 90.0)  # [deg] the resting rotation as it is, and turned a quarter about the vertical
 
-def default_pose(scene, obj: ObjectModel) -> np.ndarray:
-    """T_world_object at the scene's default spot: the table's near half, centred, resting on the
-    top — upright (as modelled) when keep_upright, else in its most stable resting pose."""
+
+def default_pose(scene, obj: ObjectModel, config: PlannerConfig | None = None, seed: int = 0) -> np.ndarray:
+    """T_world_object (4, 4) at the scene's default spot for its robot: resting on the table top,
+    upright (as modelled) when keep_upright, else in its most stable resting pose; on the table's
+    near half, centred, as it lies, unless the arms reach clearly more of its grasps elsewhere or
+    turned a quarter about the vertical (``reachable``; a long tool pointing away from the robot):
+    then at the nearest spot, least turned, where they reach nearly the most."""
+    config = config or load_planner_config()
+    t = _table(scene)
+    top, rest = _table_top(t), _rest_R(obj)
+    base = t.center[:2] + t.R[:2, :2] @ np.array([-t.size[0] / 4, 0.0])
+    options = []  # (rotation, spots (S, 2) with the base spot first, reachable counts (S,))
+    for yaw in YAWS_DEG:
+        R = rotation_about(np.array([0, 0, 1.0]), np.radians(yaw))[0] @ rest
+        spots = np.vstack([base[None], _spots_on_table(t, obj, R)])
+        options.append((R, spots, reachable(scene, obj, R, spots, config, seed)))
+    best = max(int(n.max()) for _, _, n in options)
+    if best == 0 or options[0][2][0] >= KEEP_BASE * best:
+        return _resting_at(obj, rest, base, top)
+    for R, spots, n in options:  # least turned first
+        good = np.flatnonzero(n >= NEAR_BEST * best)
+        if len(good):
+            return _resting_at(obj, R, spots[good[np.argmin(np.linalg.norm(spots[good] - base, axis=1))]], top)
+    return _resting_at(obj, rest, base, top)  # (not reached: the best option has a good spot)
+
+
+def reachable(scene, obj: ObjectModel, R: np.ndarray, spots: np.ndarray, config: PlannerConfig,
+              seed: int = 0) -> np.ndarray:
+    """(S,) for the object resting with rotation R at each spot (S, 2): how many of its grasp
+    candidates at rest the worst arm passes the planner's reach pre-test for (within
+    ``reach_margin`` of its reach sphere, approached from its side). The candidates are the
+    planner's own (``grasp_policy.cached_grasps``: the same cache), computed once: at rest on the
+    table they do not depend on where on the table the object lies."""
+    from .grasp_policy import cached_grasps, table_plane
+
+    hc, robot = config.handover, scene.robot
+    T0 = _resting_at(obj, R, spots[0], _table_top(_table(scene)))
+    plane = table_plane(scene, obj, T0)
+    worst = np.full(len(spots), np.iinfo(np.int64).max)
+    for arm in robot.arms:
+        c = cached_grasps(obj, robot.arm_info(arm).gripper, plane, config, seed)
+        P = c.Ts_object_tcp[:, :3, 3] @ R.T + T0[:3, 3]  # (N, 3) at spots[0]
+        Z = c.Ts_object_tcp[:, :3, 2] @ R.T  # approach axes, the same at every spot
+        centre, r = robot.reach_sphere(arm)
+        n = np.zeros(len(spots), np.int64)
+        for k in range(0, len(spots), 256):  # (256, N, 3) at a time
+            shift = np.zeros((len(spots[k:k + 256]), 1, 3))
+            shift[:, 0, :2] = spots[k:k + 256] - spots[0]
+            d = P[None] + shift - centre
+            dist = np.linalg.norm(d, axis=2)
+            facing = np.einsum("snj,nj->sn", d, Z) / np.maximum(dist, 1e-9)
+            n[k:k + 256] = ((dist <= hc.reach_margin * r) & (facing > hc.facing_slack)).sum(axis=1)
+        worst = np.minimum(worst, n)
+    return worst
+
+
+def on_table(scene, obj: ObjectModel, x: float, y: float, yaw_deg: float = 0.0) -> np.ndarray:
+    """T_world_object (4, 4) resting on the table top with its bounding-box centre over world (x, y),
+    turned ``yaw_deg`` about the vertical from its resting rotation. Refuses a spot off the table."""
+    t = _table(scene)
+    R = rotation_about(np.array([0, 0, 1.0]), np.radians(yaw_deg))[0] @ _rest_R(obj)
+    local = t.R[:2, :2].T @ (np.array([x, y], float) - t.center[:2])
+    if np.any(np.abs(local) > t.size[:2] / 2):
+        lo, hi = t.center[:2] - t.size[:2] / 2, t.center[:2] + t.size[:2] / 2
+        raise StudioError(f"({x:.3f}, {y:.3f}) m is not on the table: its top spans x {lo[0]:.2f}..{hi[0]:.2f} m, "
+                          f"y {lo[1]:.2f}..{hi[1]:.2f} m (world frame)")
+    return _resting_at(obj, R, np.array([x, y], float), _table_top(t))
+
+
+def _table(scene):
     if scene.table is None:
         raise StudioError("the scene has no table to place the object on; add it to the scene's objects")
-    t = scene.table
-    top = t.center[2] + t.size[2] / 2
-    xy = t.center[:2] + t.R[:2, :2] @ np.array([-t.size[0] / 4, 0.0])
-    R = np.eye(3) if obj.keep_upright else resting_rotation(obj)
+    return scene.table
+
+
+def _table_top(t) -> float:
+    return float(t.center[2] + t.size[2] / 2)
+
+
+def _rest_R(obj: ObjectModel) -> np.ndarray:
+    return np.eye(3) if obj.keep_upright else resting_rotation(obj)
+
+
+def _spots_on_table(t, obj: ObjectModel, R: np.ndarray) -> np.ndarray:
+    """(S, 2) world xy on a GRID_STEP grid over the table top where the object's footprint fits."""
+    v = obj.mesh.vertices @ R.T
+    half = (v[:, :2].max(axis=0) - v[:, :2].min(axis=0)) / 2
+    room = t.size[:2] / 2 - half
+    if np.any(room < 0):
+        return np.zeros((0, 2))
+    gx, gy = (np.arange(-room[k], room[k] + 1e-9, GRID_STEP) for k in range(2))
+    local = np.stack(np.meshgrid(gx, gy, indexing="ij"), axis=-1).reshape(-1, 2)
+    return t.center[:2] + local @ t.R[:2, :2].T
+
+
+def _resting_at(obj: ObjectModel, R: np.ndarray, xy: np.ndarray, top: float) -> np.ndarray:
     zmin = float((obj.mesh.vertices @ R.T)[:, 2].min())
     c = obj.mesh.bounds.mean(axis=0)
     p = np.array([xy[0], xy[1], top - zmin])

@@ -13,7 +13,7 @@ import numpy as np
 from ...funnel import make_stage
 from ..failures import Failure, rank
 from ..grasp_policy import arms_by_distance
-from ..moves import arm_ok, ik_free
+from ..moves import arm_ok, ik_free, reach_shortfall
 from ..outcome import Outcome, failed
 from ..segments import pick_key
 from .exchange import Pair, exchange
@@ -133,8 +133,10 @@ def _no_pick(ctx, o: HandOrder, n1_feasible: int) -> Outcome:
     counts = [(k, label, n) for (k, label), n in zip(COUNTS[:3], (len(o.c1), n1_feasible, 0))]
     ctx.funnel.append(make_stage(f"h2g2 {a1}->{a2} pick", f"H2G2 {a1} hand to {a2} hand: set 1 at the pick",
                                  "grasps", counts, {"no reachable, collision-free pick": 1}))
-    return failed([Failure("no_pick", "pick", a1, "no grasp of set 1 is reachable and collision-free at rest",
-                           f"hand 1 ({a1})")], progress=0)
+    short = reach_shortfall(ctx, a1, ctx.T_obj @ o.c1.Ts_object_tcp[o.s1.feasible])
+    f = Failure("out_of_reach", "pick", a1, short, f"hand 1 ({a1})") if short else \
+        Failure("no_pick", "pick", a1, "no grasp of set 1 is reachable and collision-free at rest", f"hand 1 ({a1})")
+    return failed([f], progress=0)
 
 
 def _movable(ctx, o: HandOrder, picks) -> tuple:
