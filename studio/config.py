@@ -166,6 +166,7 @@ class HandoverConfig(Strict):  # PlannerConfig.handover
     hand2_midair_facing_slack: F = 0.2  # [1] cosine: the same for hand 2 taking the object at mid-air
     pair_separation_weight: NonNeg = 2.0  # [1/m] H2G2 pair rank: reward per metre between the two hands
     pair_separation_cap: Pos = 0.15  # [m] separation beyond this earns nothing more
+    upright_tol_deg: Pos = 15.0  # [deg] a keep_upright object's up may tilt this far while held (as presented)
 
 
 class Limits(Strict):

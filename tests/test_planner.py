@@ -148,20 +148,27 @@ def test_segments_rechecked_at_5x_density_are_collision_free_without_jumps(mug_p
 
 
 def test_the_dense_replay_finds_a_collision_it_is_given(mug_plan):
-    """The check above can fail: the same plan with its handover segment pushed 4 cm into the table."""
+    """The check above can fail: the same plan with its handover segment swung into the table."""
     from dataclasses import replace
 
     sc = _scene()
     robot = sc.robot
     last = mug_plan.segments[-1]
-    lift = next(s for s in mug_plan.segments if s.kind == "lift")
-    table_z = sc.table.center[2] + sc.table.size[2] / 2
-    T_down = robot.fk(lift.arm, lift.q[0])
-    T_down[2, 3] = table_z - 0.04  # the TCP (and fingers) below the table top
-    res = robot.ik(lift.arm, T_down, q_seed=lift.q[0], max_iters=200)
-    assert res.success
-    bad = replace(last, q=np.linspace(lift.q[-1], res.q, 30))
-    assert _replay_collisions(replace(mug_plan, segments=(*mug_plan.segments[:-1], bad)), density=1) is not None
+    ck = CollisionChecker(robot, sc.world_shapes(exclude=("mug",)))
+    lo, hi = robot.joint_limits(last.arm)
+    rng = np.random.default_rng(0)
+    q_full, bad_q = robot.home(), None
+    for _ in range(2000):  # a configuration of the arm inside the table (seeded, so always the same)
+        q = lo + rng.random(len(lo)) * (hi - lo)
+        q_full[robot.arm_info(last.arm).idx] = q
+        if any("table" in a + b for a, b in ck.colliding_pairs(q_full)):
+            bad_q = q
+            break
+    assert bad_q is not None
+    n = int(np.ceil(np.abs(bad_q - last.q[0]).max() / 0.2)) + 1
+    bad = replace(last, q=np.linspace(last.q[0], bad_q, n))
+    found = _replay_collisions(replace(mug_plan, segments=(*mug_plan.segments[:-1], bad)), density=1)
+    assert found is not None and found[0] == "handover"
 
 
 def test_an_object_wider_than_the_gripper_returns_no_grasp(tmp_path):

@@ -12,6 +12,7 @@ from ..config import PlannerConfig
 from ..funnel import Stage
 from ..robots.collision import CollisionChecker
 from ..scene import object_bvh
+from .etiquette import UprightCheck
 from .grasp_policy import cached_grasps, table_plane, toward_person
 
 
@@ -45,6 +46,8 @@ class ArmCheck:
         self.qf = np.array(q_full, float)
         if opening is not None:
             checker.set_gripper_opening(arm, opening)
+
+    last_kind = "collision"  # the kind of what ``__call__`` refused (a wrapper may say 'tilt')
 
     def __call__(self, q) -> str:
         self.qf[self.idx] = q
@@ -104,6 +107,13 @@ class PlanContext:
         call (``carry`` re-poses the held object on it): a check holds until another ``arm_check``
         or ``carry`` on the same checker changes its opening or held pose."""
         return ArmCheck(self.robot, checker, arm, q_full, opening)
+
+    def held(self, check, arm: str, T_tcp_obj: np.ndarray):
+        """``check`` for ``arm`` holding the object at T_tcp_obj (4, 4): for a keep_upright object it
+        also refuses configurations that tilt it more than ``handover.upright_tol_deg``."""
+        if not self.obj.keep_upright:
+            return check
+        return UprightCheck(self.robot, arm, check, T_tcp_obj, self.obj.up, self.hc.upright_tol_deg)
 
     def grasps(self, gripper, on_table: bool):
         """Grasp candidates at rest on the table (``on_table``) or mid-air, cached on the object."""

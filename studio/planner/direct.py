@@ -139,12 +139,13 @@ def _try(ctx, arm, cands, scored, i, ori, pos, q_home, tally) -> Outcome | Failu
         return fail
     tally.counts["pick"] += 1
     T_tcp_obj = np.linalg.inv(T_obj_tcp)
-    chk_lift = ctx.arm_check(ctx.carry(arm, T_tcp_obj, ignore=("table",)), arm, q_home, width)
+    chk_lift = ctx.held(ctx.arm_check(ctx.carry(arm, T_tcp_obj, ignore=("table",)), arm, q_home, width), arm,
+                        T_tcp_obj)
     q_lift, fail = ik_free(ctx, arm, raised(T_pick, hc.lift), reach.q_pick, chk_lift, f"lifting {hc.lift * 100:.0f} cm")
     if q_lift is None:
         return fail
     tally.counts["lift"] += 1
-    chk_carry = ctx.arm_check(ctx.carry(arm, T_tcp_obj, ignore=()), arm, q_home, width)
+    chk_carry = ctx.held(ctx.arm_check(ctx.carry(arm, T_tcp_obj, ignore=()), arm, q_home, width), arm, T_tcp_obj)
     shown, fail = present(ctx, arm, ori, pos, T_obj_tcp, q_lift, chk_carry)
     if shown is None:
         return fail.at(stage="presentation", detail=f"{ori.label}: {fail.detail}")

@@ -11,10 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-STATUSES = ("ok", "no_grasp", "ik_fail", "collision", "regrasp_fail", "unreachable")
+STATUSES = ("ok", "no_grasp", "ik_fail", "collision", "etiquette_fail", "regrasp_fail", "unreachable")
 
-Kind = Literal["no_grasp", "payload", "out_of_reach", "no_ik", "joint_jump", "collision", "no_path", "no_pick",
-               "no_pair", "one_arm"]
+Kind = Literal["no_grasp", "payload", "out_of_reach", "no_ik", "joint_jump", "collision", "no_path", "tilt",
+               "no_pick", "no_pair", "one_arm"]
 # kind -> (status of a plan that ends on it, the cause shown in the funnel); in H2G2 mode every failure
 # is a failed regrasp: the plan's status is then 'regrasp_fail' whatever the kind (``plan_status``)
 KINDS: dict[str, tuple[str, str]] = {
@@ -25,12 +25,13 @@ KINDS: dict[str, tuple[str, str]] = {
     "joint_jump": ("ik_fail", "joint jump"),
     "collision": ("collision", "in collision"),
     "no_path": ("collision", "no collision-free path"),
+    "tilt": ("etiquette_fail", "tilted from upright"),
     "no_pick": ("regrasp_fail", "no grasp picks it"),
     "no_pair": ("regrasp_fail", "no compatible pair of grasps"),
     "one_arm": ("regrasp_fail", "one arm only"),
 }
 STATUS_OF = {k: v[0] for k, v in KINDS.items()}
-SEVERITY = {"no_grasp": 0, "unreachable": 1, "ik_fail": 2, "collision": 3, "regrasp_fail": 4}
+SEVERITY = {"no_grasp": 0, "unreachable": 1, "ik_fail": 2, "collision": 3, "etiquette_fail": 4, "regrasp_fail": 5}
 
 
 @dataclass(frozen=True)

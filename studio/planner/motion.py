@@ -80,7 +80,7 @@ def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, chec
         why = check(res.q)
         if why:
             return PathResult(False, np.array(qs), f"{why} at sample {k}/{len(poses) - 1}", "cartesian",
-                              kind="collision")
+                              kind=getattr(check, "last_kind", "collision"))
         qs.append(res.q)
     return PathResult(True, np.array(qs), "", "cartesian")
 
@@ -92,8 +92,9 @@ def joint_path(qa: np.ndarray, qb: np.ndarray, check, mc: MotionConfig = _DEFAUL
     qs = qa + np.linspace(0, 1, n)[:, None] * (qb - qa)
     k = first_colliding(qs[1:], check) + 1
     if k > 0:
-        return PathResult(False, qs[:k], f"{check(qs[k])} at sample {k}/{n - 1} of the straight joint path",
-                          "joint", kind="collision")
+        why = check(qs[k])
+        return PathResult(False, qs[:k], f"{why} at sample {k}/{n - 1} of the straight joint path",
+                          "joint", kind=getattr(check, "last_kind", "collision"))
     return PathResult(True, qs, "", "joint")
 
 
@@ -186,8 +187,10 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
                     return rrt_path(qa, qb, lower, upper, check, seed, max_iter, mc, coarse=False)
                 return PathResult(False, qs[:bad], f"RRT-Connect's path fails the dense re-check at sample {bad}",
                                   "rrtconnect", kind="collision")
-    return PathResult(False, np.array([qa]), f"no collision-free joint path found by RRT-Connect in {max_iter} "
-                                             "iterations", "rrtconnect", max_iter, kind="no_path")
+    held = getattr(check, "constraint", "")
+    return PathResult(False, np.array([qa]), f"no collision-free{' ' + held if held else ''} joint path found by "
+                                             f"RRT-Connect in {max_iter} iterations", "rrtconnect", max_iter,
+                      kind="no_path")
 
 
 def _shortcut(path: np.ndarray, check, rng, step: float, tries: int = 60) -> np.ndarray:

@@ -123,7 +123,10 @@ def ik_free(ctx, arm: str, T: np.ndarray, seed_q, check, stage: str, iters: int 
             hit = res.q
     if hit is None:
         return None, fail
-    return None, Failure("collision", stage, arm, check(hit) if name else "collision")
+    if not name:
+        return None, Failure("collision", stage, arm, "collision")
+    why = check(hit)
+    return None, Failure(getattr(check, "last_kind", "collision"), stage, arm, why)
 
 
 def reach_pick(ctx, arm: str, T_pick: np.ndarray, check, tries: int = 3, iters: int | None = None):

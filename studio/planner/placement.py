@@ -101,7 +101,20 @@ def _table_top(t) -> float:
 
 
 def _rest_R(obj: ObjectModel) -> np.ndarray:
-    return np.eye(3) if obj.keep_upright else resting_rotation(obj)
+    """A keep_upright object stands on its base (its ``up`` turned onto +z, the least rotation;
+    the identity when up is +z); any other lies in its most stable resting pose."""
+    return upright_rotation(obj.up) if obj.keep_upright else resting_rotation(obj)
+
+
+def upright_rotation(up) -> np.ndarray:
+    """(3, 3) the smallest rotation that turns ``up`` (3,) onto world +z."""
+    u = np.asarray(up, float) / np.linalg.norm(up)
+    z = np.array([0, 0, 1.0])
+    axis = np.cross(u, z)
+    s, c = float(np.linalg.norm(axis)), float(u @ z)
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    return rotation_about(axis / s, np.arctan2(s, c))[0]
 
 
 def _spots_on_table(t, obj: ObjectModel, R: np.ndarray) -> np.ndarray:

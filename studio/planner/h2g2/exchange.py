@@ -17,6 +17,7 @@ from ...geometry import unit
 from ..failures import Failure
 from ...robots.collision import CollisionChecker
 from ..context import ArmCheck
+from ..etiquette import UprightCheck
 from ..motion import PathResult
 from ..moves import Presented, backed, cartesian, connect, ik_free, path_failure, present
 from ..outcome import Outcome, used_grasp
@@ -86,7 +87,7 @@ class _MidAir:
     r_app: PathResult
     r_dec: PathResult
     chk2_open: ArmCheck
-    chk_carry1: ArmCheck
+    chk_carry1: ArmCheck | UprightCheck
     ck2: CollisionChecker
 
 
@@ -99,7 +100,8 @@ def exchange(ctx, o: HandOrder, T_mid: np.ndarray, pair: Pair) -> Outcome | Fail
     # hand 1: pick, lift and transfer to mid-air (hand 2 at home)
     a1, pick, q_home = o.a1, pair.held.pick, o.q_home
     chk_open1 = ctx.arm_check(ctx.pick_ck, a1, q_home, h.o1)
-    chk_lift1 = ctx.arm_check(ctx.carry(a1, np.linalg.inv(h.T1), ignore=("table",)), a1, q_home, h.w1)
+    chk_lift1 = ctx.held(ctx.arm_check(ctx.carry(a1, np.linalg.inv(h.T1), ignore=("table",)), a1, q_home, h.w1),
+                         a1, np.linalg.inv(h.T1))
     pm = PickMotion(a1, ctx.T_obj @ h.T1, pick.q_pre, pick.q_pick, pick.q_lift, h.o1, h.w1, chk_open1, chk_lift1)
     segs, fail = arm_segments(ctx, pm, q_home, pair.held.q_mid, T_mid @ h.T1, at.chk_carry1, kind="transfer")
     if segs is None:
@@ -122,7 +124,9 @@ def _at_midair(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands) -> _MidAir | Fai
         return ret
     # presentation by hand 2 (hand 1 retreated)
     q_after = _with(q_home, robot, **{a1: ret.q})
-    shown, fail = present(ctx, a2, o.oris[j], o.pos, h.T2, q_mid2, ctx.arm_check(ck2, a2, q_after, h.w2))
+    T2_inv = np.linalg.inv(h.T2)
+    chk_shown = ctx.held(ctx.arm_check(ck2, a2, q_after, h.w2), a2, T2_inv)
+    shown, fail = present(ctx, a2, o.oris[j], o.pos, h.T2, q_mid2, chk_shown)
     if shown is None:
         # a heuristic: the presentation's target does not depend on the mid-air pose (its IK seed and
         # hand 1's retreat do), so other poses skip this grasp (kept across passes: no search involved)
@@ -130,7 +134,8 @@ def _at_midair(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands) -> _MidAir | Fai
         return fail.at(stage="presentation", detail=f"{o.oris[j].label}: {fail.detail}", context=_hand(2, a2))
     t1 = time.perf_counter()
     carry1 = ctx.carry(a1, np.linalg.inv(h.T1), ignore=())
-    chk_carry1 = ctx.arm_check(carry1, a1, q_home, h.w1)  # (sets hand 1 closed on the object: it holds it)
+    chk_carry1 = ctx.held(ctx.arm_check(carry1, a1, q_home, h.w1), a1,  # (sets hand 1 closed on the object)
+                          np.linalg.inv(h.T1))
     chk2_open = ctx.arm_check(carry1, a2, _with(q_home, robot, **{a1: q_mid1}), h.o2)
     come = _come_in(ctx, a2, T_mid @ h.T2, q_mid2, chk2_open)
     if isinstance(come, Failure):
@@ -161,7 +166,8 @@ def _hand2(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands, at: _MidAir, segs: l
     segs.append(hold(robot, "grip", a2, qg, h.o2, h.w2, t))
     segs.append(hold(robot, "release", a1, pair.held.q_mid, h.w1, h.o1, segs[-1].t[-1]))
     segs.append(segment(ctx, "retreat", a1, at.r_ret.q, h.o1, segs[-1].t[-1], at.r_ret.planner))
-    chk_present = ctx.arm_check(at.ck2, a2, _with(o.q_home, robot, **{a1: at.r_ret.q[-1]}), h.w2)
+    chk_present = ctx.held(ctx.arm_check(at.ck2, a2, _with(o.q_home, robot, **{a1: at.r_ret.q[-1]}), h.w2), a2,
+                           np.linalg.inv(h.T2))
     r = connect(ctx, a2, qg, at.shown.q, chk_present, (robot.fk(a2, qg), at.shown.T_world_object @ h.T2),
                 free_end=True)
     if not r.ok:

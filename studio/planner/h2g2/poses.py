@@ -17,7 +17,9 @@ _SPOTS = ((0.40, -0.10), (0.36, -0.15), (0.44, -0.05))
 
 def midair_poses(ctx) -> list[np.ndarray]:
     """T_world_object (4, 4) candidates: on the robot's midline 0.36–0.44 m ahead of and 0.05–0.15 m
-    below the shoulders, in four object orientations (as at rest, turned 90° about z, x and y); for
+    below the shoulders, in four object orientations (as at rest, turned 90° about z, x and y — a
+    keep_upright object in the four that keep it upright: as at rest and turned 90°, 180° and 270°
+    about z); for
     longer arms (Baxter) also up to ``midair_scale_max`` times further ahead, where their hands meet
     without folding against the body."""
     robot = ctx.robot
@@ -30,6 +32,8 @@ def midair_poses(ctx) -> list[np.ndarray]:
     for sc in ((1.0,) if scale < 1.1 else (1.0, scale)):  # (the humanoid itself is at 1.0005)
         for f, dz in _SPOTS:
             p = mid + f * sc * fwd + np.array([0, 0, dz])
-            for R in (rest_R, _RZ @ rest_R, _RX @ rest_R, _RY @ rest_R):
+            turns = (rest_R, _RZ @ rest_R, _RZ @ _RZ @ rest_R, _RZ.T @ rest_R) if ctx.obj.keep_upright else \
+                (rest_R, _RZ @ rest_R, _RX @ rest_R, _RY @ rest_R)
+            for R in turns:
                 out.append(object_pose(ctx.obj, R, p))
     return out

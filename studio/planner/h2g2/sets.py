@@ -96,8 +96,9 @@ def pick_set(ctx, o: HandOrder) -> tuple[tuple[Pick, ...], dict]:
         straight[int(i)] = reach is not None and reach.straight
         if reach is None:
             continue
-        lift_ck = ctx.carry(o.a1, np.linalg.inv(c1.Ts_object_tcp[i]), ignore=("table",))
-        chk_lift = ctx.arm_check(lift_ck, o.a1, o.q_home, float(c1.widths[i]))
+        T_tcp_obj = np.linalg.inv(c1.Ts_object_tcp[i])
+        lift_ck = ctx.carry(o.a1, T_tcp_obj, ignore=("table",))
+        chk_lift = ctx.held(ctx.arm_check(lift_ck, o.a1, o.q_home, float(c1.widths[i])), o.a1, T_tcp_obj)
         q_lift, _ = ik_free(ctx, o.a1, raised(T_pick, hc.lift), reach.q_pick, chk_lift, "lift", tries=1, name=False)
         if q_lift is None:
             continue
@@ -112,8 +113,9 @@ def hold_at_midair(ctx, o: HandOrder, picks, T_mid: np.ndarray) -> list[Held]:
     out = []
     for p in picks:
         T_obj_tcp = o.c1.Ts_object_tcp[p.i]
-        ck = ctx.carry(o.a1, np.linalg.inv(T_obj_tcp), ignore=())
-        chk = ctx.arm_check(ck, o.a1, o.q_home, float(o.c1.widths[p.i]))
+        T_tcp_obj = np.linalg.inv(T_obj_tcp)
+        ck = ctx.carry(o.a1, T_tcp_obj, ignore=())
+        chk = ctx.held(ctx.arm_check(ck, o.a1, o.q_home, float(o.c1.widths[p.i])), o.a1, T_tcp_obj)
         q, _ = ik_free(ctx, o.a1, T_mid @ T_obj_tcp, p.q_lift, chk, "hold at mid-air", tries=1, name=False)
         if q is not None:
             out.append(Held(p, q))
