@@ -167,6 +167,7 @@ class HandoverConfig(Strict):  # PlannerConfig.handover
     pair_separation_weight: NonNeg = 2.0  # [1/m] H2G2 pair rank: reward per metre between the two hands
     pair_separation_cap: Pos = 0.15  # [m] separation beyond this earns nothing more
     upright_tol_deg: Pos = 15.0  # [deg] a keep_upright object's up may tilt this far while held (as presented)
+    hazard_distance: Pos = 0.5  # [m] during handover, a hazard this near the person's body must not point at it
 
 
 class Limits(Strict):

@@ -87,3 +87,38 @@ def test_a_keep_upright_object_modelled_lying_down_is_placed_standing(tmp_path):
                                  etiquette={"keep_upright": True}))
     T = default_pose(load_scene("default"), o)
     assert tilt_deg(T[:3, :3], o.up)[()] < 1e-6
+
+
+def test_a_blade_near_the_person_may_not_point_at_them(tmp_path):
+    """Analytic: a bar whose +x half is a blade, 0.3 m in front of the person's chest."""
+    from studio.planner.etiquette import hazard_toward
+    from studio.scene import load_scene
+
+    human = load_scene("default").human
+    o = load_object(write_object(tmp_path / "blade", trimesh.creation.box([0.2, 0.02, 0.02]), name="blade", parts=[
+        {"name": "blade", "role": "hazard", "center": [0.05, 0, 0], "size": [0.1, 0.02, 0.02]}]))
+    chest = np.asarray(human.position, float) + [0, 0, 1.3]
+    toward = np.asarray(human.facing, float) * -1  # from the person out to the robot's side
+    T = np.eye(4)
+    T[:3, 3] = chest + 0.3 * toward + [0, 0.01, 0]
+    R_at = np.column_stack([-toward, np.cross([0, 0, 1.0], -toward), [0, 0, 1.0]])  # +x (the blade) at the person
+    T_at, T_away = T.copy(), T.copy()
+    T_at[:3, :3], T_away[:3, :3] = R_at, R_at @ np.diag([-1.0, -1.0, 1.0])
+    far = T_at.copy()
+    far[:3, 3] = chest + 1.0 * toward
+    assert hazard_toward(np.stack([T_at, T_away, far]), o, human, 0.5).tolist() == [True, False, False]
+
+
+def test_the_knifes_blade_never_points_at_the_person_during_the_handover():
+    from studio.planner.etiquette import hazard_toward
+    from studio.scene import load_scene
+
+    human = load_scene("default").human
+    obj = load_object("kitchen_knife")
+    for robot in ("humanoid", "baxter"):
+        p = plan_handover("kitchen_knife", robot, mode="h2g2")
+        assert p.ok, p.reason
+        s = p.segments[-1]
+        Ts = np.asarray(s.T_world_tcp) @ np.linalg.inv(p.grasps[-1].T_object_tcp)
+        assert s.kind == "handover" and not hazard_toward(Ts, obj, human, 0.5).any()
+        assert not hazard_toward(p.T_world_object_midair, obj, human, 0.5)[0]  # where its handover starts

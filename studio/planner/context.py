@@ -12,7 +12,7 @@ from ..config import PlannerConfig
 from ..funnel import Stage
 from ..robots.collision import CollisionChecker
 from ..scene import object_bvh
-from .etiquette import UprightCheck
+from .etiquette import HazardCheck, UprightCheck
 from .grasp_policy import cached_grasps, table_plane, toward_person
 
 
@@ -114,6 +114,14 @@ class PlanContext:
         if not self.obj.keep_upright:
             return check
         return UprightCheck(self.robot, arm, check, T_tcp_obj, self.obj.up, self.hc.upright_tol_deg)
+
+    def handing(self, check, arm: str, T_tcp_obj: np.ndarray):
+        """``held`` for the ``handover`` segment: an object with hazard parts may also not point one
+        at the person's body within ``handover.hazard_distance``."""
+        check = self.held(check, arm, T_tcp_obj)
+        if not self.obj.parts_with_role("hazard"):
+            return check
+        return HazardCheck(self.robot, arm, check, T_tcp_obj, self.obj, self.scene.human, self.hc.hazard_distance)
 
     def grasps(self, gripper, on_table: bool):
         """Grasp candidates at rest on the table (``on_table``) or mid-air, cached on the object."""

@@ -145,7 +145,8 @@ def _try(ctx, arm, cands, scored, i, ori, pos, q_home, tally) -> Outcome | Failu
     if q_lift is None:
         return fail
     tally.counts["lift"] += 1
-    chk_carry = ctx.held(ctx.arm_check(ctx.carry(arm, T_tcp_obj, ignore=()), arm, q_home, width), arm, T_tcp_obj)
+    chk_carry = ctx.handing(ctx.arm_check(ctx.carry(arm, T_tcp_obj, ignore=()), arm, q_home, width), arm,
+                            T_tcp_obj)
     shown, fail = present(ctx, arm, ori, pos, T_obj_tcp, q_lift, chk_carry)
     if shown is None:
         return fail.at(stage="presentation", detail=f"{ori.label}: {fail.detail}")

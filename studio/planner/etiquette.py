@@ -3,7 +3,10 @@
 An upright cup that lay on its side at the mid-air regrasp has spilled: ``keep_upright`` holds from
 the grip to the end of the handover. The planner's checks (``UprightCheck``) and the plan's
 referee (``carried_tilts``) use the same definition: the angle between the object's ``up`` axis
-in the world and the vertical, at most ``handover.upright_tol_deg``.
+in the world and the vertical, at most ``handover.upright_tol_deg``. A knife whose blade swept past
+the person's chest was not handed over safely: while a hazard part is within
+``handover.hazard_distance`` of the person's body (a vertical segment from the feet to the top of
+the head) during ``handover``, it must not point at the body (``HazardCheck``, ``hazard_toward``).
 """
 
 from __future__ import annotations
@@ -48,37 +51,95 @@ def carried_tilts(segments, grasps, up_object) -> list[tuple[str, float]]:
     return out
 
 
-class UprightCheck:
-    """Wraps an arm check (``context.ArmCheck``): a configuration also fails when the object the
-    arm holds (T_tcp_object (4, 4)) tilts more than ``tol_deg`` from upright. Same interface:
-    ``check(q) -> '' | reason``, ``fast(q)``, ``first(Q)``."""
+class _Constrained:
+    """An arm check (``context.ArmCheck``) with one more constraint on the held object: a
+    configuration the subclass ``refuses`` fails too, with kind ``kind``. Same interface:
+    ``check(q) -> '' | reason``, ``fast(q)``, ``first(Q)``, ``last_kind``, ``constraint``."""
 
-    def __init__(self, robot, arm: str, inner, T_tcp_object: np.ndarray, up_object, tol_deg: float):
+    kind = "collision"
+
+    def __init__(self, robot, arm: str, inner, constraint: str):
         self.robot, self.arm, self.inner = robot, arm, inner
-        u = np.asarray(up_object, float)
-        self.u_tcp = T_tcp_object[:3, :3] @ (u / np.linalg.norm(u))  # the object's up in the TCP frame
-        self.cos_max, self.tol = float(np.cos(np.radians(tol_deg))), tol_deg
-        self.constraint = f"upright (within {tol_deg:.0f}°)"
+        outer = getattr(inner, "constraint", "")
+        self.constraint = f"{outer}, {constraint}" if outer else constraint
         self.last_kind = "collision"
 
-    def tilted(self, q) -> bool:
-        return float((self.robot.fk(self.arm, q)[:3, :3] @ self.u_tcp)[2]) < self.cos_max
+    def refuses(self, q) -> str:  # '' or why
+        raise NotImplementedError
 
     def __call__(self, q) -> str:
-        if self.tilted(q):
-            tilt = np.degrees(np.arccos(np.clip((self.robot.fk(self.arm, q)[:3, :3] @ self.u_tcp)[2], -1, 1)))
-            self.last_kind = "tilt"
-            return f"the object tilted {tilt:.0f}° from upright (at most {self.tol:.0f}°)"
-        self.last_kind = "collision"
-        return self.inner(q)
+        why = self.refuses(q)
+        if why:
+            self.last_kind = self.kind
+            return why
+        why = self.inner(q)
+        self.last_kind = getattr(self.inner, "last_kind", "collision")
+        return why
 
     def fast(self, q) -> str:
-        return "tilted" if self.tilted(q) else self.inner.fast(q)
+        return self.kind if self.refuses(q) else self.inner.fast(q)
 
     def first(self, Q) -> int:
         k = self.inner.first(Q)
         end = len(Q) if k < 0 else k
-        for i in range(end):
-            if self.tilted(Q[i]):
-                return i
-        return k
+        return next((i for i in range(end) if self.refuses(Q[i])), k)
+
+
+class UprightCheck(_Constrained):
+    """Refuses configurations in which the object ``arm`` holds (T_tcp_object (4, 4)) tilts more
+    than ``tol_deg`` from upright."""
+
+    kind = "tilt"
+
+    def __init__(self, robot, arm: str, inner, T_tcp_object: np.ndarray, up_object, tol_deg: float):
+        super().__init__(robot, arm, inner, f"upright (within {tol_deg:.0f}°)")
+        u = np.asarray(up_object, float)
+        self.u_tcp = T_tcp_object[:3, :3] @ (u / np.linalg.norm(u))  # the object's up in the TCP frame
+        self.cos_max, self.tol = float(np.cos(np.radians(tol_deg))), tol_deg
+
+    def refuses(self, q) -> str:
+        z = float((self.robot.fk(self.arm, q)[:3, :3] @ self.u_tcp)[2])
+        if z >= self.cos_max:
+            return ""
+        return f"the object tilted {np.degrees(np.arccos(np.clip(z, -1, 1))):.0f}° from upright (at most {self.tol:.0f}°)"
+
+    def tilted(self, q) -> bool:
+        return bool(self.refuses(q))
+
+
+def body_point(human, p: np.ndarray) -> np.ndarray:
+    """(N, 3) the nearest points of the person's body axis (feet to head, at ``human.position``) to p (N, 3)."""
+    p = np.atleast_2d(p)
+    out = np.repeat(np.asarray(human.position, float)[None], len(p), axis=0)
+    out[:, 2] = np.clip(p[:, 2], human.position[2], human.position[2] + human.height)
+    return out
+
+
+def hazard_toward(T_world_object: np.ndarray, obj, human, distance: float) -> np.ndarray:
+    """(N,) for object poses (N, 4, 4): a hazard part within ``distance`` [m] of the body points at it
+    (its direction from the object's centre of mass makes less than 90° with the way to the body)."""
+    T = np.asarray(T_world_object, float).reshape(-1, 4, 4)
+    bad = np.zeros(len(T), bool)
+    com = T[:, :3, :3] @ obj.center_of_mass + T[:, :3, 3]
+    for part in obj.parts_with_role("hazard"):
+        c = T[:, :3, :3] @ part.center + T[:, :3, 3]
+        b = body_point(human, c)
+        near = np.linalg.norm(c - b, axis=1) <= distance
+        bad |= near & (np.einsum("ij,ij->i", c - com, b - com) > 0)
+    return bad
+
+
+class HazardCheck(_Constrained):
+    """Refuses, during ``handover``, configurations in which a hazard part of the object ``arm``
+    holds (T_tcp_object (4, 4)) points at the person's body within ``distance`` [m]."""
+
+    kind = "hazard"
+
+    def __init__(self, robot, arm: str, inner, T_tcp_object: np.ndarray, obj, human, distance: float):
+        super().__init__(robot, arm, inner, "hazards away from the person")
+        self.T, self.obj, self.human, self.distance = T_tcp_object, obj, human, distance
+
+    def refuses(self, q) -> str:
+        if hazard_toward(self.robot.fk(self.arm, q) @ self.T, self.obj, self.human, self.distance)[0]:
+            return f"a hazard points at the person within {self.distance:.1f} m"
+        return ""

@@ -182,6 +182,14 @@ def present(ctx, arm: str, ori, pos: np.ndarray, T_obj_tcp: np.ndarray, q_seed, 
     return None, fail
 
 
+def start_failure(check, q, stage: str, arm: str) -> Failure | None:
+    """A Failure when a segment's first configuration q already fails ``check`` (a path checks the
+    samples after its start: the start was checked by the segment before, maybe under a looser
+    check, e.g. the lift's before the handover's hazard check), else None."""
+    why = check(q)
+    return Failure(getattr(check, "last_kind", "collision"), stage, arm, f"{why} at its start") if why else None
+
+
 def path_failure(r: PathResult, stage: str, arm: str) -> Failure:
     return Failure(r.kind or "no_path", stage, arm, r.reason)
 

@@ -114,7 +114,7 @@ def arm_segments(ctx, pm: PickMotion, q_home: np.ndarray, q_to: np.ndarray, T_to
     if segs is None:
         ctx.tick("motion", t1)
         return None, fail
-    q_end = segs[-1].q[-1]
+    q_end = segs[-1].q[-1]  # (the object as lifted from where it lay: its start is not the planner's choice)
     r = connect(ctx, pm.arm, q_end, q_to, check_carry, (ctx.robot.fk(pm.arm, q_end), T_to_tcp), free_end)
     ctx.tick("motion", t1)
     if not r.ok:

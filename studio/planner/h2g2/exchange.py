@@ -19,7 +19,7 @@ from ...robots.collision import CollisionChecker
 from ..context import ArmCheck
 from ..etiquette import UprightCheck
 from ..motion import PathResult
-from ..moves import Presented, backed, cartesian, connect, ik_free, path_failure, present
+from ..moves import Presented, backed, cartesian, connect, ik_free, path_failure, present, start_failure
 from ..outcome import Outcome, used_grasp
 from ..segments import PickMotion, arm_segments, held_at_end, hold, segment
 from .sets import Held, HandOrder, Taker
@@ -125,7 +125,7 @@ def _at_midair(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands) -> _MidAir | Fai
     # presentation by hand 2 (hand 1 retreated)
     q_after = _with(q_home, robot, **{a1: ret.q})
     T2_inv = np.linalg.inv(h.T2)
-    chk_shown = ctx.held(ctx.arm_check(ck2, a2, q_after, h.w2), a2, T2_inv)
+    chk_shown = ctx.handing(ctx.arm_check(ck2, a2, q_after, h.w2), a2, T2_inv)
     shown, fail = present(ctx, a2, o.oris[j], o.pos, h.T2, q_mid2, chk_shown)
     if shown is None:
         # a heuristic: the presentation's target does not depend on the mid-air pose (its IK seed and
@@ -166,8 +166,11 @@ def _hand2(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands, at: _MidAir, segs: l
     segs.append(hold(robot, "grip", a2, qg, h.o2, h.w2, t))
     segs.append(hold(robot, "release", a1, pair.held.q_mid, h.w1, h.o1, segs[-1].t[-1]))
     segs.append(segment(ctx, "retreat", a1, at.r_ret.q, h.o1, segs[-1].t[-1], at.r_ret.planner))
-    chk_present = ctx.held(ctx.arm_check(at.ck2, a2, _with(o.q_home, robot, **{a1: at.r_ret.q[-1]}), h.w2), a2,
-                           np.linalg.inv(h.T2))
+    chk_present = ctx.handing(ctx.arm_check(at.ck2, a2, _with(o.q_home, robot, **{a1: at.r_ret.q[-1]}), h.w2), a2,
+                              np.linalg.inv(h.T2))
+    fail = start_failure(chk_present, qg, "handover", a2)
+    if fail is not None:
+        return fail.at(context=_hand(2, a2))
     r = connect(ctx, a2, qg, at.shown.q, chk_present, (robot.fk(a2, qg), at.shown.T_world_object @ h.T2),
                 free_end=True)
     if not r.ok:

@@ -1,0 +1,1 @@
+"""Real-scan object sets for development and benchmarks (optional extras)."""
