@@ -262,23 +262,42 @@ def plan(
 
 
 @app.command()
-def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstudio plan or the API")) -> None:
-    """Check a plan JSON against the schema and replay FK along every segment."""
-    from .planner.plan_json import load_plan, validate_plan
+def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstudio plan or the API"),
+             config: Optional[Path] = typer.Option(None, help="planner config YAML (default configs/planner.yaml)")
+             ) -> None:
+    """Referee a plan JSON: the schema, its status, the robot and base it names, FK replay, time,
+    joint steps, continuity, position and velocity limits, a collision re-check against its scene,
+    and the etiquette. Prints every check with its figure; exits 0 only when all pass."""
+    from .config import load_planner_config
+    from .planner.plan_json import load_plan
+    from .planner.referee import referee
 
     try:
         doc = load_plan(path)
-        problems = validate_plan(doc)
+        verdict = referee(doc, load_planner_config(config))
     except StudioError as exc:
         _fail(exc)
-    if problems:
-        console.print(f"[red]{len(problems)} problem(s)[/] in {path}:")
-        for pr in problems:
-            console.print(f"  - {pr}")
-        raise typer.Exit(1)
-    n = sum(len(s.t) for s in doc.segments)
-    console.print(f"[green]ok[/]: schema {doc.schema_version}, status {doc.status}, {len(doc.segments)} segments, "
-                  f"{n} samples replayed through FK")
+    t = Table(title=f"{escape(str(path))}: {doc.object.name} by {doc.robot.name}, {doc.mode}, "
+                    f"{len(doc.segments)} segments")
+    for col in ("check", "", "figure", "limit"):
+        t.add_column(col, no_wrap=True)
+    t.add_column("detail")
+    for c in verdict.checks:
+        t.add_row(escape(c.name), "[green]ok[/]" if c.ok else "[bold red]FAIL[/]", escape(_figure(c.figure)),
+                  escape(c.limit), escape(c.detail))
+    console.print(t)
+    if verdict.ok:
+        console.print(f"[green]ok[/]: all {len(verdict.checks)} checks passed")
+        return
+    console.print(f"[red]not ok[/]: {len(verdict.failed)} of {len(verdict.checks)} checks failed "
+                  f"in {escape(str(path))}:")
+    for c in verdict.failed:
+        console.print(f"  - {escape(c.message)}", soft_wrap=True)
+    raise typer.Exit(1)
+
+
+def _figure(x) -> str:
+    return "—" if x is None else x if isinstance(x, str) else f"{x:.4g}"
 
 
 def _settings(**flags):

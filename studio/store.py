@@ -295,14 +295,18 @@ class DataStore:
     def import_plan(self, doc: dict) -> dict:
         """Store a plan JSON document made elsewhere as a finished job; returns its job record.
         Refused with a ConfigError saying why: an unknown major schema version, a document that
-        does not follow the schema, or one that does not replay (``validate_plan``)."""
-        from .planner.plan_json import load_plan, validate_plan
+        does not follow the schema, or one that fails a check of the referee (``planner.referee``:
+        replay, continuity, limits, collisions, etiquette). A failed plan is stored as the failure it
+        reports (its status is the job's); the rest of its checks must pass all the same."""
+        from .planner.plan_json import load_plan
+        from .planner.referee import STATUS, referee
 
         _check_plan_version(doc.get("schema_version"))
         parsed = load_plan(json.dumps(doc, allow_nan=False))
-        problems = validate_plan(parsed)
+        verdict = referee(parsed, self.config, objects=self.load)
+        problems = [c.message for c in verdict.failed if c.name != STATUS or parsed.status == "ok"]
         if problems:
-            raise ConfigError("the plan does not replay: " + "; ".join(problems[:8]))
+            raise ConfigError("the plan fails the referee's checks: " + "; ".join(problems[:8]))
         jid = uuid.uuid4().hex
         atomic_write_text(self.plan_path(jid), parsed.model_dump_json(indent=1) + "\n")
         record = {"id": jid, "state": "done", "request": {"imported": True}, "created": time.time(),

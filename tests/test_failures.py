@@ -99,3 +99,17 @@ def test_a_one_arm_robot_in_auto_mode_reports_why_direct_failed():
     assert p.reason == p.failures[0].message
     forced = plan_handover("kitchen_knife", "panda", mode="h2g2")
     assert forced.status == "regrasp_fail" and forced.failures[0].kind == "one_arm"
+
+
+def test_an_object_no_hand_can_grasp_reports_why_in_auto_mode(tmp_path):
+    """A 0.2 m crate: no candidate for any hand, so H2G2 (whose first hand picks from the table)
+    cannot help; auto mode reports the direct failure with the grasp funnel's reason."""
+    import trimesh
+
+    from studio.planner import plan_handover
+    from tests.conftest import write_object
+
+    path = write_object(tmp_path / "crate", trimesh.creation.box([0.2, 0.2, 0.2]), name="crate", mass=0.5)
+    p = plan_handover(str(path), mode="auto")
+    assert (p.status, p.mode) == ("no_grasp", "direct") and "no hand has a grasp candidate" in p.mode_rule
+    assert "85 mm stroke" in p.reason and "width outside opening" in p.reason

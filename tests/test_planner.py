@@ -181,7 +181,7 @@ def test_an_object_wider_than_the_gripper_returns_no_grasp(tmp_path):
 def test_plan_json_round_trips_and_replays(tmp_path, mug_plan):
     path = write_plan(tmp_path / "plan.json", mug_plan)
     doc = load_plan(path)
-    assert doc.status == "ok" and doc.schema_version == "1.1" and len(doc.segments) == 6
+    assert doc.status == "ok" and doc.schema_version == "1.2" and len(doc.segments) == 6
     assert [s.kind for s in doc.segments] == ["move", "approach", "decide_grasp_site", "grip", "lift", "handover"]
     assert "NaN" not in path.read_text()
     assert validate_plan(doc) == []
@@ -194,7 +194,7 @@ def test_plan_json_round_trips_and_replays(tmp_path, mug_plan):
     r = CliRunner().invoke(app, ["validate", str(tmp_path / "bad.json")])
     assert r.exit_code == 1 and "FK differs" in r.output
     r = CliRunner().invoke(app, ["validate", str(path)])
-    assert r.exit_code == 0 and "replayed through FK" in r.output
+    assert r.exit_code == 0 and "FK replay" in r.output and "checks passed" in r.output
     # the wrong kind of document (a grasps JSON) gets a short, counted error, not thousands of lines
     grasps_json = tmp_path / "grasps.json"
     assert CliRunner().invoke(app, ["grasps", "mug", "--json", str(grasps_json)]).exit_code == 0
@@ -346,9 +346,14 @@ def test_a_schema_1_0_plan_with_an_untyped_funnel_is_read_and_upgraded(tmp_path,
         old.append({"stage": f["id"], "counts": {c["id"]: c["n"] for c in f["counts"]}, "entered": f["entered"],
                     "survived": f["survived"], "died": f["died"]})
     raw.update(schema_version="1.0", funnel=old)
-    raw.pop("failures")
+    for key in ("failures", "scene"):
+        raw.pop(key)
+    raw["robot"].pop("T_world_base")
     (tmp_path / "old.json").write_text(json.dumps(raw))
     doc = load_plan(tmp_path / "old.json")
     assert doc.schema_version == "1.1" and doc.funnel[0].id == "direct"
     assert [c.n for c in doc.funnel[0].counts] == [c.n for c in mug_plan.funnel[0].counts]
-    assert validate_plan(doc) == []
+    # it replays, but names neither its scene nor its base: the referee cannot vouch for it
+    problems = validate_plan(doc)
+    assert [pr.split(" [")[0] for pr in problems] == ["robot and its base", "scene file", "collisions"], problems
+    assert "cannot re-check collisions against an unknown scene" in problems[-1]

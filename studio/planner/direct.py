@@ -77,6 +77,9 @@ def _arm(ctx, arm, oris, pos, tally: "_Tally") -> Outcome | None:
     tally.counts["candidates_all_arms"] += len(cands)
     if not len(cands):
         tally.die("no collision-free grasp at rest")
+        g = ctx.robot.arm_info(arm).gripper
+        tally.failures.append(Failure("no_grasp", "", arm, f"no grasp candidate for the {g.name} gripper "
+                                      f"({g.max_opening * 1000:.0f} mm stroke): {cands.funnel.summary()}"))
         return None
     t1 = time.perf_counter()
     scored = [score_grasps(ctx.obj, cands, direction=p.direction_obj, up=p.up_obj, zones=ctx.zones,

@@ -38,7 +38,8 @@ class HandoverPlan:
     order, ``t`` absolute from the plan's start; funnel: ``studio.funnel.Stage`` records (H2G2:
     one per mid-air pose, each with the failures met there); failures: when not ok, every
     ``Failure`` of the mode reported, most informative first; human_grasp_point_object (3,) the
-    receiver's site C.
+    receiver's site C. What it was made with: scene_name and scene_sha256 (of the scene's file, ''
+    for an in-memory scene), T_world_base (4, 4) the robot's base.
     """
 
     status: str
@@ -52,6 +53,9 @@ class HandoverPlan:
     arm_joints: dict
     T_world_human: np.ndarray
     hand_position: np.ndarray
+    scene_name: str = ""
+    scene_sha256: str = ""
+    T_world_base: np.ndarray | None = None
     grasps: tuple = ()
     human_grasp_point_object: np.ndarray | None = None
     T_world_object_handover: np.ndarray | None = None
@@ -152,10 +156,13 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
     if mode in ("auto", "direct"):
         out = run_passes(ctx, plan_direct, "direct")
         one_arm = len(sc.robot.arms) < 2
-        if out.ok or mode == "direct" or one_arm:
+        no_candidates = ctx.funnel[-1].id == "direct" and ctx.funnel[-1].entered == 0
+        if out.ok or mode == "direct" or one_arm or no_candidates:
             rule = ("forced: mode='direct'" if mode == "direct" else
                     "direct: a single grasp satisfies GC5 at the pick and at the presentation" if out.ok else
-                    f"direct: {sc.robot.name} has one arm, so H2G2 (a regrasp with two hands) cannot help")
+                    f"direct: {sc.robot.name} has one arm, so H2G2 (a regrasp with two hands) cannot help"
+                    if one_arm else "direct: no hand has a grasp candidate at rest, so H2G2 (whose first hand "
+                    "picks it from the table) cannot help")
             return _plan(out, "direct", rule, base, ctx, t_start)
         direct_reason = out.failure.message
     out = run_passes(ctx, plan_h2g2, "h2g2")
@@ -165,12 +172,16 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
 
 
 def _identity(sc, name: str, T_obj: np.ndarray, seed: int) -> dict:
-    """The plan's inputs: seed, object and its initial pose, robot and its joints, the person."""
+    """The plan's inputs: seed, object and its initial pose, robot, its joints and base, the person,
+    the scene (name and its file's sha256)."""
+    from .plan_json import file_sha256
+
     rb, h = sc.robot, sc.human
     T_world_human = make_T(np.column_stack([h.facing, np.cross([0, 0, 1.0], h.facing), [0, 0, 1.0]]), h.position)
     return dict(seed=seed, object_name=name, T_world_object_initial=T_obj, robot_name=rb.name,
                 arm_joints={a: list(rb.arm_info(a).joints) for a in rb.arms}, T_world_human=T_world_human,
-                hand_position=h.hand)
+                hand_position=h.hand, scene_name=sc.name, scene_sha256=file_sha256(sc.source),
+                T_world_base=np.array(rb.base, float))
 
 
 def _too_heavy(robot, model) -> Failure | None:

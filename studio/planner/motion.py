@@ -239,9 +239,19 @@ def time_parameterize(qs: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.
         ds = np.diff(grid)
         dt = 2 * ds / np.maximum(sd[:-1] + sd[1:], 1e-9)
         tg = np.concatenate([[0], np.cumsum(dt)])
-        return np.interp(s, grid, tg)
+        return _within_velocity(qs, np.interp(s, grid, tg), vmax)
     except Exception:  # noqa: BLE001 - fall back to a synchronized trapezoid (always feasible)
         return _trapezoid(qs, s, vmax, amax)
+
+
+def _within_velocity(qs: np.ndarray, t: np.ndarray, vmax: np.ndarray) -> np.ndarray:
+    """Times t (K,) stretched step by step where a joint would move faster than vmax between two
+    samples: TOPP-RA bounds the velocity at its grid points (at most 60), and a long RRT path has
+    more samples than that, between which the interpolated times can be a few per cent too short."""
+    dt = np.diff(t)
+    speed = np.abs(np.diff(qs, axis=0)) / np.maximum(dt, 1e-12)[:, None]
+    ratio = (speed / vmax).max(axis=1)
+    return np.concatenate([[0.0], np.cumsum(dt * np.maximum(ratio, 1.0))])
 
 
 def _trapezoid(qs, s, vmax, amax):

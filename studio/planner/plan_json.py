@@ -1,5 +1,5 @@
 """The plan JSON document: a pydantic model (its JSON Schema is in ``docs/plan.schema.json``),
-written atomically with no NaN, loaded back, and validated by replaying FK.
+written atomically with no NaN, loaded back, and judged by the referee (``planner.referee``).
 
 Poses are 4×4 nested lists in metres in the world frame unless the name says otherwise; segment
 times ``t`` are seconds from the plan's start; ``q`` holds the segment arm's joints in the order of
@@ -15,10 +15,11 @@ from typing import Annotated, Optional
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..errors import ConfigError, format_pydantic_error
+from ..errors import ConfigError, StudioError, format_pydantic_error
 from ..schema import F, Vec3
 
-SCHEMA_VERSION = "1.1"  # 1.1: typed funnel stages and failures (1.0 documents are read and upgraded)
+SCHEMA_VERSION = "1.2"  # 1.2: the scene and the robot base named; 1.1: typed funnel stages and failures
+READABLE = ("1.1", "1.2")  # as read: a 1.0 document is upgraded to 1.1; 1.1 names no scene and no robot base
 Mat4 = Annotated[list[Annotated[list[F], Field(min_length=4, max_length=4)]], Field(min_length=4, max_length=4)]
 
 
@@ -34,8 +35,18 @@ class ObjectDoc(_M):
 
 
 class RobotDoc(_M):
+    """The robot, its joints per arm, and where it stands: T_world_base (None before 1.2)."""
+
     name: str
     arms: dict[str, list[str]]
+    T_world_base: Optional[Mat4] = None
+
+
+class SceneDoc(_M):
+    """The scene the plan was made in: its name and its file's sha256 ('' for an in-memory scene)."""
+
+    name: str
+    sha256: str = ""
 
 
 class HumanDoc(_M):
@@ -118,6 +129,7 @@ class PlanDoc(_M):
     seed: int
     object: ObjectDoc
     robot: RobotDoc
+    scene: Optional[SceneDoc] = None
     human: HumanDoc
     grasps: list[GraspDoc]
     human_grasp: HumanGraspDoc
@@ -132,9 +144,10 @@ class PlanDoc(_M):
     @model_validator(mode="before")
     @classmethod
     def _upgrade(cls, raw):
-        """A 1.0 document's funnel ({stage, counts: {id: n}, entered, survived, died}) as 1.1 stages."""
+        """A 1.0 document's funnel ({stage, counts: {id: n}, entered, survived, died}) as 1.1 stages
+        (it is then a 1.1 document; 1.1 is read as it is: its scene and robot base are None)."""
         if isinstance(raw, dict) and raw.get("schema_version") == "1.0" and isinstance(raw.get("funnel"), list):
-            raw = {**raw, "schema_version": SCHEMA_VERSION, "funnel": [_stage_1_0(f) for f in raw["funnel"]]}
+            raw = {**raw, "schema_version": "1.1", "funnel": [_stage_1_0(f) for f in raw["funnel"]]}
         return raw
 
 
@@ -192,7 +205,9 @@ def plan_document(plan, include_timing: bool = True) -> PlanDoc:
     return PlanDoc(
         status=plan.status, reason=plan.reason, mode=plan.mode, mode_rule=plan.mode_rule, seed=int(plan.seed),
         object=ObjectDoc(name=plan.object_name, T_world_object_initial=_r(plan.T_world_object_initial)),
-        robot=RobotDoc(name=plan.robot_name, arms=plan.arm_joints),
+        robot=RobotDoc(name=plan.robot_name, arms=plan.arm_joints,
+                       T_world_base=None if plan.T_world_base is None else _r(plan.T_world_base)),
+        scene=SceneDoc(name=plan.scene_name, sha256=plan.scene_sha256),
         human=HumanDoc(T_world_human=_r(plan.T_world_human), hand_position=_r(plan.hand_position)),
         grasps=g,
         human_grasp=HumanGraspDoc(point_object=None if plan.human_grasp_point_object is None
@@ -239,47 +254,71 @@ def load_plan(path_or_text) -> PlanDoc:
         raise ConfigError(format_pydantic_error(str(p or "plan"), e)) from None
 
 
-def validate_plan(doc: PlanDoc, config=None) -> list[str]:
-    """Problems found by replaying the plan: each segment's q through FK must give its T_world_tcp
-    (within ``motion.fk_tol``), times must increase, q must stay within the limits and change by at
-    most ``motion.max_joint_step`` rad between samples — the planner's own limits, from the same
-    config (default ``configs/planner.yaml``). Returns [] when the plan is sound."""
-    from ..config import load_planner_config
-    from ..robots import load_robot
+def file_sha256(path) -> str:
+    """The sha256 (hex) of a file's bytes; '' when there is no file (an in-memory scene)."""
+    import hashlib
 
-    mc = (config or load_planner_config()).motion
-    tol, max_step = mc.fk_tol, mc.max_joint_step
-    problems = []
-    if doc.schema_version != SCHEMA_VERSION:
-        problems.append(f"schema_version {doc.schema_version!r}; this studio reads {SCHEMA_VERSION!r}")
-    robot = load_robot(doc.robot.name)
-    base = None
-    last_t = -np.inf
-    for k, s in enumerate(doc.segments):
-        if s.arm not in robot.arms:
-            problems.append(f"segment {k} ({s.kind}): unknown arm {s.arm!r}")
-            continue
-        q = np.asarray(s.q, float)
-        T = np.asarray(s.T_world_tcp, float)
-        t = np.asarray(s.t, float)
-        if not (len(q) == len(T) == len(t) == len(s.gripper)):
-            problems.append(f"segment {k} ({s.kind}): t, q, gripper and T_world_tcp differ in length")
-            continue
-        if len(t) and (np.any(np.diff(t) < -1e-9) or t[0] < last_t - 1e-9):
-            problems.append(f"segment {k} ({s.kind}): time goes backwards")
-        last_t = t[-1] if len(t) else last_t
-        lo, hi = robot.joint_limits(s.arm)
-        if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9):
-            problems.append(f"segment {k} ({s.kind}): joints outside their limits")
-        if len(q) > 1 and np.abs(np.diff(q, axis=0)).max() > max_step:
-            problems.append(f"segment {k} ({s.kind}): a joint step of {np.abs(np.diff(q, axis=0)).max():.3f} rad")
-        if base is None and len(q):  # the plan's robot base: recovered from the first sample
-            fk0 = robot.fk(s.arm, q[0])
-            base = T[0] @ np.linalg.inv(fk0)
-        for i in range(len(q)):
-            fk = base @ robot.fk(s.arm, q[i])
-            err = np.abs(fk - T[i]).max()
-            if err > tol:
-                problems.append(f"segment {k} ({s.kind}) sample {i}: FK differs from T_world_tcp by {err:.2e}")
-                break
-    return problems
+    p = Path(path) if path else None
+    return hashlib.sha256(p.read_bytes()).hexdigest() if p is not None and p.is_file() else ""
+
+
+def plan_scene(doc: PlanDoc, objects=None, config=None):
+    """The scene as the plan had it: (scene, object model, why no scene, why no model), a missing
+    one None with its reason. The scene the plan names (with the plan's robot where the scene puts
+    robots), the person where ``T_world_human`` says, the object (when its model is found) at
+    ``T_world_object_initial``. The model is the scene's object of that name, else
+    ``objects(name)`` (default ``load_object``)."""
+    from ..robots import load_robot
+    from ..scene import load_scene, scene_with_robot
+
+    sc, why = None, f"the plan (schema {doc.schema_version}) does not name its scene"
+    if doc.scene is not None:
+        try:
+            sc, why = load_scene(doc.scene.name), ""
+        except StudioError as exc:
+            why = f"scene {doc.scene.name!r} cannot be loaded: {exc}"
+    if sc is not None and sc.robot.name != doc.robot.name:
+        sc = scene_with_robot(sc, load_robot(doc.robot.name))
+    model, model_why = _object_model(doc, sc, objects, config)
+    if sc is not None:
+        sc, why = _placed(doc, sc, model)
+    return sc, model, why, model_why
+
+
+def _object_model(doc: PlanDoc, scene, objects, config):
+    """(model, '') or (None, why): the scene's object of the plan's name, else by name (also without
+    the '_planned' that the planner adds to a library object that shares a scene object's name)."""
+    from ..objects import load_object
+
+    name, why = doc.object.name, ""
+    if scene is not None and any(o.name == name for o in scene.objects):
+        return scene.object(name).model, ""
+    for n in dict.fromkeys((name, name.removesuffix("_planned"))):
+        try:
+            return (objects or (lambda x: load_object(x, config=config)))(n), ""
+        except StudioError as exc:
+            why = why or f"object {name!r} cannot be loaded: {exc}"
+    return None, why
+
+
+def _placed(doc: PlanDoc, scene, model):
+    """(scene, '') with the person and the object (when its model is known) placed as the plan
+    says, or (None, why)."""
+    from ..scene import scene_with
+
+    Th = np.asarray(doc.human.T_world_human, float)
+    obj = {} if model is None else dict(object_name=doc.object.name, object_model=model,
+                                        T_world_object=np.asarray(doc.object.T_world_object_initial, float))
+    try:
+        return scene_with(scene, human_xy=Th[:2, 3], human_facing_deg=float(np.degrees(np.arctan2(Th[1, 0], Th[0, 0]))),
+                          **obj), ""
+    except StudioError as exc:
+        return None, f"the plan's object or person cannot be placed in scene {scene.name!r}: {exc}"
+
+
+def validate_plan(doc: PlanDoc, config=None) -> list[str]:
+    """The messages of the referee's failed checks (``planner.referee``): [] when the plan is sound.
+    A failed or empty plan is not sound."""
+    from .referee import referee
+
+    return [c.message for c in referee(doc, config).checks if not c.ok]

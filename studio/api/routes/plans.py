@@ -73,8 +73,10 @@ def export_plan(plan_id: str, store: StoreDep) -> Response:
 @router.post("/plans/import", status_code=201, dependencies=JSON_BODY, responses=responses(413, 415, 422, 500))
 def import_plan(doc: Annotated[dict[str, Any], Body(description="a plan JSON document (GET /schema/plan)")],
                 store: StoreDep) -> JobOut:
-    """Store a plan JSON made elsewhere (validated against the schema; an unknown major
-    version is refused) so it can be replayed, reported and exported."""
+    """Store a plan JSON made elsewhere so it can be replayed, reported and exported. It is
+    validated against the schema (an unknown major version is refused) and judged by the referee
+    of ``hstudio validate``: a plan that fails a check is refused (422) with the failed checks; a
+    failed plan is stored with its status."""
     return job_out(store, store.import_plan(doc))
 
 
