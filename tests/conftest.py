@@ -39,3 +39,19 @@ def exact_config():
 @pytest.fixture(scope="session")
 def rng():
     return np.random.default_rng(0)
+
+
+@pytest.fixture(scope="session")
+def knife_plan():
+    """The kitchen knife handed over by the humanoid in forced H2G2 (it lies against the hammer)."""
+    from studio.planner import plan_handover
+
+    return plan_handover("kitchen_knife", mode="h2g2")
+
+
+@pytest.fixture(scope="session")
+def mug_plan():
+    """The mug handed over by the humanoid in forced direct mode."""
+    from studio.planner import plan_handover
+
+    return plan_handover("mug", mode="direct")

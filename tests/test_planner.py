@@ -19,16 +19,6 @@ from studio.robots.collision import CollisionChecker
 from tests.conftest import write_object
 
 
-@pytest.fixture(scope="module")
-def knife_plan():
-    return plan_handover("kitchen_knife", mode="h2g2")
-
-
-@pytest.fixture(scope="module")
-def mug_plan():
-    return plan_handover("mug", mode="direct")
-
-
 def _scene():
     from studio.scene import load_scene
 

@@ -22,16 +22,6 @@ from studio.store import DataStore
 from tests.conftest import write_object
 
 
-@pytest.fixture(scope="module")
-def mug():
-    return plan_handover("mug", mode="direct")
-
-
-@pytest.fixture(scope="module")
-def knife():
-    return plan_handover("kitchen_knife", mode="h2g2")
-
-
 def _raw(plan) -> dict:
     return json.loads(plan_json(plan))
 
@@ -64,7 +54,7 @@ def _timed(seg: dict, vmax: np.ndarray) -> None:
     seg["gripper"] = [seg["gripper"][0]] * len(q)
 
 
-@pytest.mark.parametrize("fixture", ["mug", "knife"])
+@pytest.mark.parametrize("fixture", ["mug_plan", "knife_plan"])
 def test_a_good_plan_passes_every_check(fixture, request):
     p = request.getfixturevalue(fixture)
     assert p.ok, p.reason
@@ -80,15 +70,15 @@ def test_a_good_plan_passes_every_check(fixture, request):
     assert validate_plan(load_plan(plan_json(p))) == []
 
 
-def test_the_plan_names_its_scene_and_base(mug):
-    raw = _raw(mug)
+def test_the_plan_names_its_scene_and_base(mug_plan):
+    raw = _raw(mug_plan)
     assert raw["schema_version"] == SCHEMA_VERSION == "1.2"
     assert raw["scene"]["name"] == "default" and len(raw["scene"]["sha256"]) == 64
     assert np.allclose(raw["robot"]["T_world_base"], load_scene("default").robot.base)
 
 
-def test_a_rigidly_offset_plan_fails_the_base_check(mug):
-    raw = _raw(mug)
+def test_a_rigidly_offset_plan_fails_the_base_check(mug_plan):
+    raw = _raw(mug_plan)
     for s in raw["segments"]:
         for T in s["T_world_tcp"]:
             T[0][3] += 0.05
@@ -101,8 +91,8 @@ def test_a_rigidly_offset_plan_fails_the_base_check(mug):
     assert not base.ok and "scene 'default'" in base.detail
 
 
-def test_a_tampered_joint_sample_fails_fk(mug):
-    raw = _raw(mug)
+def test_a_tampered_joint_sample_fails_fk(mug_plan):
+    raw = _raw(mug_plan)
     raw["segments"][5]["q"][3][0] += 0.2
     v = _judge(raw)
     assert "FK replay" in _failed(v) and "robot and its base" not in _failed(v)
@@ -110,8 +100,8 @@ def test_a_tampered_joint_sample_fails_fk(mug):
     assert "FK differs" in fk.detail and f"segment 5 (handover, {raw['segments'][5]['arm']}) sample 3" in fk.detail
 
 
-def test_a_gap_between_segments_fails_continuity(mug, knife):
-    raw = _raw(mug)
+def test_a_gap_between_segments_fails_continuity(mug_plan, knife_plan):
+    raw = _raw(mug_plan)
     last = raw["segments"][5]
     _with_fk(last, np.asarray(last["q"]) + np.r_[0.3, np.zeros(6)])
     v = _judge(raw)
@@ -119,15 +109,15 @@ def test_a_gap_between_segments_fails_continuity(mug, knife):
     assert not c.ok and c.figure == pytest.approx(0.3, abs=1e-6) and f"segment 5 (handover, {last['arm']})" in c.detail
     assert "FK replay" not in _failed(v)
     # hand 2 of the knife's H2G2 must start from home, where it has waited
-    raw = _raw(knife)
+    raw = _raw(knife_plan)
     k = next(i for i, s in enumerate(raw["segments"]) if s["arm"] != raw["segments"][0]["arm"])
     _with_fk(raw["segments"][k], np.asarray(raw["segments"][k]["q"]) + np.r_[0.0, 0.3, np.zeros(5)])
     c = _check(_judge(raw), "continuity")
     assert not c.ok and f"segment {k} (move" in c.detail
 
 
-def test_a_sped_up_segment_fails_the_velocity_check(mug):
-    raw = _raw(mug)
+def test_a_sped_up_segment_fails_the_velocity_check(mug_plan):
+    raw = _raw(mug_plan)
     seg = raw["segments"][0]
     t = np.asarray(seg["t"])
     seg["t"] = (t[0] + (t - t[0]) / 2).tolist()  # twice as fast: still in order, and ends earlier
@@ -137,9 +127,9 @@ def test_a_sped_up_segment_fails_the_velocity_check(mug):
     assert _failed(v) == {"joint velocity"}
 
 
-def test_a_segment_swung_into_the_table_fails_the_collision_check(mug):
+def test_a_segment_swung_into_the_table_fails_the_collision_check(mug_plan):
     sc = load_scene("default")
-    robot, raw = sc.robot, _raw(mug)
+    robot, raw = sc.robot, _raw(mug_plan)
     last = raw["segments"][5]
     ck = CollisionChecker(robot, sc.world_shapes(exclude=("mug",)))
     lo, hi = robot.joint_limits(last["arm"])
@@ -161,16 +151,16 @@ def test_a_segment_swung_into_the_table_fails_the_collision_check(mug):
     assert not _failed(v) & {"FK replay", "continuity of segments", "joint velocity", "joint limits", "joint steps"}
 
 
-def test_a_grasp_on_the_receiver_part_fails_the_fingers_check(mug, knife):
+def test_a_grasp_on_the_receiver_part_fails_the_fingers_check(mug_plan, knife_plan):
     handle = next(p for p in load_object("mug").parts if p.name == "handle")
-    raw = _raw(mug)
+    raw = _raw(mug_plan)
     raw["grasps"][0]["contacts_object"] = [handle.center.tolist()] * 2
     v = _judge(raw)
     c = _check(v, "fingers")
     assert _failed(v) == {"fingers off receiver/functional"} and c.figure == 2 and "on handle (receiver)" in c.detail
     # H2G2's pick may hold the knife by its handle (hand 2 leaves it free), its presentation may not
     grip = next(p for p in load_object("kitchen_knife").parts if p.role == "receiver").center.tolist()
-    raw = _raw(knife)
+    raw = _raw(knife_plan)
     assert [g["role"] for g in raw["grasps"]] == ["pick", "present"]
     raw["grasps"][0]["contacts_object"] = [grip] * 2
     assert _check(_judge(raw), "fingers").ok
@@ -187,42 +177,42 @@ def _turned(raw: dict, k: int, axis) -> None:
     raw["grasps"][k]["T_object_tcp"] = (R.T @ np.asarray(raw["grasps"][k]["T_object_tcp"])).tolist()
 
 
-def test_the_presentation_etiquette_is_rechecked(mug, knife):
+def test_the_presentation_etiquette_is_rechecked(mug_plan, knife_plan):
     # the knife held the other way round: its blade toward the hand, its handle away
     obj = load_object("kitchen_knife")
     blade = next(p for p in obj.parts if p.role == "hazard").center - obj.center_of_mass
-    raw = _raw(knife)
+    raw = _raw(knife_plan)
     _turned(raw, 1, np.cross(blade, [0, 0, 1.0]) if abs(blade[2]) < 0.9 * np.linalg.norm(blade) else [1.0, 0, 0])
     v = _judge(raw)
     assert {"hazards away from the hand", "receiver toward the hand"} <= _failed(v)
     assert _check(v, "hazards").figure < 90 < _check(v, "receiver").figure
     # the mug turned upside down in the hand: tilted while carried and at the presentation
-    raw = _raw(mug)
+    raw = _raw(mug_plan)
     _turned(raw, 0, np.cross(load_object("mug").up, [1.0, 0, 0]))
     c = _check(_judge(raw), "upright")
     assert not c.ok and c.figure > 150
     # the person's site C off the handle
-    raw = _raw(mug)
+    raw = _raw(mug_plan)
     raw["human_grasp"]["point_object"] = (2 * load_object("mug").center_of_mass
                                           - np.asarray(raw["human_grasp"]["point_object"])).tolist()
     c = _check(_judge(raw), "human grasp")
     assert not c.ok and c.figure > 0.01
 
 
-def test_a_failed_or_empty_plan_is_not_ok(tmp_path, mug):
+def test_a_failed_or_empty_plan_is_not_ok(tmp_path, mug_plan):
     path = write_object(tmp_path / "crate", trimesh.creation.box([0.2, 0.2, 0.2]), name="crate")
     p = plan_handover(str(path), mode="direct")
     assert p.status == "no_grasp"
     v = _judge(_raw(p))
     assert not v.ok and _failed(v) == {"plan status"} and "no_grasp, 0 segments" == _check(v, "plan status").figure
-    empty = {**_raw(mug), "segments": []}
+    empty = {**_raw(mug_plan), "segments": []}
     v = _judge(empty)
     assert not v.ok and "plan status" in _failed(v) and "without segments" in _check(v, "plan status").detail
     assert any(m.startswith("plan status") for m in validate_plan(load_plan(json.dumps(empty))))
 
 
-def test_an_old_plan_without_a_scene_cannot_be_rechecked(mug):
-    raw = {**_raw(mug), "schema_version": "1.1"}
+def test_an_old_plan_without_a_scene_cannot_be_rechecked(mug_plan):
+    raw = {**_raw(mug_plan), "schema_version": "1.1"}
     raw.pop("scene")
     raw["robot"].pop("T_world_base")
     v = _judge(raw)
@@ -232,8 +222,8 @@ def test_an_old_plan_without_a_scene_cannot_be_rechecked(mug):
     assert _check(v, "FK replay").ok  # from the base its first sample implies
 
 
-def test_a_changed_scene_file_is_reported(mug):
-    raw = _raw(mug)
+def test_a_changed_scene_file_is_reported(mug_plan):
+    raw = _raw(mug_plan)
     raw["scene"]["sha256"] = "0" * 64
     c = _check(_judge(raw), "scene file")
     assert not c.ok and "changed since the plan was made" in c.detail
@@ -242,10 +232,10 @@ def test_a_changed_scene_file_is_reported(mug):
     assert {"scene file", "collisions"} <= _failed(v) and "unknown scene 'moon'" in _check(v, "collisions").detail
 
 
-def test_the_cli_prints_every_check_and_exits_by_the_verdict(tmp_path, mug):
+def test_the_cli_prints_every_check_and_exits_by_the_verdict(tmp_path, mug_plan):
     good, bad = tmp_path / "good.json", tmp_path / "bad.json"
-    good.write_text(plan_json(mug))
-    raw = _raw(mug)
+    good.write_text(plan_json(mug_plan))
+    raw = _raw(mug_plan)
     raw["segments"][5]["q"][3][0] += 0.2
     bad.write_text(json.dumps(raw))
     r = CliRunner().invoke(app, ["validate", str(good)])
@@ -257,14 +247,14 @@ def test_the_cli_prints_every_check_and_exits_by_the_verdict(tmp_path, mug):
     assert r.exit_code == 2 and "not found" in r.output
 
 
-def test_the_store_refuses_what_the_referee_fails_and_keeps_failed_plans(tmp_path, mug):
+def test_the_store_refuses_what_the_referee_fails_and_keeps_failed_plans(tmp_path, mug_plan):
     store = DataStore(tmp_path / "data")
-    raw = _raw(mug)
+    raw = _raw(mug_plan)
     for T in raw["segments"][0]["T_world_tcp"]:
         T[2][3] += 0.05
     with pytest.raises(ConfigError, match="robot and its base"):
         store.import_plan(raw)
-    failed = {**_raw(mug), "status": "no_grasp", "reason": "no grasp", "segments": [], "grasps": []}
+    failed = {**_raw(mug_plan), "status": "no_grasp", "reason": "no grasp", "segments": [], "grasps": []}
     rec = store.import_plan(failed)
     assert rec["status"] == "no_grasp" and load_plan(store.plan_text(rec["id"])).status == "no_grasp"
-    assert store.import_plan(_raw(mug))["status"] == "ok"
+    assert store.import_plan(_raw(mug_plan))["status"] == "ok"
