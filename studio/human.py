@@ -100,14 +100,20 @@ def length_depth(part: Part, pts: np.ndarray) -> np.ndarray:
     return part.size[k] / 2 - np.abs((np.atleast_2d(pts) - part.center) @ part.R[:, k])
 
 
+def _clear_of(points: np.ndarray, avoid: list[Part], width: float) -> np.ndarray:
+    """(N,) points at least ``width`` [m] from every part box of ``avoid``."""
+    clear = np.ones(len(points), bool)
+    for part in avoid:
+        clear &= box_distance(part, points) >= width
+    return clear
+
+
 def _eligible(points: np.ndarray, owner: np.ndarray, regions: list[Part], avoid: list[Part],
               width: float) -> list[np.ndarray]:
     """Masks over ``points``, strictest first: in a region, clear of ``avoid`` by ``width`` and that
     deep along the region's length (at most half of it); in a region and clear; in a region."""
     inside = owner >= 0
-    clear = np.ones(len(points), bool)
-    for part in avoid:
-        clear &= box_distance(part, points) >= width
+    clear = _clear_of(points, avoid, width)
     deep = np.zeros(len(points), bool)
     for r, part in enumerate(regions):
         m = owner == r
@@ -135,10 +141,7 @@ def _snap(smp, C0: np.ndarray, regions: list[Part], avoid: list[Part] = (),
     if regions:
         masks = _eligible(smp.points, owner, regions, avoid, width)
     else:
-        clear = np.ones(len(smp.points), bool)
-        for part in avoid:
-            clear &= box_distance(part, smp.points) >= width
-        masks = [clear]
+        masks = [_clear_of(smp.points, avoid, width)]
     idx = next((np.flatnonzero(m) for m in masks if m.any()), None)
     if idx is None:  # nothing is clear of the parts to avoid: the nearest sample
         _, k = smp.tree.query(C0)

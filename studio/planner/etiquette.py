@@ -103,9 +103,6 @@ class UprightCheck(_Constrained):
             return ""
         return f"the object tilted {np.degrees(np.arccos(np.clip(z, -1, 1))):.0f}° from upright (at most {self.tol:.0f}°)"
 
-    def tilted(self, q) -> bool:
-        return bool(self.refuses(q))
-
 
 def body_point(human, p: np.ndarray) -> np.ndarray:
     """(N, 3) the nearest points of the person's body axis (feet to head, at ``human.position``) to p (N, 3)."""

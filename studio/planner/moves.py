@@ -54,15 +54,21 @@ def turn_angles(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
 
 
 def arm_ok(ctx, arm: str, Ts: np.ndarray, slack: float | None = None) -> np.ndarray:
-    """(N,) cheap pre-test of TCP poses Ts (N, 4, 4) for ``arm``: within ``reach_margin`` of its
-    reach sphere and approached from the arm's side (the approach axis does not point back at its
-    shoulder by more than ``slack``; default the pick's)."""
-    slack = ctx.hc.facing_slack if slack is None else slack
-    c, r = ctx.robot.reach_sphere(arm)
-    d = Ts[:, :3, 3] - c
-    dist = np.linalg.norm(d, axis=1)
-    facing = np.einsum("nj,nj->n", Ts[:, :3, 2], d) / np.maximum(dist, 1e-9)
-    return (dist <= ctx.hc.reach_margin * r) & (facing > slack)
+    """(N,) cheap pre-test of TCP poses Ts (N, 4, 4) for ``arm`` (``reach_pretest``)."""
+    return reach_pretest(ctx.robot, ctx.hc, arm, Ts[:, :3, 3], Ts[:, :3, 2], slack)
+
+
+def reach_pretest(robot, hc, arm: str, P: np.ndarray, Z: np.ndarray, slack: float | None = None) -> np.ndarray:
+    """(...) the planner's cheap reach pre-test of TCP positions P (..., 3) with approach axes Z
+    (..., 3, or broadcastable): within ``hc.reach_margin`` of ``arm``'s reach sphere and approached
+    from the arm's side (the approach axis does not point back at its shoulder by more than
+    ``slack``, default ``hc.facing_slack``)."""
+    slack = hc.facing_slack if slack is None else slack
+    c, r = robot.reach_sphere(arm)
+    d = P - c
+    dist = np.linalg.norm(d, axis=-1)
+    facing = (d * Z).sum(axis=-1) / np.maximum(dist, 1e-9)
+    return (dist <= hc.reach_margin * r) & (facing > slack)
 
 
 def reach_shortfall(ctx, arm: str, Ts: np.ndarray) -> str:
@@ -201,7 +207,7 @@ def connect(ctx, arm: str, qa, qb, check, cart=None, free_end: bool = False) -> 
     reaches Tb on another IK branch beats a joint-space search."""
     r_cart = None
     if cart is not None:
-        r = cartesian_path(ctx.robot, arm, interpolate_poses(*cart, ctx.mc), qa, check, ctx.mc)
+        r = cartesian(ctx, arm, *cart, qa, check)
         if r.ok and np.abs(r.q[-1] - qb).max() < 1e-3:
             return r
         # a Cartesian path that ends on another IK branch is not used where later checks (the other

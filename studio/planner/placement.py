@@ -55,6 +55,7 @@ def reachable(scene, obj: ObjectModel, R: np.ndarray, spots: np.ndarray, config:
     planner's own (``grasp_policy.cached_grasps``: the same cache), computed once: at rest on the
     table they do not depend on where on the table the object lies."""
     from .grasp_policy import cached_grasps, table_plane
+    from .moves import reach_pretest
 
     hc, robot = config.handover, scene.robot
     T0 = _resting_at(obj, R, spots[0], _table_top(_table(scene)))
@@ -64,15 +65,11 @@ def reachable(scene, obj: ObjectModel, R: np.ndarray, spots: np.ndarray, config:
         c = cached_grasps(obj, robot.arm_info(arm).gripper, plane, config, seed)
         P = c.Ts_object_tcp[:, :3, 3] @ R.T + T0[:3, 3]  # (N, 3) at spots[0]
         Z = c.Ts_object_tcp[:, :3, 2] @ R.T  # approach axes, the same at every spot
-        centre, r = robot.reach_sphere(arm)
         n = np.zeros(len(spots), np.int64)
         for k in range(0, len(spots), 256):  # (256, N, 3) at a time
             shift = np.zeros((len(spots[k:k + 256]), 1, 3))
             shift[:, 0, :2] = spots[k:k + 256] - spots[0]
-            d = P[None] + shift - centre
-            dist = np.linalg.norm(d, axis=2)
-            facing = np.einsum("snj,nj->sn", d, Z) / np.maximum(dist, 1e-9)
-            n[k:k + 256] = ((dist <= hc.reach_margin * r) & (facing > hc.facing_slack)).sum(axis=1)
+            n[k:k + 256] = reach_pretest(robot, hc, arm, P[None] + shift, Z[None]).sum(axis=1)
         worst = np.minimum(worst, n)
     return worst
 

@@ -57,11 +57,14 @@ def _with(q_home, robot, **arms) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Hands:
-    """The pair's grasps: T1, T2 (4, 4) T_object_tcp of hands 1 and 2; w / o: their widths and
+    """The pair's grasps: T1, T2 (4, 4) T_object_tcp of hands 1 and 2 and their inverses
+    T1_inv, T2_inv (T_tcp_object, where each hand holds the object); w / o: their widths and
     openings [m]."""
 
     T1: np.ndarray
     T2: np.ndarray
+    T1_inv: np.ndarray
+    T2_inv: np.ndarray
     w1: float
     o1: float
     w2: float
@@ -70,7 +73,8 @@ class _Hands:
     @classmethod
     def of(cls, o: HandOrder, pair: Pair) -> "_Hands":
         i1, i2 = pair.held.pick.i, pair.taker.i
-        return cls(o.c1.Ts_object_tcp[i1], o.c2.Ts_object_tcp[i2], float(o.c1.widths[i1]), float(o.c1.openings[i1]),
+        T1, T2 = o.c1.Ts_object_tcp[i1], o.c2.Ts_object_tcp[i2]
+        return cls(T1, T2, np.linalg.inv(T1), np.linalg.inv(T2), float(o.c1.widths[i1]), float(o.c1.openings[i1]),
                    float(o.c2.widths[i2]), float(o.c2.openings[i2]))
 
 
@@ -100,8 +104,8 @@ def exchange(ctx, o: HandOrder, T_mid: np.ndarray, pair: Pair) -> Outcome | Fail
     # hand 1: pick, lift and transfer to mid-air (hand 2 at home)
     a1, pick, q_home = o.a1, pair.held.pick, o.q_home
     chk_open1 = ctx.arm_check(ctx.pick_ck, a1, q_home, h.o1)
-    chk_lift1 = ctx.held(ctx.arm_check(ctx.carry(a1, np.linalg.inv(h.T1), ignore=("table",)), a1, q_home, h.w1),
-                         a1, np.linalg.inv(h.T1))
+    chk_lift1 = ctx.held(ctx.arm_check(ctx.carry(a1, h.T1_inv, ignore=("table",)), a1, q_home, h.w1), a1,
+                         h.T1_inv)
     pm = PickMotion(a1, ctx.T_obj @ h.T1, pick.q_pre, pick.q_pick, pick.q_lift, h.o1, h.w1, chk_open1, chk_lift1)
     segs, fail = arm_segments(ctx, pm, q_home, pair.held.q_mid, T_mid @ h.T1, at.chk_carry1, kind="transfer")
     if segs is None:
@@ -116,7 +120,7 @@ def _at_midair(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands) -> _MidAir | Fai
     """Hand 1's back-off pose, hand 2's presentation, hand 2 coming in and hand 1's retreat."""
     robot, a1, a2, q_home = ctx.robot, o.a1, o.a2, o.q_home
     q_mid1, q_mid2, i2, j = pair.held.q_mid, pair.q_mid2, pair.taker.i, pair.taker.j
-    ck2 = ctx.carry(a2, np.linalg.inv(h.T2), ignore=())
+    ck2 = ctx.carry(a2, h.T2_inv, ignore=())
     q_full_mid = _with(q_home, robot, **{a1: q_mid1, a2: q_mid2})
     chk_ret = ctx.arm_check(ck2, a1, q_full_mid, h.o1)
     ret = _back_off(ctx, a1, T_mid @ h.T1, q_mid1, chk_ret)
@@ -124,8 +128,7 @@ def _at_midair(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands) -> _MidAir | Fai
         return ret
     # presentation by hand 2 (hand 1 retreated)
     q_after = _with(q_home, robot, **{a1: ret.q})
-    T2_inv = np.linalg.inv(h.T2)
-    chk_shown = ctx.handing(ctx.arm_check(ck2, a2, q_after, h.w2), a2, T2_inv)
+    chk_shown = ctx.handing(ctx.arm_check(ck2, a2, q_after, h.w2), a2, h.T2_inv)
     shown, fail = present(ctx, a2, o.oris[j], o.pos, h.T2, q_mid2, chk_shown)
     if shown is None:
         # a heuristic: the presentation's target does not depend on the mid-air pose (its IK seed and
@@ -133,9 +136,9 @@ def _at_midair(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands) -> _MidAir | Fai
         ctx.memo[("present_fail", a2, i2, j)] = (False,)
         return fail.at(stage="presentation", detail=f"{o.oris[j].label}: {fail.detail}", context=_hand(2, a2))
     t1 = time.perf_counter()
-    carry1 = ctx.carry(a1, np.linalg.inv(h.T1), ignore=())
+    carry1 = ctx.carry(a1, h.T1_inv, ignore=())
     chk_carry1 = ctx.held(ctx.arm_check(carry1, a1, q_home, h.w1), a1,  # (sets hand 1 closed on the object)
-                          np.linalg.inv(h.T1))
+                          h.T1_inv)
     chk2_open = ctx.arm_check(carry1, a2, _with(q_home, robot, **{a1: q_mid1}), h.o2)
     come = _come_in(ctx, a2, T_mid @ h.T2, q_mid2, chk2_open)
     if isinstance(come, Failure):
@@ -167,7 +170,7 @@ def _hand2(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands, at: _MidAir, segs: l
     segs.append(hold(robot, "release", a1, pair.held.q_mid, h.w1, h.o1, segs[-1].t[-1]))
     segs.append(segment(ctx, "retreat", a1, at.r_ret.q, h.o1, segs[-1].t[-1], at.r_ret.planner))
     chk_present = ctx.handing(ctx.arm_check(at.ck2, a2, _with(o.q_home, robot, **{a1: at.r_ret.q[-1]}), h.w2), a2,
-                              np.linalg.inv(h.T2))
+                              h.T2_inv)
     fail = start_failure(chk_present, qg, "handover", a2)
     if fail is not None:
         return fail.at(context=_hand(2, a2))
