@@ -8,7 +8,7 @@ holds only what overrides them (``hstudio config`` prints the effective values);
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import numpy as np
 import yaml
@@ -141,6 +141,9 @@ class MotionConfig(Strict):  # PlannerConfig.motion
     ik_safety: Pos = 0.25  # [s] wall-clock cap on iteration-budgeted IK (pathological cases only)
     cart_ik_iters: PosInt = 40  # [iterations] IK iterations per Cartesian sample
     rrt_step: Pos = 0.3  # [rad] RRT-Connect extension step
+    constrained_search: Literal["projection", "rejection"] = "projection"  # RRT-Connect under an upright
+    #   constraint: every new node projected onto it (Jacobian steps), or nodes that break it refused
+    projection_iters: PosInt = 8  # [iterations] Newton steps of one projection onto the upright constraint
     fk_tol: Pos = 1e-5  # [m] validate: FK replay vs stored T_world_tcp
 
 

@@ -58,6 +58,13 @@ class ScoredGrasps:
         total = _total(self.terms, w, self.included)
         return replace(self, weights=w, total=total, order=_rank(total, self.feasible))
 
+    def refusing(self, mask: np.ndarray, why: str) -> "ScoredGrasps":
+        """The same scores with the grasps in ``mask`` (N,) infeasible too (reason ``why`` where
+        they had none)."""
+        reasons = np.where(mask & (self.reasons == ""), why, self.reasons)
+        feasible = reasons == ""
+        return replace(self, reasons=reasons, feasible=feasible, order=_rank(self.total, feasible))
+
     def top(self, n: int) -> np.ndarray:
         """Indices of the n best feasible grasps."""
         return self.order[: min(n, int(self.feasible.sum()))]
@@ -124,6 +131,19 @@ def score_grasps(obj: ObjectModel, cands: GraspCandidates, *, direction=None, up
                         _rank(total, feasible))
 
 
+def contacts_on(obj: ObjectModel, cands: GraspCandidates, roles: Sequence[str]) -> tuple[np.ndarray, str]:
+    """((N,) where a finger contact of a candidate lies inside a part of one of ``roles``, the
+    first such part's reason): the test the plan's referee makes of every grasp. H2G2's first
+    hand, scored without the functionality term, may hold the receiver part that the presenting
+    hand leaves free, but not touch a functional one."""
+    hit, why = np.zeros(len(cands), bool), ""
+    for part in obj.parts_with_role(*roles):
+        h = part.contains(cands.contacts[:, 0]) | part.contains(cands.contacts[:, 1])
+        why = why or (f"fingers on {part.role} part '{part.name}'" if h.any() else "")
+        hit |= h
+    return hit, why
+
+
 class _Ctx:
     """Shared inputs of the five terms; each method returns (score (N,), breakdown, hard list)."""
 
@@ -170,6 +190,15 @@ class _Ctx:
             sub["collision.table_clearance"] = np.clip(lowest / self.cfg.gc5.clearance_scale, 0, 1)
         return self._mean(sub), sub, []
 
+    def fingers_on(self, part) -> np.ndarray:
+        """(N,) a finger box overlaps ``part`` grown by ``gc5.part_margin``."""
+        margin = self.cfg.gc5.part_margin
+        hit = np.zeros(self.N, bool)
+        for f in range(2):
+            hit |= obb_overlap(self.finger_c[:, f], self.R, np.tile(self.finger_h, (self.N, 1)),
+                               part.center, part.R, part.size / 2 + margin)
+        return hit
+
     def _regions(self, roles):
         regions = [(p, p.role) for p in self.obj.parts if p.role in roles]
         return regions + [(z, "zone") for z in self.zones]
@@ -178,10 +207,7 @@ class _Ctx:
         margin = self.cfg.gc5.part_margin
         hard, clear = [], []
         for part, role in self._regions(("receiver", "functional")):
-            hit = np.zeros(self.N, bool)
-            for f in range(2):
-                hit |= obb_overlap(self.finger_c[:, f], self.R, np.tile(self.finger_h, (self.N, 1)),
-                                   part.center, part.R, part.size / 2 + margin)
+            hit = self.fingers_on(part)
             label = "human zone" if role == "zone" else f"{role} part"
             hard.append((hit, f"fingers on {label} '{part.name}'"))
             dist = np.min([point_obb_distance(self.c.contacts[:, k], part.center, part.R, part.size / 2)

@@ -33,29 +33,36 @@ def test_the_carried_tilt_is_measured_on_the_object_not_the_gripper():
     assert np.allclose(tilt_deg(R, [0, 1, 0]), [90, 50])
 
 
+class Free:
+    """An arm check that refuses nothing (the constraint alone is under test)."""
+
+    last_kind = "collision"
+
+    def __call__(self, q):
+        return ""
+
+    def fast(self, q):
+        return ""
+
+    def first(self, Q):
+        return -1
+
+
+def _upright_at_home(robot, arm):
+    """(UprightCheck, T_tcp_object): the object upright (its frame = world axes) at the arm's home."""
+    T_tcp_obj = np.eye(4)
+    T_tcp_obj[:3, :3] = robot.fk(arm, robot.home(arm))[:3, :3].T
+    return UprightCheck(robot, arm, Free(), T_tcp_obj, [0, 0, 1], TOL), T_tcp_obj
+
+
 def test_the_upright_check_refuses_a_tilted_hold_with_its_own_kind():
     from studio.scene import load_scene
 
     sc = load_scene("default")
     robot, arm = sc.robot, sc.robot.arms[0]
 
-    class Free:
-        last_kind = "collision"
-
-        def __call__(self, q):
-            return ""
-
-        def fast(self, q):
-            return ""
-
-        def first(self, Q):
-            return -1
-
     q = robot.home(arm)
-    R_tcp = robot.fk(arm, q)[:3, :3]
-    T_tcp_obj = np.eye(4)
-    T_tcp_obj[:3, :3] = R_tcp.T  # the object upright (its frame = world axes) at home
-    ck = UprightCheck(robot, arm, Free(), T_tcp_obj, [0, 0, 1], TOL)
+    ck, T_tcp_obj = _upright_at_home(robot, arm)
     assert ck(q) == "" and ck.fast(q) == ""
     lo, hi = robot.joint_limits(arm)
     wrist = q.copy()
@@ -63,6 +70,66 @@ def test_the_upright_check_refuses_a_tilted_hold_with_its_own_kind():
     assert tilt_deg(robot.fk(arm, wrist)[:3, :3] @ T_tcp_obj[:3, :3], [0, 0, 1])[()] > TOL
     assert "tilted" in ck(wrist) and ck.last_kind == "tilt"
     assert ck.first(np.stack([q, q, wrist, q])) == 2
+
+
+def test_projection_brings_a_tilted_hold_back_within_the_tolerance_nearby():
+    from studio.scene import load_scene
+
+    robot = load_scene("default").robot
+    arm = robot.arms[0]
+    ck, T_tcp_obj = _upright_at_home(robot, arm)
+    lo, hi = robot.joint_limits(arm)
+    q0 = robot.home(arm)
+    assert ck.project(q0) is q0  # already upright: untouched
+    rng = np.random.default_rng(3)
+    moved, tilts = 0, []
+    for _ in range(40):
+        q = (q0 + rng.uniform(-0.6, 0.6, len(q0))).clip(lo, hi)
+        before = tilt_deg(robot.fk(arm, q)[:3, :3] @ T_tcp_obj[:3, :3], [0, 0, 1])[()]
+        p = ck.project(q)
+        if before > TOL and p is not None:
+            after = tilt_deg(robot.fk(arm, p)[:3, :3] @ T_tcp_obj[:3, :3], [0, 0, 1])[()]
+            tilts.append(after)
+            assert after <= TOL and ck(p) == ""
+            assert np.all(p >= lo - 1e-12) and np.all(p <= hi + 1e-12)
+            assert np.abs(p - q).max() < np.abs(q - q0).max() + 0.5  # near q, not back to some far pose
+            moved += 1
+    assert moved >= 20, moved  # most tilted samples project
+    upside_down = T_tcp_obj.copy()
+    upside_down[:3, :3] = T_tcp_obj[:3, :3] @ np.diag([1.0, -1.0, -1.0])
+    flipped = UprightCheck(robot, arm, Free(), upside_down, [0, 0, 1], TOL)
+    assert flipped.project(q0) is None  # 180° off: no gradient to follow, no answer
+
+
+def test_a_projected_search_finds_upright_paths_that_rejection_misses():
+    """Free space but for the constraint: upright holds all over the arm's joint space, the straight
+    joint line between home and each tilting the object on the way."""
+    from studio.planner.motion import joint_path, rrt_path
+    from studio.scene import load_scene
+
+    robot = load_scene("default").robot
+    arm = robot.arms[0]
+    ck, T_tcp_obj = _upright_at_home(robot, arm)
+    lo, hi = robot.joint_limits(arm)
+    qa, rng = robot.home(arm), np.random.default_rng(0)
+    goals = []
+    while len(goals) < 8:
+        qb = ck.project(lo + rng.random(len(qa)) * (hi - lo))
+        if qb is not None and not joint_path(qa, qb, ck).ok:
+            goals.append(qb)
+    solved = {}
+    for method in ("projection", "rejection"):
+        solved[method] = 0
+        for qb in goals:
+            r = rrt_path(qa, qb, lo, hi, ck, seed=1, max_iter=300, project=ck.project if method == "projection" else None)
+            if not r.ok:
+                assert r.kind == "no_path" and "upright" in r.reason, r.reason
+                continue
+            R = np.array([robot.fk(arm, q)[:3, :3] for q in r.q]) @ T_tcp_obj[:3, :3]
+            assert tilt_deg(R, [0, 0, 1]).max() <= TOL
+            assert np.allclose(r.q[0], qa) and np.allclose(r.q[-1], qb)
+            solved[method] += 1
+    assert solved["projection"] == len(goals) and solved["rejection"] < len(goals), solved
 
 
 def test_h2g2_mid_air_poses_keep_an_upright_object_upright():

@@ -136,3 +136,55 @@ def test_candidates_are_collision_free_by_an_exact_check():
         for ci, sz in zip(centres, sizes):
             box = fcl.CollisionObject(fcl.Box(*sz), fcl.Transform(T[:3, :3], T[:3, :3] @ ci + T[:3, 3]))
             assert not fcl.collide(box, target, fcl.CollisionRequest(), fcl.CollisionResult())
+
+
+def test_shares_are_as_even_as_the_groups_allow():
+    from studio.grasps.sites import _shares
+
+    assert _shares([1000], 200) == [200]
+    assert _shares([3000, 20, 500, 5], 200) == [88, 20, 87, 5]  # the small groups whole, the rest split
+    assert _shares([100, 100, 100], 200) == [67, 67, 66]
+    for sizes in ([7, 900, 33], [1, 1, 500], [250, 250]):
+        sh = _shares(sizes, 200)
+        assert sum(sh) == 200 and all(0 <= a <= n for a, n in zip(sh, sizes))
+
+
+def test_a_small_robot_part_on_a_large_body_keeps_its_sites_under_the_cap(tmp_path):
+    """A 30 cm cylinder whose robot part is a 2 cm band at one end: a plain random cap of 60 sites
+    would leave the band about 60 × 2/30 ≈ 4; shared out by region it gets its even share."""
+    from studio import load_object
+    from studio.config import load_planner_config
+    from studio.grasps import compute_grasps
+    from tests.conftest import write_object
+
+    mesh = trimesh.creation.cylinder(radius=0.02, height=0.30, sections=48)
+    path = write_object(tmp_path / "rod", mesh, name="rod", parts=[
+        {"name": "band", "role": "robot", "center": [0, 0, 0.14], "size": [0.05, 0.05, 0.02]},
+        {"name": "grip", "role": "receiver", "center": [0, 0, -0.05], "size": [0.05, 0.05, 0.16]}])
+    obj = load_object(path)
+    base = load_planner_config()
+    cfg = load_planner_config(grasps={**base.grasps.model_dump(), "max_sites": 60})
+    c = compute_grasps(obj, config=cfg, support=None)
+    band = obj.parts_with_role("robot")[0]
+    on_band = {tuple(np.round(t[:3, 3], 6)) for t, k in zip(c.Ts_object_tcp, band.contains(c.contacts[:, 0]))
+               if k}
+    assert len(on_band) >= 60 // 3 - 2, len(on_band)  # three regions: band, grip, the rest
+
+
+def test_a_presentation_is_polite_only_with_the_receiver_toward_the_hand_and_hazards_away(tmp_path):
+    from studio import load_object
+    from studio.planner.etiquette import facing_angles, impolite
+    from tests.conftest import write_object
+
+    path = write_object(tmp_path / "tool", trimesh.creation.box([0.2, 0.02, 0.02]), name="tool", parts=[
+        {"name": "handle", "role": "receiver", "center": [0.06, 0, 0], "size": [0.08, 0.02, 0.02]},
+        {"name": "blade", "role": "hazard", "center": [-0.06, 0, 0], "size": [0.08, 0.02, 0.02]}])
+    obj = load_object(path)
+    hand = np.array([1.0, 0.0, 0.0])
+    T = np.eye(4)  # handle (+x) toward the hand at +x
+    rec, haz = facing_angles(T, obj, hand)
+    assert rec == pytest.approx(0, abs=1) and haz == pytest.approx(180, abs=1) and impolite(T, obj, hand) == ""
+    T[:3, :3] = np.diag([-1.0, -1.0, 1.0])  # turned round: the blade toward the hand
+    assert "receiver part points 180°" in impolite(T, obj, hand)
+    T[:3, :3] = np.array([[0, -1.0, 0], [1.0, 0, 0], [0, 0, 1.0]])  # across: both at 90°
+    assert "receiver" in impolite(T, obj, hand)

@@ -12,6 +12,7 @@ from studio import load_object
 from studio.cli import _join_at, app
 from studio.config import load_planner_config
 from studio.errors import StudioError
+from studio.planner.moves import reach_pretest
 from studio.planner.placement import _rest_R, default_pose, on_table, reachable
 from studio.scene import load_scene
 
@@ -37,12 +38,35 @@ def _centre(obj, T):
     return T[:3, :3] @ obj.mesh.bounds.mean(axis=0) + T[:3, 3]
 
 
-def test_a_small_object_stays_at_the_near_half_centre_resting_on_the_table(scene, tmp_path):
+def test_a_small_object_stays_at_the_near_half_centre_where_long_arms_reach_it(scene, tmp_path):
+    from studio.robots import load_robot
+    from studio.scene import scene_with_robot
+
+    baxter = scene_with_robot(scene, load_robot("baxter"))
     o = _bar(tmp_path, 0.08)
-    T = default_pose(scene, o)
+    T = default_pose(baxter, o)
     assert np.allclose(_centre(o, T)[:2], _spot(scene), atol=1e-9)
     top = scene.table.center[2] + scene.table.size[2] / 2
     assert (o.mesh.vertices @ T[:3, :3].T + T[:3, 3])[:, 2].min() == pytest.approx(top, abs=1e-9)
+
+
+def test_the_humanoid_gets_a_small_object_nearer_where_its_wrists_reach_the_top_down_grasps(scene, tmp_path):
+    """At the near-half centre (x 0.425 m) the humanoid's wrist, 0.14 m above a top-down grasp, is
+    beyond its reach (IK agrees: a top-down TCP at 0.76 m height solves up to x ≈ 0.43 m only)."""
+    o = _bar(tmp_path, 0.08)
+    T = default_pose(scene, o)
+    cfg = load_planner_config()
+    at_base = reachable(scene, o, _rest_R(o), _spot(scene)[None], cfg)[0]
+    there = reachable(scene, o, T[:3, :3], _centre(o, T)[None, :2], cfg)[0]
+    assert _centre(o, T)[0] < _spot(scene)[0] and there > at_base
+    robot, arm = scene.robot, scene.robot.arms[0]
+    Td = np.eye(4)
+    Td[:3, :3] = np.diag([1.0, -1.0, -1.0])  # approach straight down
+    for x, solvable in ((0.40, True), (0.46, False)):
+        Td[:3, 3] = [x, 0.0, 0.76]
+        wrist_in = bool(reach_pretest(robot, cfg.handover, arm, Td[:3, 3], Td[:3, 2]))
+        solved = any(robot.ik(arm, Td, q_seed=q, max_iters=200).success for q in robot.nearest_seeds(arm, Td, 20))
+        assert wrist_in == solved == solvable, (x, wrist_in, solved)
 
 
 def test_a_long_tool_pointing_away_is_turned_and_moved_where_both_arms_reach_more_of_it(scene, tmp_path):

@@ -61,7 +61,7 @@ def test_no_finger_contact_inside_receiver_or_functional_parts(fixture, request)
                 assert not part.contains(np.asarray(g.contacts)).any(), (g.arm, g.role, part.name)
 
 
-@pytest.mark.parametrize("name,robot", [("kitchen_knife", "humanoid"), ("hammer", "baxter"), ("book", "humanoid"),
+@pytest.mark.parametrize("name,robot", [("kitchen_knife", "humanoid"), ("scissors", "baxter"), ("book", "humanoid"),
                                         ("book", "baxter")])
 def test_forced_h2g2_uses_both_hands_that_never_collide(name, robot, knife_plan):
     """Both hands take part, and a replay of both arms finds no contact with each other, the object

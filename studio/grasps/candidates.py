@@ -18,7 +18,7 @@ from ..geometry import make_T
 from ..objects import ObjectModel, load_object
 from .funnel import Funnel
 from .hand import box_geometry, exact_check, hand_rotations, object_check, openings, support_check
-from .sites import Sites, facet_pair_sites, measure_pads, merge_sites, ray_pair_sites, select_sites
+from .sites import Sites, facet_pair_sites, measure_pads, merge_sites, ray_pair_sites, select_sites, site_regions
 
 REJECT_REASONS = ("support plane", "object collision", "not evaluated (cap)")
 
@@ -115,7 +115,7 @@ def compute_grasps(obj, gripper: GripperSpec | str | None = None, *, config: Pla
     n_merged = len(merged["w"])
     funnel = funnel.add("site merge", "sites", n_raw, n_merged, near_duplicates=n_raw - n_merged)
     clear = site_clears_support(merged, g, plane, cfg)
-    merged = select_sites(merged, clear, cfg.max_sites, seed)
+    merged = select_sites(merged, clear, cfg.max_sites, seed, site_regions(obj, merged))
     funnel = funnel.add("site support", "sites", n_merged, len(merged["w"]),
                         no_rotation_clears_the_support=int((~clear).sum()),
                         over_max_sites=int(clear.sum()) - len(merged["w"]))

@@ -13,7 +13,7 @@ import shapely
 import shapely.affinity
 
 from ..config import GraspConfig, GripperSpec
-from ..geometry import any_perpendicular, unit
+from ..geometry import any_perpendicular, point_obb_distance, unit
 from ..objects import ObjectModel
 from .funnel import Funnel
 from .prep import Facets, planar_facets, ray_hits, smoothed_normals, surface_samples
@@ -212,18 +212,60 @@ def merge_sites(raw: list[dict], cfg: GraspConfig) -> tuple[dict, int]:
     return {k: v[first] for k, v in s.items()}, n0
 
 
-def select_sites(s: dict, keep: np.ndarray, max_sites: int, seed: int = 0) -> dict:
-    """The sites in ``keep`` (bool per site), capped at ``max_sites``: facet sites first, then a
-    seeded random choice of ray sites (order preserved)."""
+def select_sites(s: dict, keep: np.ndarray, max_sites: int, seed: int = 0, region: np.ndarray | None = None) -> dict:
+    """The sites in ``keep`` (bool per site), capped at ``max_sites``: shared out over the
+    ``region``s (int per site, see ``site_regions``) as evenly as they allow (``_shares``), and
+    within a region facet sites first, then a seeded random choice of ray sites (order
+    preserved). One region: the plain cap."""
     idx = np.flatnonzero(keep)
     if len(idx) > max_sites:
-        fac = idx[s["s"][idx] == 0][:max_sites]
-        rest = idx[s["s"][idx] != 0]
-        room = max_sites - len(fac)
-        pick = np.sort(np.random.default_rng(seed).choice(rest, size=room, replace=False)) if room > 0 else rest[:0]
-        idx = np.sort(np.concatenate([fac, pick]))
+        region = np.zeros(len(keep), int) if region is None else np.asarray(region)
+        groups = [idx[region[idx] == r] for r in np.unique(region[idx])]
+        quota = _shares([len(g) for g in groups], max_sites)
+        chosen = []
+        for k, (g, n) in enumerate(zip(groups, quota)):
+            fac = g[s["s"][g] == 0][:n]
+            rest = g[s["s"][g] != 0]
+            room = n - len(fac)
+            rng = np.random.default_rng(seed + k)  # (one region: the draw of a cap without regions)
+            chosen += [fac, np.sort(rng.choice(rest, size=room, replace=False)) if room > 0 else rest[:0]]
+        idx = np.sort(np.concatenate(chosen))
         idx = idx[np.argsort(s["s"][idx], kind="stable")]
     return {k: v[idx] for k, v in s.items()}
+
+
+def _shares(sizes: list[int], total: int) -> list[int]:
+    """Shares of ``total`` for groups of ``sizes`` (sum > total): as even as the groups allow
+    (water-filling: what a small group leaves goes to the others)."""
+    share, left = [0] * len(sizes), total
+    open_ = [k for k, n in enumerate(sizes) if n > 0]
+    while left > 0 and open_:
+        each = max(1, left // len(open_))
+        for k in list(open_):
+            add = min(each, sizes[k] - share[k], left)
+            share[k] += add
+            left -= add
+            if share[k] >= sizes[k]:
+                open_.remove(k)
+            if left == 0:
+                break
+    return share
+
+
+def site_regions(obj, s: dict) -> np.ndarray:
+    """(S,) the region of each site (centres ``c`` (S, 3), axes ``y``, widths ``w``): 1 + the index
+    of the first annotated part name (the boxes of one name are one part: a bowl's opening) that
+    one of its contacts (c ± w/2 along y) lies in, 0 for none. A capped site list shares itself
+    out over the regions, so that a small part on a large body (the rim a bowl is held by, a
+    spoon's neck) keeps its sites."""
+    c, y, w = np.asarray(s["c"]), np.asarray(s["y"]), np.asarray(s["w"])
+    contacts = np.concatenate([c - y * w[:, None] / 2, c + y * w[:, None] / 2])  # (2S, 3)
+    names = list(dict.fromkeys(p.name for p in obj.parts))
+    region = np.zeros(len(c), int)
+    for part in obj.parts:
+        inside = (point_obb_distance(contacts, part.center, part.R, part.size / 2) <= 0).reshape(2, -1).any(axis=0)
+        region[inside & (region == 0)] = names.index(part.name) + 1
+    return region
 
 
 def _pad_disc(r: float) -> np.ndarray:

@@ -113,7 +113,8 @@ class PlanContext:
         also refuses configurations that tilt it more than ``handover.upright_tol_deg``."""
         if not self.obj.keep_upright:
             return check
-        return UprightCheck(self.robot, arm, check, T_tcp_obj, self.obj.up, self.hc.upright_tol_deg)
+        return UprightCheck(self.robot, arm, check, T_tcp_obj, self.obj.up, self.hc.upright_tol_deg,
+                            self.mc.projection_iters)
 
     def handing(self, check, arm: str, T_tcp_obj: np.ndarray):
         """``held`` for the ``handover`` segment: an object with hazard parts may also not point one

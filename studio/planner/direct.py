@@ -97,6 +97,7 @@ def _arm(ctx, arm, oris, pos, tally: "_Tally") -> Outcome | None:
             short = reach_shortfall(ctx, arm, ctx.T_obj @ cands.Ts_object_tcp[feasible])
             tally.failures.append(Failure("out_of_reach", "reach pre-test", arm, short or "no GC5-feasible grasp is "
                                           "within the arm's reach at both the pick and the presentation"))
+        tally.die(tally.failures[-1].cause, len(cands))  # every candidate of the arm ended here
         return None
     n = ctx.hc.max_direct_trials
     untried = len({t.i for t in trials} - {t.i for t in trials[:n]})

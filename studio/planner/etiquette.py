@@ -84,24 +84,84 @@ class _Constrained:
         end = len(Q) if k < 0 else k
         return next((i for i in range(end) if self.refuses(Q[i])), k)
 
+    @property
+    def project(self):
+        """``project(q) -> q' | None`` onto the constraint of an inner check that has one (see
+        ``UprightCheck.project``), else None."""
+        return getattr(self.inner, "project", None)
+
 
 class UprightCheck(_Constrained):
     """Refuses configurations in which the object ``arm`` holds (T_tcp_object (4, 4)) tilts more
-    than ``tol_deg`` from upright."""
+    than ``tol_deg`` from upright; ``project`` moves a configuration onto the constraint (the
+    joint-space search's projection, ``motion.constrained_search``)."""
 
     kind = "tilt"
 
-    def __init__(self, robot, arm: str, inner, T_tcp_object: np.ndarray, up_object, tol_deg: float):
+    def __init__(self, robot, arm: str, inner, T_tcp_object: np.ndarray, up_object, tol_deg: float, iters: int = 8):
         super().__init__(robot, arm, inner, f"upright (within {tol_deg:.0f}°)")
         u = np.asarray(up_object, float)
         self.u_tcp = T_tcp_object[:3, :3] @ (u / np.linalg.norm(u))  # the object's up in the TCP frame
-        self.cos_max, self.tol = float(np.cos(np.radians(tol_deg))), tol_deg
+        self.cos_max, self.tol, self.iters = float(np.cos(np.radians(tol_deg))), tol_deg, iters
+        self.cos_aim = float(np.cos(np.radians(0.8 * tol_deg)))  # a projection aims a little inside
+        self.lower, self.upper = robot.joint_limits(arm)
 
     def refuses(self, q) -> str:
         z = float((self.robot.fk(self.arm, q)[:3, :3] @ self.u_tcp)[2])
         if z >= self.cos_max:
             return ""
         return f"the object tilted {np.degrees(np.arccos(np.clip(z, -1, 1))):.0f}° from upright (at most {self.tol:.0f}°)"
+
+    def project(self, q) -> np.ndarray | None:
+        """q (n,) itself when the object is upright there, else the nearby configuration that
+        Gauss-Newton steps on the up axis's height u_z reach (d u_z / dq = u_y J_ωx - u_x J_ωy,
+        the minimum-norm step each time, within the joint limits), or None when ``iters`` steps
+        do not get within the tolerance (an object upside down has no gradient to follow)."""
+        q = np.asarray(q, float)
+        for k in range(self.iters + 1):
+            u = self.robot.fk(self.arm, q)[:3, :3] @ self.u_tcp
+            if u[2] >= (self.cos_max if k == 0 else self.cos_aim):
+                return q
+            if k == self.iters:
+                break
+            Jw = self.robot.jacobian(self.arm, q)[3:]
+            g = u[1] * Jw[0] - u[0] * Jw[1]
+            gg = float(g @ g)
+            if gg < 1e-12:
+                return None
+            q = (q + g * ((self.cos_aim - u[2]) / gg)).clip(self.lower, self.upper)
+        return q if u[2] >= self.cos_max else None
+
+
+def facing_angles(T_world_object: np.ndarray, obj, hand) -> tuple[float | None, float | None]:
+    """(receiver angle, smallest hazard angle) [deg] of an object presented at T_world_object (4, 4):
+    between the way from its centre of mass to the receiving hand (3,) and, in the world, the
+    receiver direction (``human.default_direction``) / each hazard part's direction from the centre
+    of mass; None where the object has no receiver / hazard part. Presented politely: the first
+    under 90°, the second over 90° (the planner's presentation and the plan's referee alike)."""
+    from ..human import default_direction
+
+    T = np.asarray(T_world_object, float)
+    com = obj.center_of_mass
+    w = np.asarray(hand, float) - (T[:3, :3] @ com + T[:3, 3])
+
+    def angle(v_object):
+        v = T[:3, :3] @ v_object
+        return float(np.degrees(np.arccos(np.clip(v @ w / (np.linalg.norm(v) * np.linalg.norm(w) + 1e-12), -1, 1))))
+
+    haz = obj.parts_with_role("hazard")
+    return (angle(default_direction(obj)) if obj.parts_with_role("receiver") else None,
+            min(angle(p.center - com) for p in haz) if haz else None)
+
+
+def impolite(T_world_object: np.ndarray, obj, hand) -> str:
+    """'' when ``facing_angles`` are polite (receiver toward the hand, hazards away), else why."""
+    rec, haz = facing_angles(T_world_object, obj, hand)
+    if rec is not None and rec >= 90:
+        return f"the receiver part points {rec:.0f}° from the hand (under 90° wanted)"
+    if haz is not None and haz <= 90:
+        return f"a hazard points {haz:.0f}° from the hand (over 90° wanted)"
+    return ""
 
 
 def body_point(human, p: np.ndarray) -> np.ndarray:

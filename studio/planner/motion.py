@@ -123,11 +123,16 @@ def _edge_free(qa, qb, check, step: float = _DEFAULT.joint_step) -> bool:
 
 
 def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, mc: MotionConfig = _DEFAULT,
-             coarse: bool = True) -> PathResult:
+             coarse: bool = True, project=None) -> PathResult:
     """RRT-Connect in the arm's joint space (a straight segment was blocked), extending by
     ``mc.rrt_step``: edges checked every 2 × ``mc.joint_step`` while the trees grow, then the
     shortcut path densified to ``mc.joint_step`` and every sample checked again; when that dense
     check fails, the search runs again with edges checked every ``mc.joint_step``.
+
+    ``project(q) -> q' | None``: a constraint on the path (the held object upright), onto which
+    every new node is projected before its edge is checked (CBiRRT's projection; ``check`` still
+    refuses any sample off the constraint, so an edge between two projected nodes that bulges
+    off it is refused like a colliding one). Without it a constrained ``check`` only rejects.
 
     Written here rather than taken from OMPL: OMPL's random stream can be seeded only once per
     process, so its paths depend on what ran before in the process, and plans must be
@@ -151,6 +156,10 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
     def extend(tree, q):
         i = nearest(tree, q)
         q_new = steer(tree[0][i], q)
+        if project is not None:
+            q_new = project(q_new)
+            if q_new is None or np.abs(q_new - tree[0][i]).max() < 1e-6:
+                return None
         if not _edge_free(tree[0][i], q_new, check, step=(2 if coarse else 1) * js):  # coarse while growing
             return None
         tree[0].append(q_new)
@@ -171,11 +180,16 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
         if i is None:
             continue
         target = a[0][i]
-        while True:  # connect the other tree greedily
+        gap = np.inf
+        while True:  # connect the other tree greedily (while it gets closer: a projection may undo a step)
             j = extend(b, target)
             if j is None:
                 break
-            if np.abs(b[0][j] - target).max() < 1e-9:
+            d = np.abs(b[0][j] - target).max()
+            if d >= gap:
+                break
+            gap = d
+            if d < 1e-9:
                 pa, pb = branch(a, i), branch(b, j)
                 path = pa[::-1] + pb[1:] if it % 2 == 0 else pb[::-1] + pa[1:]
                 path = _shortcut(np.array(path), check, rng, js)
@@ -184,7 +198,7 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
                 if bad == 0:
                     return PathResult(True, qs, "", "rrtconnect", it)
                 if coarse:  # a corner the coarse edge checks missed: search again, checking edges finely
-                    return rrt_path(qa, qb, lower, upper, check, seed, max_iter, mc, coarse=False)
+                    return rrt_path(qa, qb, lower, upper, check, seed, max_iter, mc, coarse=False, project=project)
                 return PathResult(False, qs[:bad], f"RRT-Connect's path fails the dense re-check at sample {bad}",
                                   "rrtconnect", kind="collision")
     held = getattr(check, "constraint", "")

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .etiquette import impolite
 from .failures import Failure
 from .motion import PathResult, cartesian_path, interpolate_poses, joint_path, rrt_path
 from .presentation import object_pose
@@ -60,15 +61,18 @@ def arm_ok(ctx, arm: str, Ts: np.ndarray, slack: float | None = None) -> np.ndar
 
 def reach_pretest(robot, hc, arm: str, P: np.ndarray, Z: np.ndarray, slack: float | None = None) -> np.ndarray:
     """(...) the planner's cheap reach pre-test of TCP positions P (..., 3) with approach axes Z
-    (..., 3, or broadcastable): within ``hc.reach_margin`` of ``arm``'s reach sphere and approached
-    from the arm's side (the approach axis does not point back at its shoulder by more than
-    ``slack``, default ``hc.facing_slack``)."""
+    (..., 3, or broadcastable): within ``hc.reach_margin`` of ``arm``'s reach sphere, its wrist
+    point within that share of the wrist sphere (``Robot.wrist_sphere``), and approached from the
+    arm's side (the approach axis does not point back at its shoulder by more than ``slack``,
+    default ``hc.facing_slack``)."""
     slack = hc.facing_slack if slack is None else slack
     c, r = robot.reach_sphere(arm)
+    cw, rw, off = robot.wrist_sphere(arm)
     d = P - c
     dist = np.linalg.norm(d, axis=-1)
     facing = (d * Z).sum(axis=-1) / np.maximum(dist, 1e-9)
-    return (dist <= hc.reach_margin * r) & (facing > slack)
+    wrist = np.linalg.norm(P - off * Z - cw, axis=-1)
+    return (dist <= hc.reach_margin * r) & (wrist <= hc.reach_margin * rw) & (facing > slack)
 
 
 def reach_shortfall(ctx, arm: str, Ts: np.ndarray) -> str:
@@ -173,18 +177,20 @@ def reach_pick(ctx, arm: str, T_pick: np.ndarray, check, tries: int = 3, iters: 
 
 def present(ctx, arm: str, ori, pos: np.ndarray, T_obj_tcp: np.ndarray, q_seed, check, tries: int = 0):
     """(Presented, None) at the first presentation position (in ``pos`` order) at which ``arm``
-    holds the object in orientation ``ori`` collision-free, or (None, Failure) as found at the
-    first position (the region's centre). One IK per position, warm-started from q_seed: over
+    holds the object in orientation ``ori`` collision-free, its receiver part toward the person's
+    hand and its hazards away (``etiquette.impolite``), or (None, Failure) as found at the first
+    position (the region's centre). One IK per position, warm-started from q_seed: over
     every plan of bench/plan.py a further seed-table start found 1 presentation in 1,980 tries and
     doubled the cost of a failure."""
     fail = Failure("out_of_reach", "presentation", arm, "no presentation position reachable")
     for k, p in enumerate(pos):
         T_o = object_pose(ctx.obj, ori.R_world_object, p)
         q, f = ik_free(ctx, arm, T_o @ T_obj_tcp, q_seed, check, "presentation", tries=tries, name=k == 0)
-        if q is not None:
+        why = impolite(T_o, ctx.obj, ctx.scene.human.hand) if q is not None else ""  # as the hand sees it
+        if q is not None and not why:
             return Presented(q, T_o), None
         if k == 0:
-            fail = f
+            fail = f or Failure("hazard", "presentation", arm, why)
     return None, fail
 
 
@@ -224,11 +230,12 @@ def connect(ctx, arm: str, qa, qb, check, cart=None, free_end: bool = False) -> 
 def _search(ctx, arm, qa, qb, check) -> PathResult:
     b = ctx.budget
     lo, hi = ctx.robot.joint_limits(arm)
-    r = rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=b.iters, mc=ctx.mc)
+    project = getattr(check, "project", None) if ctx.mc.constrained_search == "projection" else None
+    r = rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=b.iters, mc=ctx.mc, project=project)
     if not r.ok and r.iterations >= b.iters and b.escalate and b.iters < b.budgets[-1]:
         # (same seed: the first iterations repeat, then it goes on); a failure now is final for
         # this exchange: no second pass is owed to it
-        return rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=b.budgets[-1], mc=ctx.mc)
+        return rrt_path(qa, qb, lo, hi, check, seed=ctx.seed, max_iter=b.budgets[-1], mc=ctx.mc, project=project)
     if not r.ok and r.iterations >= b.iters:
         b.exhausted = True
         b.exhaust_count += 1

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .etiquette import carried_tilts, hazard_toward, held_segments, tilt_deg
+from .etiquette import carried_tilts, facing_angles, hazard_toward, held_segments, tilt_deg
 from .plan_json import READABLE, SCHEMA_VERSION, PlanDoc, file_sha256, plan_scene
 
 STATUS = "plan status"
@@ -362,13 +362,9 @@ def _colliding(ck, Q) -> list[int]:
 
 
 # ---- etiquette ----------------------------------------------------------------------------------
-def _angle_to_hand(r: _Replay, v_object: np.ndarray) -> float:
-    """[deg] between the object-frame direction v_object (3,) at the presentation and the way from
-    the object's centre of mass to the receiving hand."""
-    T = r.presented
-    v = T[:3, :3] @ v_object
-    w = np.asarray(r.doc.human.hand_position, float) - (T[:3, :3] @ r.model.center_of_mass + T[:3, 3])
-    return float(np.degrees(np.arccos(np.clip(v @ w / (np.linalg.norm(v) * np.linalg.norm(w) + 1e-12), -1, 1))))
+def _angles(r: _Replay) -> tuple[float | None, float | None]:
+    """(receiver, hazard) angles [deg] to the receiving hand at the presentation (``facing_angles``)."""
+    return facing_angles(r.presented, r.model, r.doc.human.hand_position)
 
 
 @_check("fingers off receiver/functional [contacts]", "0", judged="grasps")
@@ -384,20 +380,17 @@ def _fingers(r: _Replay):
 
 @_check("receiver toward the hand [deg]", "< 90", judged="presentation")
 def _receiver(r: _Replay):
-    from ..human import default_direction
-
     if not r.model.parts_with_role("receiver"):
         return True, None, "no receiver part"
-    a = _angle_to_hand(r, default_direction(r.model))
+    a = _angles(r)[0]
     return a < 90, a, "at the presentation" + ("" if a < 90 else ": it points away from the hand")
 
 
 @_check("hazards away from the hand [deg]", "> 90", judged="presentation")
 def _hazards(r: _Replay):
-    com, haz = r.model.center_of_mass, r.model.parts_with_role("hazard")
-    if not haz:
+    if not r.model.parts_with_role("hazard"):
         return True, None, "no hazard part"
-    a = min(_angle_to_hand(r, p.center - com) for p in haz)
+    a = _angles(r)[1]
     bad, note = _hazard_samples(r)
     why = "; ".join(w for w in (a <= 90 and "a hazard points toward the hand at the presentation", bad) if w)
     return not why, a, why or f"at the presentation; {note}"

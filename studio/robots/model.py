@@ -199,6 +199,26 @@ class Robot:
         c, r = self._solvers[key]
         return self.base[:3, :3] @ c + self.base[:3, 3], r
 
+    def wrist_sphere(self, arm: str) -> tuple[np.ndarray, float, float]:
+        """(centre (3,) world, radius [m], offset [m]): for every TCP pose of ``arm`` (position p,
+        approach axis z) the wrist point p - offset · z lies in this ball. The offset is the one
+        along the approach axis behind the TCP whose points range least over the IK seed table (a
+        spherical wrist's centre: 0.14 m on the humanoid), the radius their largest distance from
+        the first joint (+2 %). Tighter than ``reach_sphere`` for a hand that points away from
+        the shoulder: a top-down grasp at the edge of the reach ball has its wrist beyond reach."""
+        m, fid, solver = self._solver(arm)
+        key = ("wrist", arm)
+        if key not in self._solvers:
+            self.reach_sphere(arm)
+            c, r = self._solvers[("reach", arm)]  # root frame
+            P, Z = solver.table.feats[:, :3], solver.table.feats[:, [5, 8, 11]] / solver.table.rot_weight
+            offsets = np.linspace(0.0, 0.5 * r, 51)
+            radii = [float(np.linalg.norm(P - d * Z - c, axis=1).max()) for d in offsets]
+            k = int(np.argmin(radii))
+            self._solvers[key] = (c, radii[k] * 1.02, float(offsets[k]))
+        c, r, d = self._solvers[key]
+        return self.base[:3, :3] @ c + self.base[:3, 3], r, d
+
     def ik(self, arm: str, T_world_tcp, q_seed=None, timeout: float = 0.005, tol: float = 1e-5,
            posture=None, posture_gain: float = 0.0, max_iters: int | None = None) -> IKResult:
         """Joint values that put the TCP of ``arm`` at ``T_world_tcp`` (4, 4).

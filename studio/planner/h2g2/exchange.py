@@ -147,7 +147,9 @@ def _at_midair(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands) -> _MidAir | Fai
     q_pre2, r_app, r_dec = come
     q_full_mid[robot.arm_info(a2).idx] = r_dec.q[-1]
     chk_ret = ctx.arm_check(ck2, a1, q_full_mid, h.o1)
-    r_ret = ret.path if ret.T is None else cartesian(ctx, a1, robot.fk(a1, q_mid1), ret.T, q_mid1, chk_ret)
+    # straight back (Cartesian), else a joint path to the checked back-off pose (a Cartesian path
+    # whose warm-started IK bends the wrist onto its own forearm: the spoon's and the mug's)
+    r_ret = ret.path if ret.T is None else connect(ctx, a1, q_mid1, ret.q, chk_ret, (robot.fk(a1, q_mid1), ret.T))
     ctx.tick("motion", t1)
     if not r_ret.ok:
         return path_failure(r_ret, "retreat", a1).at(context=_hand(1, a1))

@@ -204,9 +204,10 @@ def _pairs(ctx, o: HandOrder, T_mid, held, top, clash, flat_order, tally: _Pose)
     at most ``max_finish_tries`` pairs within ``max_pair_tries`` IK attempts."""
     robot, hc = ctx.robot, ctx.hc
     best, tries, finishes = None, 0, 0
+    no_ik: set = set()  # hand-2 grasps whose IK failed here: that does not depend on hand 1's grasp
     for flat in flat_order:
         a, b = np.unravel_index(flat, clash.shape)
-        if clash[a, b]:
+        if clash[a, b] or top[b].i in no_ik:
             continue
         h, t = held[a], top[b]
         if ("present_fail", o.a2, t.i, t.j) in ctx.memo:  # its presentation failed from another mid-air pose
@@ -221,6 +222,8 @@ def _pairs(ctx, o: HandOrder, T_mid, held, top, clash, flat_order, tally: _Pose)
                            tries=2, name=False)
         if q2 is None:
             tally.fail(fail)
+            if fail.kind in ("no_ik", "out_of_reach"):
+                no_ik.add(t.i)
             if tries >= hc.max_pair_tries or (tries >= hc.max_pair_tries // 3 and not tally.counts["pairs_robot"]):
                 break  # (the best third of the pairs all failed: hand 2 can hardly work at this pose)
             continue

@@ -9,9 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...gc5 import ScoredGrasps, score_grasps
+from ...gc5 import ScoredGrasps, contacts_on, score_grasps
 from ..moves import arm_ok, ik_free, raised, reach_pick
 from ..presentation import object_pose, orientations, positions
+from .pairs import gripper_clash
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,8 @@ def hand_order(ctx, a1: str, a2: str) -> HandOrder:
     oris = orientations(ctx.obj, ctx.d_world)
     t1 = time.perf_counter()
     s1 = score_grasps(ctx.obj, c1, exclude=("functionality", "manners"), zones=ctx.zones, config=ctx.config)
+    on_functional, why = contacts_on(ctx.obj, c1, ("functional",))  # (a receiver part it may hold)
+    s1 = s1.refusing(on_functional, why)
     s2s = tuple(score_grasps(ctx.obj, c2, direction=p.direction_obj, up=p.up_obj, zones=ctx.zones,
                              config=ctx.config) for p in oris[:3])
     ctx.tick("gc5", t1)
@@ -84,7 +87,7 @@ def pick_set(ctx, o: HandOrder) -> tuple[tuple[Pick, ...], dict]:
     picks, straight = [], {}
     ok1 = o.s1.feasible & arm_ok(ctx, o.a1, ctx.T_obj @ c1.Ts_object_tcp)
     attempts = 0
-    for i in o.s1.order:
+    for i in _pairable_first(ctx, o, ok1):
         if not ok1[i]:
             continue
         if len(picks) >= hc.max_pick or attempts >= 3 * hc.max_pick:
@@ -106,6 +109,20 @@ def pick_set(ctx, o: HandOrder) -> tuple[tuple[Pick, ...], dict]:
     ctx.memo[("set1", o.a1)] = out = (tuple(picks), straight)
     ctx.tick("h2g2 set 1 at the pick", t1)
     return out
+
+
+def _pairable_first(ctx, o: HandOrder, ok1: np.ndarray) -> np.ndarray:
+    """Set 1's order (best first) with the grasps that leave room for hand 2 ahead of those that do
+    not: a grasp whose gripper clashes, in the object frame, with every one of set 2's best
+    ``max_set`` grasps (at any orientation) can never pair, wherever the mid-air pose is (a spoon
+    picked by its neck, where hand 2 must take it), and would spend the pick budget."""
+    order = o.s1.order[ok1[o.s1.order]]
+    best2 = np.unique(np.concatenate([s2.order[s2.feasible[s2.order]][: ctx.hc.max_set] for s2 in o.s2s]))
+    if not len(order) or not len(best2):
+        return order
+    g1, g2 = (ctx.robot.arm_info(a).gripper for a in (o.a1, o.a2))
+    lone = gripper_clash(o.c1, order, g1, o.c2, best2, g2).all(axis=1)
+    return np.concatenate([order[~lone], order[lone]])
 
 
 def hold_at_midair(ctx, o: HandOrder, picks, T_mid: np.ndarray) -> list[Held]:
