@@ -169,7 +169,7 @@ def main(argv=None) -> None:
     for r in rows:
         failed = [c for c in r["checks"] if not c["ok"]]
         checks = f"{len(r['checks']) - len(failed)}/{len(r['checks'])}" if r["checks"] else ""
-        note = "; ".join(f"{c['name']}: {c['detail'][:60]}" for c in failed) or r["reason"][:90]
+        note = "; ".join(f"{c['name']}: {c['detail']}" for c in failed) or r["reason"]
         tilt = _fmt(r["tilt_deg"], 0) + ("" if r["keep_upright"] or r["tilt_deg"] is None else " (free)")
         style = None if r["status"] == "ok" and r["referee_ok"] else "yellow"
         t.add_row(r["object"], r["robot"], r["mode"], r["status"], r["planned_mode"], _fmt(r["cold_s"]),

@@ -132,14 +132,15 @@ def score_grasps(obj: ObjectModel, cands: GraspCandidates, *, direction=None, up
 
 
 def contacts_on(obj: ObjectModel, cands: GraspCandidates, roles: Sequence[str]) -> tuple[np.ndarray, str]:
-    """((N,) where a finger contact of a candidate lies inside a part of one of ``roles``, the
-    first such part's reason): the test the plan's referee makes of every grasp. H2G2's first
+    """((N,) where a finger contact of a candidate lies inside a part of one of ``roles``, the reason
+    naming the part most of them touch): the test the plan's referee makes of every grasp. H2G2's first
     hand, scored without the functionality term, may hold the receiver part that the presenting
     hand leaves free, but not touch a functional one."""
-    hit, why = np.zeros(len(cands), bool), ""
+    hit, why, most = np.zeros(len(cands), bool), "", 0
     for part in obj.parts_with_role(*roles):
         h = part.contains(cands.contacts[:, 0]) | part.contains(cands.contacts[:, 1])
-        why = why or (f"fingers on {part.role} part '{part.name}'" if h.any() else "")
+        if h.sum() > most:  # the reason names the part most of them touch
+            why, most = f"fingers on {part.role} part '{part.name}'", int(h.sum())
         hit |= h
     return hit, why
 

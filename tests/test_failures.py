@@ -113,3 +113,18 @@ def test_an_object_no_hand_can_grasp_reports_why_in_auto_mode(tmp_path):
     p = plan_handover(str(path), mode="auto")
     assert (p.status, p.mode) == ("no_grasp", "direct") and "no hand has a grasp candidate" in p.mode_rule
     assert "85 mm stroke" in p.reason and "width outside opening" in p.reason
+
+
+def test_forced_h2g2_on_an_object_too_wide_for_the_gripper_says_so(tmp_path):
+    """A 12 cm cube has no grasp for an 85 mm stroke: H2G2's first hand has nothing to pick, and
+    the reason says that, not that no grasp is reachable."""
+    import trimesh
+
+    from studio.planner import plan_handover
+    from tests.conftest import write_object
+
+    path = write_object(tmp_path / "crate", trimesh.creation.box([0.12, 0.12, 0.12]), name="crate")
+    p = plan_handover(str(path), "humanoid", mode="h2g2")
+    assert p.status == "regrasp_fail"
+    assert "no grasp candidate at rest for the parallel_85 gripper (85 mm stroke)" in p.reason, p.reason
+    assert p.failures[0].kind == "no_grasp"

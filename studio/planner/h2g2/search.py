@@ -133,9 +133,18 @@ def _no_pick(ctx, o: HandOrder, n1_feasible: int) -> Outcome:
     counts = [(k, label, n) for (k, label), n in zip(COUNTS[:3], (len(o.c1), n1_feasible, 0))]
     ctx.funnel.append(make_stage(f"h2g2 {a1}->{a2} pick", f"H2G2 {a1} hand to {a2} hand: set 1 at the pick",
                                  "grasps", counts, {"no reachable, collision-free pick": 1}))
+    who = f"hand 1 ({a1})"
+    if not len(o.c1):  # nothing to pick with: say why, as direct mode does
+        g = ctx.robot.arm_info(a1).gripper
+        return failed([Failure("no_grasp", "pick", a1, f"no grasp candidate at rest for the {g.name} gripper "
+                               f"({g.max_opening * 1000:.0f} mm stroke): {o.c1.funnel.summary()}", who)], progress=0)
+    if not n1_feasible:
+        reasons = sorted(set(o.s1.reasons) - {""})
+        return failed([Failure("no_grasp", "pick", a1, "no grasp at rest satisfies GC5 for the picking hand: "
+                               + "; ".join(reasons[:3]), who)], progress=0)
     short = reach_shortfall(ctx, a1, ctx.T_obj @ o.c1.Ts_object_tcp[o.s1.feasible])
-    f = Failure("out_of_reach", "pick", a1, short, f"hand 1 ({a1})") if short else \
-        Failure("no_pick", "pick", a1, "no grasp of set 1 is reachable and collision-free at rest", f"hand 1 ({a1})")
+    f = Failure("out_of_reach", "pick", a1, short, who) if short else \
+        Failure("no_pick", "pick", a1, "no grasp of set 1 is reachable and collision-free at rest", who)
     return failed([f], progress=0)
 
 
