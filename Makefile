@@ -42,6 +42,8 @@ bench: $(FULL)
 	$(BIN)/python bench/grasps.py
 	$(BIN)/python bench/ik.py
 	$(BIN)/python bench/plan.py
+	$(BIN)/python bench/real.py
+	$(BIN)/python bench/upright.py
 	$(BIN)/python bench/api.py
 
 objects: $(STAMP)

@@ -113,6 +113,13 @@ def main(argv=None) -> None:
     console.print(t)
     both = sum(all(x[0] for x in row["projection"]) and not any(x[0] for x in row["rejection"]) for row in rec.rows)
     console.print(f"searches solved by projection on every seed and by rejection on none: {both} of {len(rec.rows)}")
+    common = [(p, r) for row in rec.rows for p, r in zip(row["projection"], row["rejection"]) if p[0] and r[0]]
+    if common:  # the same search and seed solved both ways: path quality and cost like for like
+        console.print(f"solved both ways ({len(common)} search-seed pairs): median path length projection "
+                      f"{statistics.median([p[3] for p, _ in common]):.2f} rad, rejection "
+                      f"{statistics.median([r[3] for _, r in common]):.2f} rad; median time "
+                      f"{statistics.median([p[2] for p, _ in common]):.3f} s vs "
+                      f"{statistics.median([r[2] for _, r in common]):.3f} s")
 
     # 2. the plans end to end with each setting
     t2 = Table(title="plans of the keep-upright objects end to end")

@@ -105,6 +105,7 @@ class UprightCheck(_Constrained):
         self.cos_max, self.tol, self.iters = float(np.cos(np.radians(tol_deg))), tol_deg, iters
         self.cos_aim = float(np.cos(np.radians(0.8 * tol_deg)))  # a projection aims a little inside
         self.lower, self.upper = robot.joint_limits(arm)
+        self._rot_jac = robot.rotation_jacobian_fn(arm)
 
     def refuses(self, q) -> str:
         z = float((self.robot.fk(self.arm, q)[:3, :3] @ self.u_tcp)[2])
@@ -118,18 +119,21 @@ class UprightCheck(_Constrained):
         the minimum-norm step each time, within the joint limits), or None when ``iters`` steps
         do not get within the tolerance (an object upside down has no gradient to follow)."""
         q = np.asarray(q, float)
+        gap0 = None
         for k in range(self.iters + 1):
-            u = self.robot.fk(self.arm, q)[:3, :3] @ self.u_tcp
+            R, Jw = self._rot_jac(q)
+            u = R @ self.u_tcp
             if u[2] >= (self.cos_max if k == 0 else self.cos_aim):
                 return q
-            if k == self.iters:
+            gap = self.cos_aim - u[2]
+            gap0 = gap if gap0 is None else gap0
+            if k == self.iters or (k >= 3 and gap > 0.5 * gap0):  # (not converging: give up early)
                 break
-            Jw = self.robot.jacobian(self.arm, q)[3:]
             g = u[1] * Jw[0] - u[0] * Jw[1]
             gg = float(g @ g)
             if gg < 1e-12:
                 return None
-            q = (q + g * ((self.cos_aim - u[2]) / gg)).clip(self.lower, self.upper)
+            q = (q + g * (gap / gg)).clip(self.lower, self.upper)
         return q if u[2] >= self.cos_max else None
 
 
