@@ -263,18 +263,28 @@ def plan(
 
 @app.command()
 def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstudio plan or the API"),
-             config: Optional[Path] = typer.Option(None, help="planner config YAML (default configs/planner.yaml)")
+             config: Optional[Path] = typer.Option(None, help="planner config YAML (default configs/planner.yaml)"),
+             obj: Optional[Path] = typer.Option(None, "--object", help="the object.yaml or mesh the plan was made "
+                                                "from, when it is not in the library (a scan)")
              ) -> None:
     """Referee a plan JSON: the schema, its status, the robot and base it names, FK replay, time,
     joint steps, continuity, position and velocity limits, a collision re-check against its scene,
     and the etiquette. Prints every check with its figure; exits 0 only when all pass."""
     from .config import load_planner_config
+    from .objects import list_objects, load_object
     from .planner.plan_json import load_plan
     from .planner.referee import referee
 
     try:
         doc = load_plan(path)
-        verdict = referee(doc, load_planner_config(config))
+        cfg = load_planner_config(config)
+        objects = None
+        if obj is not None:
+            model = load_object(obj, config=cfg)
+            if model.name != doc.object.name:
+                raise StudioError(f"{path} is a plan of {doc.object.name!r}; --object {obj} is {model.name!r}")
+            objects = {model.name: model}.get
+        verdict = referee(doc, cfg, objects)
     except StudioError as exc:
         _fail(exc)
     t = Table(title=f"{escape(str(path))}: {doc.object.name} by {doc.robot.name}, {doc.mode}, "
@@ -293,6 +303,9 @@ def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstud
                   f"in {escape(str(path))}:")
     for c in verdict.failed:
         console.print(f"  - {escape(c.message)}", soft_wrap=True)
+    if obj is None and doc.object.name not in list_objects():
+        console.print(f"(the plan's object {doc.object.name!r} is not in the library: give the file it was made "
+                      f"from with --object PATH)", soft_wrap=True)
     raise typer.Exit(1)
 
 

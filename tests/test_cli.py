@@ -79,3 +79,26 @@ def test_planner_yaml_holds_only_overrides_and_configs_stay_hashable():
         assert d != value, f"{'.'.join(path)} restates its default {value}"
     cfg = load_planner_config()
     assert {cfg: 1}[load_planner_config(gc5=cfg.gc5.model_dump())] == 1  # frozen models are dict keys
+
+
+def test_validate_judges_a_plan_of_a_scan_given_the_file_it_was_made_from(tmp_path):
+    """A plan of an object outside the library names only the object: without its file the
+    referee cannot judge the etiquette and says how to give it; with --object it does."""
+    import shutil
+
+    import yaml
+
+    src = tmp_path / "scan"
+    shutil.copytree("objects/mug", src)
+    ann = yaml.safe_load((src / "object.yaml").read_text())
+    ann["name"] = "my_mug_scan"
+    (src / "object.yaml").write_text(yaml.safe_dump(ann))
+    plan = tmp_path / "plan.json"
+    r = runner.invoke(app, ["plan", str(src / "object.yaml"), "-o", str(plan)])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["validate", str(plan)])
+    assert r.exit_code == 1 and "give the file it was made from with --object" in r.output
+    r = runner.invoke(app, ["validate", str(plan), "--object", str(src / "object.yaml")])
+    assert r.exit_code == 0 and "all 17 checks passed" in r.output, r.output
+    r = runner.invoke(app, ["validate", str(plan), "--object", "objects/cup/object.yaml"])
+    assert r.exit_code == 2 and "is a plan of 'my_mug_scan'" in r.output
