@@ -241,7 +241,10 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Sc
                 from .errors import PathEscapeError
 
                 raise PathEscapeError(f"scene {spec.name}: obstacle mesh {ob.mesh!r} is outside the scene's folder")
-            mesh, _ = read_mesh_file(mp, folder)
+            from .config import load_planner_config
+
+            limits = load_planner_config().limits
+            mesh, _ = read_mesh_file(mp, folder, max_faces=limits.max_faces, max_bytes=limits.max_file_bytes)
             meshes[ob.name] = (mesh, T)
     objects = []
     for os_ in spec.objects:
@@ -264,8 +267,41 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Sc
             T = os_.pose.matrix()
         _check_placement(spec.name, name, obj, T, table)
         objects.append(SceneObject(name, obj, T))
+    _check_overlaps(spec.name, objects, obstacles, meshes)
     human = make_human(spec.human)
     return Scene(spec.name, spec.description, robot, table, tuple(obstacles), meshes, tuple(objects), human, source)
+
+
+def _check_overlaps(scene: str, objects, obstacles, meshes) -> None:
+    """Refuse objects whose surfaces cross each other's or a mesh obstacle's (coal collisions
+    between their BVHs: the object's own mesh, not a box around it), or that reach more than 1 mm
+    into a box obstacle (its vertices, analytically: an object may rest on a box)."""
+    import coal
+
+    shapes = [(o.name, object_bvh(o.model), o.T_world_object) for o in objects]
+    req, res = coal.CollisionRequest(), coal.CollisionResult()
+
+    def clash(ga, Ta, gb, Tb) -> bool:
+        res.clear()
+        return bool(coal.collide(ga, _transform(Ta), gb, _transform(Tb), req, res))
+
+    for i, (na, ga, Ta) in enumerate(shapes):
+        for nb, gb, Tb in shapes[i + 1:] + [(n, _coal_bvh(m), T) for n, (m, T) in meshes.items()]:
+            if clash(ga, Ta, gb, Tb):
+                raise StudioError(f"scene {scene}: object {na!r} overlaps {nb!r} (their surfaces cross); move one "
+                                  "of them: objects in a scene may not interpenetrate")
+        v = transform_points(Ta, objects[i].model.mesh.vertices)
+        for b in obstacles:
+            depth = (b.size / 2 - np.abs((v - b.center) @ b.R)).min(axis=1).max()  # deepest vertex inside
+            if depth > 1e-3:
+                raise StudioError(f"scene {scene}: object {na!r} reaches {depth * 1e3:.0f} mm into the obstacle "
+                                  f"{b.name!r}; move it (it may rest on the box, not sink into it)")
+
+
+def _transform(T: np.ndarray):
+    import coal
+
+    return coal.Transform3s(np.asarray(T[:3, :3], float), np.asarray(T[:3, 3], float))
 
 
 def _check_placement(scene: str, name: str, obj: ObjectModel, T: np.ndarray, table: Box | None) -> None:

@@ -96,9 +96,12 @@ def test_validate_judges_a_plan_of_a_scan_given_the_file_it_was_made_from(tmp_pa
     plan = tmp_path / "plan.json"
     r = runner.invoke(app, ["plan", str(src / "object.yaml"), "-o", str(plan)])
     assert r.exit_code == 0, r.output
+    def said(r):  # (rich wraps long lines at the terminal's width)
+        return " ".join(r.output.split())
+
     r = runner.invoke(app, ["validate", str(plan)])
-    assert r.exit_code == 1 and "give the file it was made from with --object" in r.output
+    assert r.exit_code == 1 and "give the file it was made from with --object" in said(r)
     r = runner.invoke(app, ["validate", str(plan), "--object", str(src / "object.yaml")])
-    assert r.exit_code == 0 and "all 17 checks passed" in r.output, r.output
+    assert r.exit_code == 0 and "all 17 checks passed" in said(r), r.output
     r = runner.invoke(app, ["validate", str(plan), "--object", "objects/cup/object.yaml"])
-    assert r.exit_code == 2 and "is a plan of 'my_mug_scan'" in r.output
+    assert r.exit_code == 2 and "is a plan of 'my_mug_scan'" in said(r)

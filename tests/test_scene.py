@@ -113,3 +113,43 @@ def test_cli_robots_scenes_and_ik():
     assert r.exit_code == 2 and "valid: left, right" in r.output
     r = runner.invoke(app, ["ik", "humanoid", "left", "0.4", "0", "1", "0", "0", "0", "0"])
     assert r.exit_code == 2 and "quaternion" in r.output
+
+
+def test_a_mesh_obstacle_loads_and_the_planner_goes_around_it(tmp_path):
+    """A wall given as an STL next to the scene file: it is in the collision world (a hand put into
+    it collides) and a plan made in the scene never touches it."""
+    import trimesh
+
+    from studio.planner import plan_handover
+    from studio.robots.collision import CollisionChecker
+
+    trimesh.creation.box([0.04, 0.30, 0.30]).export(tmp_path / "wall.stl")
+    sc = load_scene(_write(tmp_path, obstacles=[{"name": "wall", "mesh": "wall.stl",
+                                                 "pose": {"xyz": [0.45, 0.45, 0.87]}}]))
+    assert "wall" in [n for n, _, _ in sc.world_shapes()]
+    robot, arm = sc.robot, "left"
+    world = CollisionChecker(robot, sc.world_shapes(exclude=("mug",)))
+    T = make_T(np.diag([1.0, -1.0, -1.0]), [0.45, 0.45, 0.87])  # the hand in the wall
+    res = robot.ik(arm, T, max_iters=300)
+    assert res.success and world.in_collision(robot.full_q(**{arm: res.q}))
+    p = plan_handover("mug", scene=sc, mode="direct")
+    assert p.ok, p.reason
+    q = robot.home()
+    for s in p.segments:
+        for qa in s.q:
+            q[robot.arm_info(s.arm).idx] = qa
+            assert not [pair for pair in world.colliding_pairs(q) if "wall" in pair], s.kind
+
+
+def test_objects_that_overlap_each_other_or_sink_into_an_obstacle_are_refused(tmp_path):
+    with pytest.raises(StudioError, match="'mug' overlaps 'mug_2'"):
+        load_scene(_write(tmp_path, objects=[{"object": "mug", "xy": [0.42, 0.2]},
+                                             {"object": "mug", "name": "mug_2", "xy": [0.44, 0.2]}]))
+    with pytest.raises(StudioError, match="mm into the obstacle 'crate'"):
+        load_scene(_write(tmp_path, obstacles=[{"name": "crate", "box": [0.2, 0.2, 0.1],
+                                                "pose": {"xyz": [0.42, 0.2, 0.77]}}]))
+    # resting on the box is fine
+    sc = load_scene(_write(tmp_path, obstacles=[{"name": "crate", "box": [0.2, 0.2, 0.1],
+                                                 "pose": {"xyz": [0.42, 0.2, 0.77]}}],
+                           objects=[{"object": "mug", "pose": {"xyz": [0.42, 0.2, 0.82]}}]))
+    assert sc.objects[0].name == "mug"
