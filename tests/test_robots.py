@@ -260,3 +260,26 @@ def test_nearest_seeds_are_the_seed_tables_nearest_poses():
     np.testing.assert_allclose(seeds, want)
     dist = [np.linalg.norm(r.fk("left", q)[:3, 3] - T[:3, 3]) for q in seeds]
     assert dist[0] < 0.2  # the nearest entry is near the target (the table is ~0.1 m coarse)
+
+
+def test_a_urdf_arm_with_a_home_of_the_wrong_length_says_so(tmp_path):
+    """The count and the joints' names, not numpy's broadcasting error, from load, plan and ik."""
+    from typer.testing import CliRunner
+
+    from studio.cli import app
+
+    folder = tmp_path / "toy3"
+    folder.mkdir()
+    links = "".join(f'<link name="l{k}"/>' for k in range(1, 4))
+    joints = "".join(f'<joint name="j{k}" type="revolute"><parent link="{"base" if k == 1 else f"l{k - 1}"}"/>'
+                     f'<child link="l{k}"/><origin xyz="0 0 0.2"/><axis xyz="0 1 0"/>'
+                     f'<limit lower="-2" upper="2" effort="1" velocity="1"/></joint>' for k in range(1, 4))
+    (folder / "arm.urdf").write_text(f'<robot name="toy3"><link name="base"/>{links}{joints}</robot>')
+    path = folder / "robot.yaml"
+    path.write_text(yaml.safe_dump({"name": "toy3", "kind": "urdf", "urdf": {"path": "arm.urdf"},
+                                    "arms": {"arm": {"base": "base", "tip": "l3", "home": [0.1, 0.2]}}}))
+    with pytest.raises(ConfigError, match=r"arm 'arm': home has 2 values for 3 joints \(j1, j2, j3\)"):
+        load_robot(path)
+    for cmd in (["ik", str(path), "arm", "0.1", "0", "0.5", "1", "0", "0", "0"], ["plan", "mug", "--robot", str(path)]):
+        r = CliRunner().invoke(app, cmd)
+        assert r.exit_code == 2 and "home has 2 values for 3 joints" in " ".join(r.output.split()), r.output

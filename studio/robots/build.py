@@ -147,10 +147,10 @@ def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
         idx = np.array([model.joints[j].idx_q for j in ids])
         lower, upper = model.lowerPositionLimit[idx].copy(), model.upperPositionLimit[idx].copy()
         vel = model.velocityLimit[[model.joints[j].idx_v for j in ids]].copy()
-        home = np.clip(np.array(arm.home, float), lower, upper) if arm.home else (lower + upper) / 2
-        if arm.home is not None and len(arm.home) != len(names):
+        if arm.home is not None and len(arm.home) != len(names):  # (before the clip, which would not broadcast)
             raise ConfigError(f"{spec.name}: arm {arm_name!r}: home has {len(arm.home)} values for "
                               f"{len(names)} joints ({', '.join(names)})")
+        home = np.clip(np.array(arm.home, float), lower, upper) if arm.home else (lower + upper) / 2
         g = load_gripper(arm.gripper)
         arms[arm_name] = ArmInfo(arm_name, tuple(names), idx, lower, upper, vel, np.full(len(names), arm.acceleration),
                                  home, g, f"tcp_{arm_name}")
