@@ -15,7 +15,7 @@ import yaml
 from pydantic import Field, ValidationError, model_validator
 
 from .errors import ConfigError, UnknownNameError, format_pydantic_error
-from .paths import configs_dir, grippers_dir
+from .paths import configs_dir, named
 from .schema import F, NonNeg, Pos, Strict
 
 PosInt = Annotated[int, Field(ge=1)]
@@ -244,14 +244,17 @@ def _parse_config(p: Path, overrides: dict, read: bool) -> PlannerConfig:
 
 
 def gripper_names() -> list[str]:
-    return sorted(p.stem for p in grippers_dir().glob("*.yaml"))
+    """The grippers of the built-in library and the workspace (``paths.named``)."""
+    return list(named("grippers"))
 
 
 def load_gripper(name_or_path: str | Path) -> GripperSpec:
-    """A gripper by name (``configs/grippers/<name>.yaml``) or by path to a YAML file."""
+    """A gripper by name (``configs/grippers/<name>.yaml`` or the workspace's ``grippers/``) or by
+    path to a YAML file."""
     p = Path(name_or_path)
     if p.suffix not in (".yaml", ".yml"):
-        p = grippers_dir() / f"{name_or_path}.yaml"
-        if not p.exists():
+        entry = named("grippers").get(str(name_or_path))
+        if entry is None:
             raise UnknownNameError("gripper", str(name_or_path), gripper_names())
+        p = entry[1]
     return validate_model(GripperSpec, read_yaml_mapping(p), p)

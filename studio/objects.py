@@ -22,7 +22,7 @@ from .config import PlannerConfig, load_planner_config, read_yaml_mapping, valid
 from .errors import AnnotationError, MeshError, StudioError, UnknownNameError
 from .geometry import points_in_obb, rpy_to_matrix, unit
 from .meshio import MESH_SUFFIXES, read_mesh_file
-from .paths import inside, objects_dir
+from .paths import inside, named
 from .schema import Pos, Strict, Vec3
 
 ROLES = ("receiver", "hazard", "functional", "robot")
@@ -145,9 +145,11 @@ class ObjectModel:
 
 
 def list_objects(root: Path | None = None) -> list[str]:
-    """Names of the objects in the library (folders holding an ``object.yaml``)."""
-    root = root or objects_dir()
-    return sorted(p.parent.name for p in Path(root).glob("*/object.yaml"))
+    """Names of the objects in the library and the workspace (folders holding an ``object.yaml``;
+    ``paths.named``), or only those under ``root`` when given."""
+    if root is not None:
+        return sorted(p.parent.name for p in Path(root).glob("*/object.yaml"))
+    return list(named("objects"))
 
 
 def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig | None = None,
@@ -168,10 +170,10 @@ def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig |
     if suffix in MESH_SUFFIXES:
         return _load_bare(p, config, units)
     if suffix == "" and "/" not in s and "\\" not in s:
-        path = objects_dir() / s / "object.yaml"
-        if not path.is_file():
+        entry = named("objects").get(s)
+        if entry is None:
             raise UnknownNameError("object", s, list_objects())
-        return _load_annotated(path, config)
+        return _load_annotated(entry[1], config)
     if p.is_dir() and (p / "object.yaml").is_file():
         return _load_annotated(p / "object.yaml", config)
     raise StudioError(f"cannot load {s!r}: give a library name ({', '.join(list_objects())}), a path to "

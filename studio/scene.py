@@ -19,7 +19,7 @@ from .config import read_yaml_mapping, validate_model
 from .errors import ConfigError, StudioError, UnknownNameError
 from .geometry import make_T, rpy_to_matrix, transform_points
 from .objects import ObjectModel, load_object
-from .paths import configs_dir, inside
+from .paths import configs_dir, inside, named
 from .scene_spec import (HumanSpec, ObstacleSpec, PoseSpec, RobotPlacement, SceneObjectSpec,  # noqa: F401
                          SceneSpec, TableSpec)  # (the format's models, importable from here too)
 
@@ -189,7 +189,8 @@ def scenes_dir() -> Path:
 
 
 def scene_names() -> list[str]:
-    return sorted(p.stem for p in scenes_dir().glob("*.yaml"))
+    """The scenes of the built-in library and the workspace (``paths.named``)."""
+    return list(named("scenes"))
 
 
 def load_scene(name_or_path="default") -> Scene:
@@ -199,8 +200,8 @@ def load_scene(name_or_path="default") -> Scene:
     p = Path(s)
     if p.suffix in (".yaml", ".yml"):
         path = p
-    elif s in scene_names():
-        path = scenes_dir() / f"{s}.yaml"
+    elif s in named("scenes"):
+        path = named("scenes")[s][1]
     else:
         raise UnknownNameError("scene", s, scene_names())
     raw = read_yaml_mapping(path, "scene")
@@ -213,9 +214,12 @@ def load_scene(name_or_path="default") -> Scene:
 def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Scene:
     from .robots import load_robot, robot_names
 
-    if spec.robot.name not in robot_names() and not Path(spec.robot.name).suffix:
+    robot_ref = spec.robot.name
+    if Path(robot_ref).suffix:  # a robot.yaml path: relative to the scene file's folder
+        robot_ref = str(Path(robot_ref) if Path(robot_ref).is_absolute() else Path(folder) / robot_ref)
+    elif robot_ref not in robot_names():
         raise UnknownNameError("robot", spec.robot.name, robot_names())
-    robot = load_robot(spec.robot.name).with_base(spec.robot.base.matrix())
+    robot = load_robot(robot_ref).with_base(spec.robot.base.matrix())
     table = None
     if spec.table is not None:
         t = spec.table

@@ -11,8 +11,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..config import GripperSpec, load_gripper
-from ..errors import ConfigError, UnknownNameError
-from ..paths import data_root
+from ..errors import ConfigError, PathEscapeError, UnknownNameError
+from ..paths import data_root, inside, named
 from .dh import joint_placements, link_segments
 from .model import ArmInfo, Robot
 from .shapes import coal_shape, frame_with_z, gripper_shapes, se3
@@ -23,8 +23,23 @@ def robots_dir() -> Path:
     return data_root() / "robots"
 
 
+def _gripper(name_or_path: str, folder: Path) -> GripperSpec:
+    """An arm's gripper: a name (the library's or the workspace's), or a YAML path relative to the
+    robot.yaml's folder and inside it."""
+    if Path(name_or_path).suffix.lower() not in (".yaml", ".yml"):
+        return load_gripper(name_or_path)
+    p = Path(name_or_path)
+    p = p if p.is_absolute() else Path(folder) / p
+    if not inside(p, folder):
+        raise PathEscapeError(f"gripper {name_or_path!r} lies outside the robot's folder {folder}")
+    if not p.is_file():
+        raise ConfigError(f"gripper file not found: {p} (a path is relative to the robot.yaml's folder)")
+    return load_gripper(p)
+
+
 def robot_names() -> list[str]:
-    return sorted(p.parent.name for p in robots_dir().glob("*/robot.yaml"))
+    """The robots of the built-in library and the workspace (``paths.named``)."""
+    return list(named("robots"))
 
 
 def _add_gripper(shapes, model, arm: str, g: GripperSpec):
@@ -70,7 +85,7 @@ def build_dh(spec: RobotSpec, folder: Path) -> Robot:
         upper = np.array([r.upper for r in arm.dh])
         idx = np.array([model.joints[model.getJointId(n)].idx_q for n in names])
         home = np.clip(np.array(arm.home, float), lower, upper) if arm.home else (lower + upper) / 2
-        g = load_gripper(arm.gripper)
+        g = _gripper(arm.gripper, folder)
         arms[arm_name] = ArmInfo(arm_name, tuple(names), idx, lower, upper,
                                  np.array([r.velocity for r in arm.dh]), np.array([r.acceleration for r in arm.dh]),
                                  home, g, f"tcp_{arm_name}")
@@ -151,7 +166,7 @@ def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
             raise ConfigError(f"{spec.name}: arm {arm_name!r}: home has {len(arm.home)} values for "
                               f"{len(names)} joints ({', '.join(names)})")
         home = np.clip(np.array(arm.home, float), lower, upper) if arm.home else (lower + upper) / 2
-        g = load_gripper(arm.gripper)
+        g = _gripper(arm.gripper, folder)
         arms[arm_name] = ArmInfo(arm_name, tuple(names), idx, lower, upper, vel, np.full(len(names), arm.acceleration),
                                  home, g, f"tcp_{arm_name}")
         for link in arm.collision_links or []:
@@ -208,18 +223,23 @@ _CACHE_LOCK = threading.Lock()
 
 
 def load_robot(name_or_path) -> Robot:
-    """A robot by library name (``robots/<name>/robot.yaml``) or by a path to a robot.yaml.
+    """A robot by name (``robots/<name>/robot.yaml`` of the library or the workspace) or by a path to a
+    robot.yaml.
 
-    Library robots are built once per process and shared (IK seed tables included).
+    Robots are built once per process (and again when their robot.yaml changes) and shared (IK
+    seed tables included).
     """
     p = Path(str(name_or_path))
     if p.suffix in (".yaml", ".yml") or p.is_file():
         path = p.resolve()
-    elif str(name_or_path) in robot_names():
-        path = robots_dir() / str(name_or_path) / "robot.yaml"
+    elif str(name_or_path) in named("robots"):
+        path = named("robots")[str(name_or_path)][1]
     else:
         raise UnknownNameError("robot", str(name_or_path), robot_names())
-    key = str(path)
+    try:  # an edited robot.yaml is read again (a studio runs for hours while its user edits it)
+        key = f"{path}@{path.stat().st_mtime_ns}"
+    except OSError:
+        key = str(path)  # (missing: read_robot_spec says so)
     with _CACHE_LOCK:
         if key in _CACHE:
             return _CACHE[key]

@@ -1,0 +1,109 @@
+"""A user workspace: one folder of objects/, robots/, scenes/ and grippers/ that the CLI, the REST
+API and the studio see beside the built-in library, every relative path resolved against the file
+that names it."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from studio.cli import app
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _said(r) -> str:
+    return " ".join(r.output.split())  # (rich wraps long lines at the terminal's width)
+
+
+@pytest.fixture
+def workspace(tmp_path, monkeypatch):
+    """A workspace with a robot 'twin' (the humanoid, its arms' grippers: one by a path next to its
+    robot.yaml, one by a workspace gripper's name), a scene 'kitchen2' naming it, and an object
+    'my_cup' (the library cup renamed)."""
+    ws = tmp_path / "ws"
+    (ws / "robots" / "twin").mkdir(parents=True)
+    (ws / "grippers").mkdir()
+    (ws / "scenes").mkdir()
+    grip = yaml.safe_load((REPO / "configs/grippers/parallel_85.yaml").read_text())
+    (ws / "grippers" / "wide_100.yaml").write_text(yaml.safe_dump({**grip, "name": "wide_100", "max_opening": 0.1}))
+    (ws / "robots" / "twin" / "hand.yaml").write_text(yaml.safe_dump({**grip, "name": "hand_80", "max_opening": 0.08}))
+    robot = yaml.safe_load((REPO / "robots/humanoid/robot.yaml").read_text())
+    robot["name"] = "twin"
+    robot["arms"]["left"]["gripper"] = "hand.yaml"
+    robot["arms"]["right"]["gripper"] = "wide_100"
+    (ws / "robots" / "twin" / "robot.yaml").write_text(yaml.safe_dump(robot))
+    scene = yaml.safe_load((REPO / "configs/scenes/default.yaml").read_text())
+    scene.update(name="kitchen2", robot={"name": "twin"},
+                 objects=[{"object": "my_cup", "xy": [0.40, 0.05]}, {"object": "mug", "xy": [0.42, 0.28]}])
+    (ws / "scenes" / "kitchen2.yaml").write_text(yaml.safe_dump(scene))
+    shutil.copytree(REPO / "objects/cup", ws / "objects" / "my_cup")
+    ann = yaml.safe_load((ws / "objects/my_cup/object.yaml").read_text())
+    (ws / "objects/my_cup/object.yaml").write_text(yaml.safe_dump({**ann, "name": "my_cup"}))
+    monkeypatch.delenv("HSTUDIO_WORKSPACE", raising=False)
+    return ws
+
+
+def test_the_cli_lists_plans_and_validates_with_a_workspace(workspace, tmp_path, monkeypatch):
+    runner = CliRunner()
+    r = runner.invoke(app, ["--workspace", str(workspace), "robots"])
+    assert r.exit_code == 0 and "twin" in r.output and "workspace" in r.output and "hand_80" in r.output
+    assert "wide_100" in r.output and "humanoid" in r.output  # (built-ins beside it)
+    r = runner.invoke(app, ["--workspace", str(workspace), "scenes"])
+    assert r.exit_code == 0 and "kitchen2" in r.output and "default" in r.output
+    r = runner.invoke(app, ["--workspace", str(workspace), "objects"])
+    assert r.exit_code == 0 and "my_cup" in r.output and "mug" in r.output
+    plan = tmp_path / "p.json"
+    r = runner.invoke(app, ["--workspace", str(workspace), "plan", "my_cup", "--scene", "kitchen2", "-o", str(plan)])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["--workspace", str(workspace), "validate", str(plan)])
+    assert r.exit_code == 0 and "all 17 checks passed" in _said(r), r.output
+    monkeypatch.delenv("HSTUDIO_WORKSPACE", raising=False)  # (the callback set it for this process)
+    r = runner.invoke(app, ["robots"])
+    assert "twin" not in r.output
+    r = runner.invoke(app, ["--workspace", str(tmp_path / "nowhere"), "robots"])
+    assert r.exit_code == 2 and "no such folder" in _said(r)
+
+
+def test_a_workspace_entry_shadows_the_built_in_of_its_name(workspace, monkeypatch):
+    from studio.objects import load_object
+    from studio.paths import named
+
+    shutil.copytree(workspace / "objects" / "my_cup", workspace / "objects" / "mug")
+    ann = yaml.safe_load((workspace / "objects/mug/object.yaml").read_text())
+    (workspace / "objects/mug/object.yaml").write_text(yaml.safe_dump({**ann, "name": "mug", "mass": 0.777}))
+    builtin = load_object("mug").mass
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(workspace))
+    assert named("objects")["mug"][0] == "workspace" and named("objects", only="built-in")["mug"][0] == "built-in"
+    assert load_object("mug").mass == pytest.approx(0.777) != builtin
+    r = CliRunner().invoke(app, ["objects"])
+    assert r.exit_code == 0 and "shadows" in r.output
+
+
+def test_a_gripper_path_resolves_against_the_robot_file_and_stays_inside_its_folder(workspace, monkeypatch):
+    from studio.errors import PathEscapeError
+    from studio.robots import load_robot
+
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(workspace))  # (its right arm names a workspace gripper)
+    robot = load_robot(workspace / "robots/twin/robot.yaml")
+    assert robot.arm_info("left").gripper.name == "hand_80"  # found next to the robot.yaml, not in the cwd
+    doc = yaml.safe_load((workspace / "robots/twin/robot.yaml").read_text())
+    doc["arms"]["left"]["gripper"] = "../../grippers/wide_100.yaml"
+    (workspace / "robots/twin/robot.yaml").write_text(yaml.safe_dump(doc))
+    with pytest.raises(PathEscapeError, match="outside the robot's folder"):
+        load_robot(workspace / "robots/twin/robot.yaml")
+
+
+def test_a_scene_names_its_robot_by_a_path_relative_to_itself(workspace, monkeypatch):
+    from studio.scene import load_scene
+
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(workspace))  # (for my_cup and the gripper)
+    scene = yaml.safe_load((workspace / "scenes/kitchen2.yaml").read_text())
+    scene["robot"] = {"name": "../robots/twin/robot.yaml"}
+    (workspace / "scenes/kitchen2.yaml").write_text(yaml.safe_dump(scene))
+    sc = load_scene(workspace / "scenes/kitchen2.yaml")  # the robot by the scene's own path to it
+    assert sc.robot.name == "twin"
