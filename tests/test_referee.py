@@ -72,7 +72,7 @@ def test_a_good_plan_passes_every_check(fixture, request):
 
 def test_the_plan_names_its_scene_and_base(mug_plan):
     raw = _raw(mug_plan)
-    assert raw["schema_version"] == SCHEMA_VERSION == "1.2"
+    assert raw["schema_version"] == SCHEMA_VERSION == "1.3"
     assert raw["scene"]["name"] == "default" and len(raw["scene"]["sha256"]) == 64
     assert np.allclose(raw["robot"]["T_world_base"], load_scene("default").robot.base)
 

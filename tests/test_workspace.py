@@ -107,3 +107,25 @@ def test_a_scene_names_its_robot_by_a_path_relative_to_itself(workspace, monkeyp
     (workspace / "scenes/kitchen2.yaml").write_text(yaml.safe_dump(scene))
     sc = load_scene(workspace / "scenes/kitchen2.yaml")  # the robot by the scene's own path to it
     assert sc.robot.name == "twin"
+
+
+def test_a_plan_pins_its_robot_and_names_it_where_the_robot_is_missing_or_another(workspace, tmp_path,
+                                                                                  monkeypatch):
+    runner = CliRunner()
+    plan = tmp_path / "p.json"
+    r = runner.invoke(app, ["--workspace", str(workspace), "plan", "mug", "--robot", "twin", "-o", str(plan)])
+    assert r.exit_code == 0, r.output
+    doc = __import__("json").loads(plan.read_text())
+    assert doc["schema_version"] == "1.3" and len(doc["robot"]["sha256"]) == 64
+    assert doc["robot"]["arms"]["left"][0]  # the joint names
+    monkeypatch.delenv("HSTUDIO_WORKSPACE")
+    r = runner.invoke(app, ["validate", str(plan)])  # no workspace: the robot is not here
+    assert r.exit_code == 2 and f"The plan was made with robot 'twin' (content sha256 {doc['robot']['sha256'][:12]})" \
+        in _said(r) and "put its folder in your workspace" in _said(r), r.output
+    # the same name, other content: an edited robot.yaml is another robot
+    yml = workspace / "robots/twin/robot.yaml"
+    robot = yaml.safe_load(yml.read_text())
+    robot["arms"]["left"]["dh"][2]["d"] = 0.31  # a longer upper arm
+    yml.write_text(yaml.safe_dump(robot))
+    r = runner.invoke(app, ["--workspace", str(workspace), "validate", str(plan)])
+    assert r.exit_code == 1 and "the plan was made with another robot named 'twin'" in _said(r), r.output

@@ -39,7 +39,8 @@ class HandoverPlan:
     one per mid-air pose, each with the failures met there); failures: when not ok, every
     ``Failure`` of the mode reported, most informative first; human_grasp_point_object (3,) the
     receiver's site C. What it was made with: scene_name and scene_sha256 (of the scene's file, ''
-    for an in-memory scene), T_world_base (4, 4) the robot's base.
+    for an in-memory scene), T_world_base (4, 4) the robot's base, robot_sha256 (its files'
+    content, ``robots.build.content_sha256``).
     """
 
     status: str
@@ -56,6 +57,7 @@ class HandoverPlan:
     scene_name: str = ""
     scene_sha256: str = ""
     T_world_base: np.ndarray | None = None
+    robot_sha256: str = ""
     grasps: tuple = ()
     human_grasp_point_object: np.ndarray | None = None
     T_world_object_handover: np.ndarray | None = None
@@ -181,7 +183,7 @@ def _identity(sc, name: str, T_obj: np.ndarray, seed: int) -> dict:
     return dict(seed=seed, object_name=name, T_world_object_initial=T_obj, robot_name=rb.name,
                 arm_joints={a: list(rb.arm_info(a).joints) for a in rb.arms}, T_world_human=T_world_human,
                 hand_position=h.hand, scene_name=sc.name, scene_sha256=file_sha256(sc.source),
-                T_world_base=np.array(rb.base, float))
+                T_world_base=np.array(rb.base, float), robot_sha256=rb.meta.get("sha256", ""))
 
 
 def _too_heavy(robot, model) -> Failure | None:

@@ -18,8 +18,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from ..errors import ConfigError, StudioError, format_pydantic_error
 from ..schema import F, Vec3
 
-SCHEMA_VERSION = "1.2"  # 1.2: the scene and the robot base named; 1.1: typed funnel stages and failures
-READABLE = ("1.1", "1.2")  # as read: a 1.0 document is upgraded to 1.1; 1.1 names no scene and no robot base
+SCHEMA_VERSION = "1.3"  # 1.3: the robot's content sha256; 1.2: the scene and the robot base named; 1.1: typed
+#                         funnel stages and failures
+READABLE = ("1.1", "1.2", "1.3")  # as read: a 1.0 document is upgraded to 1.1; 1.1 names no scene and no robot base
 Mat4 = Annotated[list[Annotated[list[F], Field(min_length=4, max_length=4)]], Field(min_length=4, max_length=4)]
 
 
@@ -35,11 +36,13 @@ class ObjectDoc(_M):
 
 
 class RobotDoc(_M):
-    """The robot, its joints per arm, and where it stands: T_world_base (None before 1.2)."""
+    """The robot, its joints per arm, where it stands: T_world_base (None before 1.2), and its files'
+    content sha256 ('' before 1.3)."""
 
     name: str
     arms: dict[str, list[str]]
     T_world_base: Optional[Mat4] = None
+    sha256: str = ""
 
 
 class SceneDoc(_M):
@@ -206,7 +209,8 @@ def plan_document(plan, include_timing: bool = True) -> PlanDoc:
         status=plan.status, reason=plan.reason, mode=plan.mode, mode_rule=plan.mode_rule, seed=int(plan.seed),
         object=ObjectDoc(name=plan.object_name, T_world_object_initial=_r(plan.T_world_object_initial)),
         robot=RobotDoc(name=plan.robot_name, arms=plan.arm_joints,
-                       T_world_base=None if plan.T_world_base is None else _r(plan.T_world_base)),
+                       T_world_base=None if plan.T_world_base is None else _r(plan.T_world_base),
+                       sha256=plan.robot_sha256),
         scene=SceneDoc(name=plan.scene_name, sha256=plan.scene_sha256),
         human=HumanDoc(T_world_human=_r(plan.T_world_human), hand_position=_r(plan.hand_position)),
         grasps=g,

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import UnknownNameError
 from .etiquette import carried_tilts, facing_angles, hazard_toward, held_segments, tilt_deg
 from .plan_json import READABLE, SCHEMA_VERSION, PlanDoc, file_sha256, plan_scene
 
@@ -110,7 +111,13 @@ def _replay(doc: PlanDoc, config, objects) -> _Replay:
     from ..robots import load_robot
 
     config = config or load_planner_config()
-    robot = load_robot(doc.robot.name)
+    try:
+        robot = load_robot(doc.robot.name)
+    except UnknownNameError as exc:  # say what the plan needs, not only what there is
+        made = f" (content sha256 {doc.robot.sha256[:12]})" if doc.robot.sha256 else ""
+        exc.args = (f"{exc.args[0]}. The plan was made with robot {doc.robot.name!r}{made}: put its folder in "
+                    "your workspace (hstudio --workspace DIR, docs/robots.md)",)
+        raise
     segs, malformed = _segments(doc, robot)
     base = None if doc.robot.T_world_base is None else np.asarray(doc.robot.T_world_base, float)
     at = base if base is not None else _recovered_base(robot, segs)
@@ -181,8 +188,10 @@ def _worst(pairs):
 @_check("schema version", SCHEMA_VERSION)
 def _schema(r: _Replay):
     v = r.doc.schema_version
-    return v in READABLE, v, ("" if v == SCHEMA_VERSION else "an older document: it names neither its scene nor its "
-                              "robot base" if v in READABLE else f"this studio reads {', '.join(READABLE)}")
+    older = {"1.1": "it names neither its scene, its robot base nor its robot's content",
+             "1.2": "it does not pin its robot's content (sha256)"}
+    return v in READABLE, v, ("" if v == SCHEMA_VERSION else f"an older document: {older[v]}" if v in READABLE
+                              else f"this studio reads {', '.join(READABLE)}")
 
 
 @_check(STATUS, "ok, ≥ 1 segment")
@@ -203,6 +212,11 @@ def _base(r: _Replay):
     joints = {a: list(rb.arm_info(a).joints) for a in rb.arms}
     if r.doc.robot.arms != joints:
         return False, None, f"the plan's arms and joints are not {rb.name}'s: {joints}"
+    mine, theirs = rb.meta.get("sha256", ""), r.doc.robot.sha256
+    if theirs and mine != theirs:
+        return False, None, (f"the plan was made with another robot named {rb.name!r} (content sha256 "
+                             f"{theirs[:12]}; this studio's is {mine[:12]}): validate it where that robot is, or "
+                             "put that robot in your workspace")
     if r.base is None:
         return False, None, f"the plan (schema {r.doc.schema_version}) does not name its robot base (T_world_base)"
     found = [(0.0, "")]

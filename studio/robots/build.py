@@ -37,6 +37,20 @@ def _gripper(name_or_path: str, folder: Path) -> GripperSpec:
     return load_gripper(p)
 
 
+def content_sha256(path: Path, robot: Robot) -> str:
+    """The sha256 (hex) of what a plan depends on: the robot.yaml's bytes, the URDF's (when it has
+    one) and every arm's gripper as read — a plan names it, so that another robot of the same name
+    (or this one edited) is told apart (``Robot.meta['sha256']``)."""
+    import hashlib
+
+    h = hashlib.sha256(Path(path).read_bytes())
+    if robot.meta.get("urdf"):
+        h.update(Path(robot.meta["urdf"]).read_bytes())
+    for arm in robot.arms:
+        h.update(robot.arm_info(arm).gripper.model_dump_json().encode())
+    return h.hexdigest()
+
+
 def robot_names() -> list[str]:
     """The robots of the built-in library and the workspace (``paths.named``)."""
     return list(named("robots"))
@@ -245,6 +259,7 @@ def load_robot(name_or_path) -> Robot:
             return _CACHE[key]
     spec = read_robot_spec(path)
     robot = build_dh(spec, path.parent) if spec.kind == "dh" else build_urdf(spec, path.parent)
+    robot.meta["sha256"] = content_sha256(path, robot)
     with _CACHE_LOCK:
         _CACHE[key] = robot
     return robot
