@@ -283,3 +283,36 @@ def test_a_urdf_arm_with_a_home_of_the_wrong_length_says_so(tmp_path):
     for cmd in (["ik", str(path), "arm", "0.1", "0", "0.5", "1", "0", "0", "0"], ["plan", "mug", "--robot", str(path)]):
         r = CliRunner().invoke(app, cmd)
         assert r.exit_code == 2 and "home has 2 values for 3 joints" in " ".join(r.output.split()), r.output
+
+
+def test_continuous_joints_are_kept_as_bounded_angles_and_can_be_locked(tmp_path):
+    """A forearm roll and a wrist roll given as URDF 'continuous' joints: the arm keeps all its
+    joints (none silently dropped), each within ±π, IK reaches a pose that needs them, and a
+    continuous joint off the arms is locked at its lock value."""
+    folder = tmp_path / "rolls"
+    folder.mkdir()
+    kinds = ["revolute", "continuous", "revolute", "continuous", "continuous"]
+    axes = ["0 1 0", "0 0 1", "0 1 0", "0 0 1", "0 0 1"]
+    links = "".join(f'<link name="l{k}"/>' for k in range(1, 6))
+    joints = "".join(
+        f'<joint name="j{k}" type="{kinds[k - 1]}"><parent link="{"base" if k == 1 else f"l{k - 1}"}"/>'
+        f'<child link="l{k}"/><origin xyz="0 0 {0.2 if k < 5 else 0.0}"/><axis xyz="{axes[k - 1]}"/>'
+        + ('<limit lower="-2" upper="2" effort="1" velocity="1"/>' if kinds[k - 1] == "revolute"
+           else '<limit effort="1" velocity="2"/>' if k != 4 else "") + '</joint>' for k in range(1, 6))
+    (folder / "arm.urdf").write_text(f'<robot name="rolls"><link name="base"/>{links}{joints}'
+                                     f'<link name="side"/><joint name="spin" type="continuous"><parent link="base"/>'
+                                     f'<child link="side"/><axis xyz="0 0 1"/></joint></robot>')
+    path = folder / "robot.yaml"
+    path.write_text(yaml.safe_dump({"name": "rolls", "kind": "urdf", "urdf": {"path": "arm.urdf"}, "lock": {"spin": 0.5},
+                                    "arms": {"arm": {"base": "base", "tip": "l5", "home": [0.3, 0.2, 0.4, 0.1, 0.0]}}}))
+    r = load_robot(path)
+    a = r.arm_info("arm")
+    assert a.joints == ("j1", "j2", "j3", "j4", "j5") and a.dof == 5
+    lo, hi = r.joint_limits("arm")
+    assert lo[1] == pytest.approx(-np.pi) and hi[4] == pytest.approx(np.pi) and hi[0] == pytest.approx(2.0)
+    assert a.velocity[1] == pytest.approx(2.0) and a.velocity[3] > 0  # (j4 had no limit: the default)
+    assert r.meta["continuous"] == ("j2", "j4", "j5", "spin")
+    q = np.array([0.4, 1.2, -0.6, -2.5, 0.7])
+    T = r.fk("arm", q)
+    res = r.ik("arm", T, max_iters=400)
+    assert res.success and np.allclose(r.fk("arm", res.q), T, atol=1e-4)

@@ -51,6 +51,37 @@ def content_sha256(path: Path, robot: Robot) -> str:
     return h.hexdigest()
 
 
+CONTINUOUS_RANGE = np.pi  # [rad] a continuous joint is planned within ±this (a full turn either way of zero)
+CONTINUOUS_VELOCITY = 3.14  # [rad/s] its velocity limit when the URDF gives none
+
+
+def bounded_continuous(xml: str) -> tuple[str, list[str]]:
+    """(the URDF text with every continuous joint made revolute within ±``CONTINUOUS_RANGE``, their
+    names). Pinocchio gives a continuous joint two coordinates (cos, sin), which no arm vector
+    holds; bounded, it is one angle like any other: IK and paths keep within the range (a path
+    does not wrap round through ±π)."""
+    import xml.etree.ElementTree as ET
+
+    if 'type="continuous"' not in xml and "type='continuous'" not in xml:
+        return xml, []
+    root = ET.fromstring(xml)
+    names = []
+    for j in root.iter("joint"):
+        if j.get("type") != "continuous":
+            continue
+        j.set("type", "revolute")
+        lim = j.find("limit")
+        if lim is None:
+            lim = ET.SubElement(j, "limit", effort="0")
+        lim.set("lower", repr(-CONTINUOUS_RANGE))
+        lim.set("upper", repr(CONTINUOUS_RANGE))
+        if not lim.get("velocity") or float(lim.get("velocity")) <= 0:
+            lim.set("velocity", repr(CONTINUOUS_VELOCITY))
+        lim.set("effort", lim.get("effort") or "0")
+        names.append(j.get("name"))
+    return ET.tostring(root, encoding="unicode"), names
+
+
 def robot_names() -> list[str]:
     """The robots of the built-in library and the workspace (``paths.named``)."""
     return list(named("robots"))
@@ -131,7 +162,8 @@ def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
         raise PathEscapeError(f"{spec.name}: urdf path {src.path!r} is outside the package folder {root}")
     if not urdf_path.is_file():
         raise ConfigError(f"{spec.name}: URDF not found: {urdf_path}")
-    full = pin.buildModelFromXML(urdf_path.read_text())
+    xml, bounded = bounded_continuous(urdf_path.read_text())
+    full = pin.buildModelFromXML(xml)
     # the joints on each arm's chain, base -> tip
     arm_joints = {}
     for arm_name, arm in spec.arms.items():
@@ -147,7 +179,11 @@ def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
             j = full.parents[j]
         if j != jb:
             raise ConfigError(f"{spec.name}: arm {arm_name!r}: link {arm.tip!r} is not below {arm.base!r}")
-        arm_joints[arm_name] = [full.names[j] for j in reversed(chain) if full.joints[j].nq == 1]
+        odd = [full.names[j] for j in chain if full.joints[j].nq != 1]
+        if odd:
+            raise ConfigError(f"{spec.name}: arm {arm_name!r}: joint {odd[0]!r} is of a kind the planner cannot move "
+                              "(one coordinate per joint: revolute, continuous or prismatic)")
+        arm_joints[arm_name] = [full.names[j] for j in reversed(chain)]
     keep = {n for v in arm_joints.values() for n in v}
     q_ref = pin.neutral(full)
     lock_ids = []
@@ -229,7 +265,8 @@ def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
         pairs = [(f"{e.get('link1')}/", f"{e.get('link2')}/")
                  for e in ET.parse(srdf_path).getroot().iter("disable_collisions")]
         spec = spec.model_copy(update={"allow_contact": list(spec.allow_contact) + pairs})
-    return Robot(spec, folder, model, arms, shapes, meta={"urdf": str(urdf_path), "display": display})
+    return Robot(spec, folder, model, arms, shapes, meta={"urdf": str(urdf_path), "display": display,
+                                                              "continuous": tuple(bounded)})
 
 
 _CACHE: dict[str, Robot] = {}
