@@ -206,14 +206,19 @@ def test_urdf_mesh_paths_may_not_escape_the_robot_folder(tmp_path, uri):
         load_robot(path)
 
 
-def test_urdf_mesh_inside_the_folder_becomes_a_convex_hull(tmp_path):
+@pytest.mark.parametrize("fmt", ["stl", "dae", "obj"])
+def test_urdf_mesh_inside_the_folder_becomes_a_convex_hull(tmp_path, fmt):
+    """STL, COLLADA (pycollada, in the robots extra) and OBJ link meshes all load."""
     import trimesh
 
     folder = tmp_path / "toy"
     folder.mkdir()
-    trimesh.creation.box([0.1, 0.1, 0.1]).export(folder / "l1.stl")
-    r = load_robot(_write_urdf_robot(folder, "l1.stl"))
+    trimesh.creation.box([0.1, 0.1, 0.1]).export(folder / f"l1.{fmt}")
+    r = load_robot(_write_urdf_robot(folder, f"l1.{fmt}"))
     assert r.arms == ("arm",) and any(name.startswith("l1/") for name, *_ in r.shapes)
+    hull = next(geom for name, _, _, geom, _ in r.shapes if name.startswith("l1/"))
+    pts = np.array([hull.point(k) for k in range(hull.num_points)])
+    assert np.allclose(pts.max(axis=0) - pts.min(axis=0), 0.1)  # the 10 cm cube itself
 
 
 def test_bad_robot_files_say_what_is_valid(tmp_path):
