@@ -149,6 +149,11 @@ def test_robots_scenes_schema(client):
     h = client.get(f"{API}/robots/humanoid").json()
     assert set(h["arms"]) == {"left", "right"} and h["arms"]["left"]["dof"] == 7
     assert_problem(client.get(f"{API}/robots/r2d2"), 404)
+    # a robot is named, never a file: relative to the server's folder or not, no file is read
+    for path in ("x.yaml", "pyproject.toml", "robot.yaml"):
+        r = client.get(f"{API}/robots/{path}")
+        assert_problem(r, 404)
+        assert "unknown robot" in r.text
     sc = client.get(f"{API}/scenes/default").json()
     assert sc["robot"] == "humanoid" and sc["human"]["handedness"] in ("left", "right")
     assert "default" in client.get(f"{API}/scenes").json()

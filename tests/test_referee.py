@@ -258,3 +258,22 @@ def test_the_store_refuses_what_the_referee_fails_and_keeps_failed_plans(tmp_pat
     rec = store.import_plan(failed)
     assert rec["status"] == "no_grasp" and load_plan(store.plan_text(rec["id"])).status == "no_grasp"
     assert store.import_plan(_raw(mug_plan))["status"] == "ok"
+
+
+def test_names_in_a_plan_never_open_the_files_they_point_at(mug_plan, tmp_path):
+    """A robot, scene or object 'name' that is a path to a file (here YAML whose key would show up in
+    an 'unknown key' message if it were parsed) is an unknown name: the file is never read."""
+    from studio.errors import UnknownNameError
+
+    canary = tmp_path / "robot.yaml"
+    canary.write_text("SECRET_CANARY_KEY: 1\nname: x\n")
+    raw = json.loads(plan_json(mug_plan))
+    bad = {**raw, "robot": {**raw["robot"], "name": str(canary)}}
+    with pytest.raises(UnknownNameError) as e:
+        referee(load_plan(json.dumps(bad)))
+    assert "unknown robot" in str(e.value) and "SECRET_CANARY_KEY" not in str(e.value)
+    for field in ("scene", "object"):
+        bad = {**raw, field: {**raw[field], "name": str(canary)}}
+        v = referee(load_plan(json.dumps(bad)))
+        text = " ".join(c.detail for c in v.checks)
+        assert not v.ok and f"unknown {field}" in text and "SECRET_CANARY_KEY" not in text, text

@@ -272,17 +272,20 @@ def plan_scene(doc: PlanDoc, objects=None, config=None):
     robots), the person where ``T_world_human`` says, the object (when its model is found) at
     ``T_world_object_initial``. The model is the scene's object of that name, else
     ``objects(name)`` (default ``load_object``)."""
-    from ..robots import load_robot
-    from ..scene import load_scene, scene_with_robot
+    from ..errors import UnknownNameError
+    from ..robots import load_named_robot
+    from ..scene import load_scene, scene_names, scene_with_robot
 
     sc, why = None, f"the plan (schema {doc.schema_version}) does not name its scene"
     if doc.scene is not None:
-        try:
+        try:  # by name only: a plan's names never make the studio open a file they point at
+            if doc.scene.name not in scene_names():
+                raise UnknownNameError("scene", doc.scene.name, scene_names())
             sc, why = load_scene(doc.scene.name), ""
         except StudioError as exc:
             why = f"scene {doc.scene.name!r} cannot be loaded: {exc}"
     if sc is not None and sc.robot.name != doc.robot.name:
-        sc = scene_with_robot(sc, load_robot(doc.robot.name))
+        sc = scene_with_robot(sc, load_named_robot(doc.robot.name))
     model, model_why = _object_model(doc, sc, objects, config)
     if sc is not None:
         sc, why = _placed(doc, sc, model)
@@ -292,16 +295,26 @@ def plan_scene(doc: PlanDoc, objects=None, config=None):
 def _object_model(doc: PlanDoc, scene, objects, config):
     """(model, '') or (None, why): the scene's object of the plan's name, else by name (also without
     the '_planned' that the planner adds to a library object that shares a scene object's name)."""
-    from ..objects import load_object
+    from ..errors import UnknownNameError
+    from ..objects import list_objects, load_object
 
     name, why = doc.object.name, ""
     if scene is not None and any(o.name == name for o in scene.objects):
         return scene.object(name).model, ""
+    def by_name(x):  # a library or workspace name, never a path the plan names
+        if x not in list_objects():
+            raise UnknownNameError("object", x, list_objects())
+        return load_object(x, config=config)
+
     for n in dict.fromkeys((name, name.removesuffix("_planned"))):
         try:
-            return (objects or (lambda x: load_object(x, config=config)))(n), ""
+            model = (objects or by_name)(n)
         except StudioError as exc:
             why = why or f"object {name!r} cannot be loaded: {exc}"
+            continue
+        if model is not None:
+            return model, ""
+        why = why or f"object {name!r} is not known here"
     return None, why
 
 

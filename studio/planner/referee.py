@@ -108,11 +108,11 @@ class _Replay:
 # ---- the replay ---------------------------------------------------------------------------------
 def _replay(doc: PlanDoc, config, objects) -> _Replay:
     from ..config import load_planner_config
-    from ..robots import load_robot
+    from ..robots import load_named_robot
 
     config = config or load_planner_config()
     try:
-        robot = load_robot(doc.robot.name)
+        robot = load_named_robot(doc.robot.name)  # (a name, never a path: a plan must not open files)
     except UnknownNameError as exc:  # say what the plan needs, not only what there is
         made = f" (content sha256 {doc.robot.sha256[:12]})" if doc.robot.sha256 else ""
         exc.args = (f"{exc.args[0]}. The plan was made with robot {doc.robot.name!r}{made}: put its folder in "

@@ -82,6 +82,14 @@ def bounded_continuous(xml: str) -> tuple[str, list[str]]:
     return ET.tostring(root, encoding="unicode"), names
 
 
+def load_named_robot(name: str) -> Robot:
+    """A robot by its name only (the library's or the workspace's), never by a path: for names that
+    come from a document (a plan's robot), which must not make the studio read a file it names."""
+    if name not in named("robots"):
+        raise UnknownNameError("robot", name, robot_names())
+    return load_robot(named("robots")[name][1])
+
+
 def robot_names() -> list[str]:
     """The robots of the built-in library and the workspace (``paths.named``)."""
     return list(named("robots"))

@@ -27,8 +27,8 @@ def list_scenes() -> list[str]:
 
 @router.get("/robots/{name}", tags=["robots"], responses=responses(404, 422, 500))
 def get_robot(name: str) -> RobotOut:
-    """Arms, joints, limits, home pose, TCP and gripper of a robot."""
-    return RobotOut(**robot_document(load_robot(name)))
+    """Arms, joints, limits, home pose, TCP and gripper of a robot (by name only: no robot files)."""
+    return RobotOut(**robot_document(load_robot(require_known("robot", name, robot_names()))))
 
 
 @router.get("/scenes/{name}", tags=["scenes"], responses=responses(404, 422, 500))
