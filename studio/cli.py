@@ -41,6 +41,18 @@ def _origin(kind: str, name: str) -> str:
     return origin
 
 
+def _warn_scene(scene, robot=None) -> None:
+    """Print the scene's warnings (``Scene.warnings``: the robot's body inside the table…)."""
+    from .robots import load_robot
+    from .scene import Scene, load_scene, scene_with_robot
+
+    sc = scene if isinstance(scene, Scene) else load_scene(scene)
+    if robot is not None:
+        sc = scene_with_robot(sc, robot if not isinstance(robot, str) else load_robot(robot))
+    for w in sc.warnings:
+        console.print(f"[yellow]warning:[/] {escape(w)}", soft_wrap=True)
+
+
 def _fail(exc: Exception) -> None:
     console.print(f"[bold red]error:[/] {exc}")
     raise typer.Exit(2)
@@ -157,6 +169,8 @@ def scenes() -> None:
             t.add_row(name, _origin("scenes", name), "", "", "", f"[red]{escape(str(exc))}[/]")
             continue
         h = sc.human
+        for w in sc.warnings:
+            console.print(f"[yellow]warning:[/] scene {name!r}: {escape(w)}", soft_wrap=True)
         t.add_row(name, _origin("scenes", name), sc.robot.name, ", ".join(o.name for o in sc.objects),
                   f"{h.height:.2f} m, {h.handedness}-handed at ({h.position[0]:.2f}, {h.position[1]:.2f})",
                   " ".join(f"{v:+.3f}" for v in h.region.center))
@@ -247,6 +261,7 @@ def plan(
         target, sc = obj, scene
         if at is not None:
             target, sc = _placed(obj, robot, scene, at)
+        _warn_scene(sc, robot)
         with console.status(f"planning the handover of {obj} ({mode})…"):
             p = plan_handover(target, robot, sc, mode=mode, seed=seed)
     except StudioError as exc:

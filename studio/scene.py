@@ -126,6 +126,15 @@ class Scene:
     def handover_region(self) -> Box:
         return self.human.region
 
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """What is wrong with the scene but does not stop a plan: the robot's own body (torso,
+        pedestal: parts no arm moves, so no plan checks them) inside the table or an obstacle at
+        home, by how much. Computed once per scene."""
+        if "warnings" not in self.cache:
+            self.cache["warnings"] = tuple(_body_overlaps(self))
+        return self.cache["warnings"]
+
     def object(self, name: str) -> SceneObject:
         for o in self.objects:
             if o.name == name:
@@ -274,6 +283,29 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Sc
     _check_overlaps(spec.name, objects, obstacles, meshes)
     human = make_human(spec.human)
     return Scene(spec.name, spec.description, robot, table, tuple(obstacles), meshes, tuple(objects), human, source)
+
+
+def _body_overlaps(scene: Scene) -> list[str]:
+    """Messages for the robot's body parts (group 'body') that overlap the table or an obstacle with
+    the arms at home (coal contacts; the depth where coal gives one)."""
+    import coal
+
+    robot = scene.robot
+    poses = robot.link_poses(robot.home())
+    req = coal.CollisionRequest()
+    req.enable_contact = True
+    world = [w for w in scene.world_shapes() if w[0] not in {o.name for o in scene.objects}]
+    out = []
+    for name, _, _, geom, group in robot.shapes:
+        if group != "body":
+            continue
+        for wn, wg, Tw in world:
+            res = coal.CollisionResult()
+            if coal.collide(geom, _transform(poses[name]), wg, _transform(Tw), req, res):
+                depth = max((abs(c.penetration_depth) for c in res.getContacts()), default=0.0)
+                out.append(f"{robot.name}'s body part {name.split('/')[0]!r} is {depth * 1e3:.0f} mm inside the "
+                           f"{wn!r} (body parts are not checked while planning: move the robot's base or the {wn})")
+    return out
 
 
 def _check_overlaps(scene: str, objects, obstacles, meshes) -> None:

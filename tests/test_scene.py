@@ -153,3 +153,19 @@ def test_objects_that_overlap_each_other_or_sink_into_an_obstacle_are_refused(tm
                                                  "pose": {"xyz": [0.42, 0.2, 0.77]}}],
                            objects=[{"object": "mug", "pose": {"xyz": [0.42, 0.2, 0.82]}}]))
     assert sc.objects[0].name == "mug"
+
+
+def test_a_robot_body_inside_the_table_is_reported(tmp_path):
+    """Baxter's pedestal stands 120 mm inside the default table: no plan checks body parts, so the
+    scene says so (and the CLI prints it before planning); the humanoid's body is clear."""
+    from studio.robots import load_robot
+    from studio.scene import scene_with_robot
+
+    assert load_scene("default").warnings == ()
+    w = scene_with_robot(load_scene("default"), load_robot("baxter")).warnings
+    assert len(w) == 1 and "'pedestal' is 120 mm inside the 'table'" in w[0]
+    sc = load_scene(_write(tmp_path, obstacles=[{"name": "crate", "box": [0.3, 0.3, 0.3],
+                                                 "pose": {"xyz": [0.1, 0.0, 0.6]}}]))  # into the humanoid's base
+    assert any("inside the 'crate'" in x for x in sc.warnings)
+    r = CliRunner().invoke(app, ["plan", "book", "--robot", "baxter"])
+    assert "warning:" in r.output and "pedestal" in r.output
