@@ -129,3 +129,30 @@ def test_a_plan_pins_its_robot_and_names_it_where_the_robot_is_missing_or_anothe
     yml.write_text(yaml.safe_dump(robot))
     r = runner.invoke(app, ["--workspace", str(workspace), "validate", str(plan)])
     assert r.exit_code == 1 and "the plan was made with another robot named 'twin'" in _said(r), r.output
+
+
+def test_the_rest_api_lists_and_plans_with_workspace_robots_scenes_and_objects(workspace, tmp_path, monkeypatch):
+    """The API's lists and plan jobs (run in its worker processes) see the workspace the server was
+    started with, and an import of a workspace robot's plan validates without anything else."""
+    import time
+
+    from fastapi.testclient import TestClient
+
+    from studio.api import Settings, create_app
+
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(workspace))
+    api = "/api/v1"
+    with TestClient(create_app(Settings(data_dir=tmp_path / "data", workers=1, queue_size=4))) as c:
+        assert "twin" in c.get(f"{api}/robots").json() and "humanoid" in c.get(f"{api}/robots").json()
+        assert "kitchen2" in c.get(f"{api}/scenes").json()
+        assert "my_cup" in [o["name"] for o in c.get(f"{api}/objects").json()]
+        assert c.get(f"{api}/robots/twin").json()["arms"]["left"]["gripper"]["name"] == "hand_80"
+        r = c.post(f"{api}/plans", json={"object": "my_cup", "scene": "kitchen2", "mode": "direct"})
+        assert r.status_code == 202, r.text
+        jid, t_end = r.json()["id"], time.monotonic() + 180
+        while (j := c.get(f"{api}/plans/{jid}").json())["state"] not in ("done", "error") and time.monotonic() < t_end:
+            time.sleep(0.1)
+        assert j["state"] == "done" and j["status"] == "ok" and j["plan"]["robot"]["name"] == "twin", j
+        e = c.get(f"{api}/plans/{jid}/export")
+        imp = c.post(f"{api}/plans/import", content=e.content, headers={"content-type": "application/json"})
+        assert imp.status_code == 201, imp.text
