@@ -360,9 +360,15 @@ def _settings(**flags):
     from .api import Settings
 
     try:
-        return Settings(**{k: v for k, v in flags.items() if v is not None})
+        settings = Settings(**{k: v for k, v in flags.items() if v is not None})
     except Exception as exc:  # noqa: BLE001 - pydantic's message names the bad setting
         _fail(StudioError(str(exc)))
+    # the servers' workspace: --workspace / HSTUDIO_WORKSPACE, else their data folder (uploads live in
+    # its objects/; robots/, scenes/ and grippers/ put there are seen too)
+    if not os.environ.get("HSTUDIO_WORKSPACE"):
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        os.environ["HSTUDIO_WORKSPACE"] = str(settings.data_dir.resolve())
+    return settings
 
 
 @app.command()
@@ -377,7 +383,8 @@ def api(host: Optional[str] = typer.Option(None, help="interface (default 127.0.
 
     settings = _settings(host=host, port=port, data_dir=data_dir, workers=workers)
     console.print(f"Handover Studio API on [bold]http://{settings.host}:{settings.port}/api/v1[/] "
-                  f"(docs: http://{settings.host}:{settings.port}/docs; data: {settings.data_dir.resolve()})")
+                  f"(docs: http://{settings.host}:{settings.port}/docs; data: {settings.data_dir.resolve()}; "
+                  f"workspace: {os.environ['HSTUDIO_WORKSPACE']})")
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning")
 
 
@@ -400,7 +407,8 @@ def serve(host: Optional[str] = typer.Option(None, help="interface for both serv
     api_url = running.api_url
     console.print(f"[bold green]Handover Studio[/]\n  3D studio:  [bold]{running.studio.url}[/]\n"
                   f"  web pages:  {api_url}/\n  REST API:   {api_url}/api/v1  (docs: {api_url}/docs)\n"
-                  f"  data:       {settings.data_dir.resolve()}\nCtrl+C stops.")
+                  f"  data:       {settings.data_dir.resolve()}\n  workspace:  {os.environ['HSTUDIO_WORKSPACE']}\n"
+                  "Ctrl+C stops.")
     try:
         while True:
             time.sleep(1)

@@ -36,9 +36,15 @@ class PoolUnavailable(StudioError):
     """The worker pool is shutting down or broken."""
 
 
-def _warm() -> None:
-    """A new worker imports the planner and loads the default scene, its robot's IK seed tables and
-    the library objects once, so that its first plan is not 2-4 s slower than the next ones."""
+def _warm(workspace: str | None = None) -> None:
+    """A new worker takes the pool's ``workspace`` (``HSTUDIO_WORKSPACE`` when the pool was made:
+    a forkserver started earlier would hand down the environment of back then), imports the planner
+    and loads the default scene, its robot's IK seed tables and the library objects once, so that
+    its first plan is not 2-4 s slower than the next ones."""
+    if workspace:
+        os.environ["HSTUDIO_WORKSPACE"] = workspace
+    else:
+        os.environ.pop("HSTUDIO_WORKSPACE", None)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         import studio.planner  # noqa: F401  (pinocchio, coal, toppra)
@@ -113,7 +119,8 @@ class PlanJobs:
             self._resume()
 
     def _new_pool(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(self.workers, mp_context=self._ctx, initializer=_warm)
+        return ProcessPoolExecutor(self.workers, mp_context=self._ctx, initializer=_warm,
+                                   initargs=(os.environ.get("HSTUDIO_WORKSPACE") or None,))
 
     @property
     def limit(self) -> int:

@@ -139,8 +139,9 @@ class DataStore:
 
     # ---- objects ----------------------------------------------------------------------------
     def object_names(self) -> list[str]:
-        """Library objects first, then uploads."""
-        return list_objects() + self.uploaded_names()
+        """Library (and workspace) objects first, then uploads; once each (the data folder may be the
+        workspace, whose objects/ are the uploads)."""
+        return list(dict.fromkeys(list_objects() + self.uploaded_names()))
 
     def uploaded_names(self) -> list[str]:
         return sorted(p.parent.name for p in (self.root / "objects").glob("*/object.yaml"))
@@ -150,10 +151,10 @@ class DataStore:
 
     def object_ref(self, name: str) -> str:
         """What load_object takes for ``name``: the library name or the upload's object.yaml path."""
-        if name in list_objects():
-            return name
         if self.is_uploaded(name):
             return str(self.root / "objects" / name / "object.yaml")
+        if name in list_objects():
+            return name
         raise UnknownNameError("object", str(name)[:80], self.object_names())
 
     def load(self, name: str) -> ObjectModel:
@@ -186,7 +187,7 @@ class DataStore:
         data["name"] = check_name(str(name or data.get("name", "")).lower(), "object name")
         data["mesh"] = f"mesh.{suffix}"
         _validate_annotation(data)
-        if data["name"] in list_objects():
+        if data["name"] in list_objects() and not self.is_uploaded(data["name"]):
             raise ConflictError(f"{data['name']!r} is a library object; upload under another name")
         folder = self.root / "objects" / data["name"]
         if folder.exists():

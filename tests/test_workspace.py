@@ -156,3 +156,28 @@ def test_the_rest_api_lists_and_plans_with_workspace_robots_scenes_and_objects(w
         e = c.get(f"{api}/plans/{jid}/export")
         imp = c.post(f"{api}/plans/import", content=e.content, headers={"content-type": "application/json"})
         assert imp.status_code == 201, imp.text
+
+
+def test_the_servers_data_folder_is_their_workspace_by_default(workspace, monkeypatch):
+    """``hstudio serve``/``api`` without --workspace: the data folder is the workspace, so robots and
+    scenes put there are seen, and its uploads (its objects/) are listed once."""
+    import trimesh
+
+    from studio.cli import _settings
+    from studio.robots import robot_names
+    from studio.store import DataStore
+
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", "")  # (not set; restored after the test)
+    _settings(data_dir=workspace)
+    assert Path(__import__("os").environ["HSTUDIO_WORKSPACE"]) == workspace.resolve()
+    assert "twin" in robot_names()
+    store = DataStore(workspace)
+    store.upload_object(trimesh.creation.box([0.05, 0.04, 0.1]).export(file_type="stl"), "brick.stl")
+    names = store.object_names()
+    assert names.count("brick") == 1 and names.count("my_cup") == 1 and "mug" in names
+    assert store.load("brick").name == "brick"
+    store.delete_object("brick")
+    assert "brick" not in store.object_names()
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(workspace))  # --workspace given: kept
+    _settings(data_dir=workspace / "elsewhere")
+    assert Path(__import__("os").environ["HSTUDIO_WORKSPACE"]) == workspace

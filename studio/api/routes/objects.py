@@ -26,9 +26,10 @@ def object_out(obj: ObjectModel, source: str, zones: list[dict], links: dict[str
 
 @router.get("/objects", responses=responses(500))
 def list_objects_(store: StoreDep) -> list[ObjectSummary]:
-    """The library objects, then the uploads."""
-    return [ObjectSummary(name=n, source="library") for n in list_objects()] + \
-           [ObjectSummary(name=n, source="upload") for n in store.uploaded_names()]
+    """The library (and workspace) objects, then the uploads; once each."""
+    uploads = store.uploaded_names()
+    return [ObjectSummary(name=n, source="library") for n in list_objects() if n not in uploads] + \
+           [ObjectSummary(name=n, source="upload") for n in uploads]
 
 
 @router.get("/objects/{name}", responses=responses(404, 422, 500))
