@@ -493,3 +493,27 @@ def test_dragging_the_person_and_the_object_replans_from_there(studio, browser):
     assert np.allclose(s.timeline.replay.at(0.0)[2], T_dragged)  # the replay starts from the dragged pose
     shot(page, "studio-dragged")
     page.close()
+
+
+def test_the_robot_dropdown_offers_a_workspace_robot_and_switches_to_it(studio, browser, tmp_path, monkeypatch):
+    """A robot in the user's workspace (here the humanoid's definition under another name) is offered
+    beside the built-in ones in a new page's Robot dropdown, and choosing it puts it on the stage."""
+    import yaml
+
+    from tests.test_workspace import REPO
+
+    (tmp_path / "ws" / "robots" / "twin").mkdir(parents=True)
+    doc = yaml.safe_load((REPO / "robots/humanoid/robot.yaml").read_text())
+    (tmp_path / "ws" / "robots" / "twin" / "robot.yaml").write_text(yaml.safe_dump({**doc, "name": "twin"}))
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
+    page, s = open_page(studio, browser)
+    try:
+        box_id = page.evaluate("() => [...document.querySelectorAll('input[role=combobox]')]"
+                               ".find(e => e.value === 'humanoid').id")
+        page.locator(f"[id='{box_id}']").click()
+        offered = [o.inner_text() for o in page.get_by_role("option").all()]
+        assert "twin" in offered and "humanoid" in offered, offered
+        page.get_by_role("option", name="twin", exact=True).click()
+        wait_for(lambda: s.stage.robot.name == "twin", timeout=30, what="the workspace robot on the stage")
+    finally:
+        page.close()
