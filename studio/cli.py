@@ -31,16 +31,6 @@ def _workspace(workspace: Optional[Path] = typer.Option(
         os.environ["HSTUDIO_WORKSPACE"] = str(workspace.resolve())
 
 
-def _origin(kind: str, name: str) -> str:
-    """'workspace' or 'built-in', with the shadowing noted (``paths.named``)."""
-    from .paths import named
-
-    origin = named(kind)[name][0]
-    if origin == "workspace" and name in named(kind, only="built-in"):
-        return "workspace (shadows the built-in)"
-    return origin
-
-
 def _warn_scene(scene, robot=None) -> None:
     """Print the scene's warnings (``Scene.warnings``: the robot's body inside the table…)."""
     from .robots import load_robot
@@ -56,25 +46,6 @@ def _warn_scene(scene, robot=None) -> None:
 def _fail(exc: Exception) -> None:
     console.print(f"[bold red]error:[/] {exc}")
     raise typer.Exit(2)
-
-
-@app.command()
-def objects() -> None:
-    """List the object library."""
-    from .objects import list_objects, load_object
-
-    t = Table(title="objects (the library's objects/ and the workspace's)")
-    for col in ("name", "from", "faces", "mass [kg]", "extents [m]", "parts"):
-        t.add_column(escape(col))
-    for name in list_objects():
-        try:
-            o = load_object(name)
-        except StudioError as exc:
-            t.add_row(name, _origin("objects", name), "", "", "", f"[red]{escape(str(exc))}[/]")
-            continue
-        t.add_row(name, _origin("objects", name), str(len(o.mesh.faces)), f"{o.mass:.2f}",
-                  " × ".join(f"{e:.3f}" for e in o.mesh.extents), ", ".join(f"{p.name} ({p.role})" for p in o.parts))
-    console.print(t)
 
 
 @app.command()
@@ -130,51 +101,6 @@ def grasps(
     if json_out:
         write_json(json_out, grasps_document(o, scored))
         console.print(f"wrote {json_out}")
-
-
-@app.command()
-def robots() -> None:
-    """List the robots: arms, DoF, TCP frames and grippers."""
-    from .robots import load_robot, robot_names
-
-    t = Table(title="robots (robots/<name>/robot.yaml, the library's and the workspace's)")
-    for col in ("robot", "from", "kind", "arm", "DoF", "TCP frame", "gripper", "TCP at home [m]", "note"):
-        t.add_column(escape(col))
-    for name in robot_names():
-        try:
-            r = load_robot(name)
-        except StudioError as exc:  # e.g. the URDF package is not installed
-            t.add_row(name, _origin("robots", name), "", "", "", "", "", "", f"[yellow]{escape(str(exc))}[/]")
-            continue
-        for arm in r.arms:
-            a = r.arm_info(arm)
-            p = r.fk(arm, a.home)[:3, 3]
-            t.add_row(name, _origin("robots", name), r.spec.kind, arm, str(a.dof), a.tcp_frame, a.gripper.name,
-                      " ".join(f"{v:+.3f}" for v in p), r.spec.description[:40])
-    console.print(t)
-
-
-@app.command()
-def scenes() -> None:
-    """List the scenes: robot, table, objects and the human receiver."""
-    from .scene import load_scene, scene_names
-
-    t = Table(title="scenes (configs/scenes/*.yaml and the workspace's scenes/*.yaml)")
-    for col in ("scene", "from", "robot", "objects", "human", "handover region centre [m]"):
-        t.add_column(escape(col), overflow="fold")
-    for name in scene_names():
-        try:
-            sc = load_scene(name)
-        except StudioError as exc:
-            t.add_row(name, _origin("scenes", name), "", "", "", f"[red]{escape(str(exc))}[/]")
-            continue
-        h = sc.human
-        for w in sc.warnings:
-            console.print(f"[yellow]warning:[/] scene {name!r}: {escape(w)}", soft_wrap=True)
-        t.add_row(name, _origin("scenes", name), sc.robot.name, ", ".join(o.name for o in sc.objects),
-                  f"{h.height:.2f} m, {h.handedness}-handed at ({h.position[0]:.2f}, {h.position[1]:.2f})",
-                  " ".join(f"{v:+.3f}" for v in h.region.center))
-    console.print(t)
 
 
 @app.command()
@@ -461,6 +387,9 @@ def _placed(obj: str, robot: Optional[str], scene: str, at: str):
     T = on_table(sc, model, *vals)
     name = obj if in_scene else model.name
     return name, scene_with(sc, object_name=name, object_model=model, T_world_object=T)
+
+
+from . import cli_library  # noqa: E402,F401  (registers objects, robots, scenes)
 
 
 def main() -> None:

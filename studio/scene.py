@@ -209,10 +209,11 @@ def load_scene(name_or_path="default") -> Scene:
     p = Path(s)
     if p.suffix in (".yaml", ".yml"):
         path = p
-    elif s in named("scenes"):
-        path = named("scenes")[s][1]
     else:
-        raise UnknownNameError("scene", s, scene_names())
+        entry = named("scenes").get(s)
+        if entry is None:
+            raise UnknownNameError("scene", s, scene_names())
+        path = entry[1]
     raw = read_yaml_mapping(path, "scene")
     spec = validate_model(SceneSpec, raw, path,
                           f"valid keys: {', '.join(SceneSpec.model_fields)}; objects: "
@@ -294,7 +295,7 @@ def _body_overlaps(scene: Scene) -> list[str]:
     poses = robot.link_poses(robot.home())
     req = coal.CollisionRequest()
     req.enable_contact = True
-    world = [w for w in scene.world_shapes() if w[0] not in {o.name for o in scene.objects}]
+    world = scene.world_shapes(exclude=tuple(o.name for o in scene.objects))
     out = []
     for name, _, _, geom, group in robot.shapes:
         if group != "body":
@@ -315,6 +316,7 @@ def _check_overlaps(scene: str, objects, obstacles, meshes) -> None:
     import coal
 
     shapes = [(o.name, object_bvh(o.model), o.T_world_object) for o in objects]
+    mesh_shapes = [(n, _coal_bvh(m), T) for n, (m, T) in meshes.items()]  # (each BVH built once)
     req, res = coal.CollisionRequest(), coal.CollisionResult()
 
     def clash(ga, Ta, gb, Tb) -> bool:
@@ -322,7 +324,7 @@ def _check_overlaps(scene: str, objects, obstacles, meshes) -> None:
         return bool(coal.collide(ga, _transform(Ta), gb, _transform(Tb), req, res))
 
     for i, (na, ga, Ta) in enumerate(shapes):
-        for nb, gb, Tb in shapes[i + 1:] + [(n, _coal_bvh(m), T) for n, (m, T) in meshes.items()]:
+        for nb, gb, Tb in shapes[i + 1:] + mesh_shapes:
             if clash(ga, Ta, gb, Tb):
                 raise StudioError(f"scene {scene}: object {na!r} overlaps {nb!r} (their surfaces cross); move one "
                                   "of them: objects in a scene may not interpenetrate")

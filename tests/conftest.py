@@ -12,6 +12,11 @@ import yaml
 from studio.config import load_planner_config
 
 
+def said(result) -> str:
+    """A CLI result's output with its whitespace folded (rich wraps long lines at the terminal's width)."""
+    return " ".join(result.output.split())
+
+
 def write_object(folder: Path, mesh: trimesh.Trimesh, *, name="thing", fmt="ply", **ann) -> Path:
     """Write ``mesh`` and an object.yaml into ``folder``; returns the yaml path."""
     folder.mkdir(parents=True, exist_ok=True)

@@ -88,6 +88,8 @@ def test_validate_judges_a_plan_of_a_scan_given_the_file_it_was_made_from(tmp_pa
 
     import yaml
 
+    from tests.conftest import said
+
     src = tmp_path / "scan"
     shutil.copytree("objects/mug", src)
     ann = yaml.safe_load((src / "object.yaml").read_text())
@@ -96,9 +98,6 @@ def test_validate_judges_a_plan_of_a_scan_given_the_file_it_was_made_from(tmp_pa
     plan = tmp_path / "plan.json"
     r = runner.invoke(app, ["plan", str(src / "object.yaml"), "-o", str(plan)])
     assert r.exit_code == 0, r.output
-    def said(r):  # (rich wraps long lines at the terminal's width)
-        return " ".join(r.output.split())
-
     r = runner.invoke(app, ["validate", str(plan)])
     assert r.exit_code == 1 and "give the file it was made from with --object" in said(r)
     r = runner.invoke(app, ["validate", str(plan), "--object", str(src / "object.yaml")])

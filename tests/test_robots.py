@@ -272,6 +272,7 @@ def test_a_urdf_arm_with_a_home_of_the_wrong_length_says_so(tmp_path):
     from typer.testing import CliRunner
 
     from studio.cli import app
+    from tests.conftest import said
 
     folder = tmp_path / "toy3"
     folder.mkdir()
@@ -287,7 +288,7 @@ def test_a_urdf_arm_with_a_home_of_the_wrong_length_says_so(tmp_path):
         load_robot(path)
     for cmd in (["ik", str(path), "arm", "0.1", "0", "0.5", "1", "0", "0", "0"], ["plan", "mug", "--robot", str(path)]):
         r = CliRunner().invoke(app, cmd)
-        assert r.exit_code == 2 and "home has 2 values for 3 joints" in " ".join(r.output.split()), r.output
+        assert r.exit_code == 2 and "home has 2 values for 3 joints" in said(r), r.output
 
 
 def test_continuous_joints_are_kept_as_bounded_angles_and_can_be_locked(tmp_path):

@@ -12,12 +12,9 @@ import yaml
 from typer.testing import CliRunner
 
 from studio.cli import app
+from tests.conftest import said
 
 REPO = Path(__file__).resolve().parent.parent
-
-
-def _said(r) -> str:
-    return " ".join(r.output.split())  # (rich wraps long lines at the terminal's width)
 
 
 @pytest.fixture
@@ -61,12 +58,12 @@ def test_the_cli_lists_plans_and_validates_with_a_workspace(workspace, tmp_path,
     r = runner.invoke(app, ["--workspace", str(workspace), "plan", "my_cup", "--scene", "kitchen2", "-o", str(plan)])
     assert r.exit_code == 0, r.output
     r = runner.invoke(app, ["--workspace", str(workspace), "validate", str(plan)])
-    assert r.exit_code == 0 and "all 17 checks passed" in _said(r), r.output
+    assert r.exit_code == 0 and "all 17 checks passed" in said(r), r.output
     monkeypatch.delenv("HSTUDIO_WORKSPACE", raising=False)  # (the callback set it for this process)
     r = runner.invoke(app, ["robots"])
     assert "twin" not in r.output
     r = runner.invoke(app, ["--workspace", str(tmp_path / "nowhere"), "robots"])
-    assert r.exit_code == 2 and "no such folder" in _said(r)
+    assert r.exit_code == 2 and "no such folder" in said(r)
 
 
 def test_a_workspace_entry_shadows_the_built_in_of_its_name(workspace, monkeypatch):
@@ -121,14 +118,14 @@ def test_a_plan_pins_its_robot_and_names_it_where_the_robot_is_missing_or_anothe
     monkeypatch.delenv("HSTUDIO_WORKSPACE")
     r = runner.invoke(app, ["validate", str(plan)])  # no workspace: the robot is not here
     assert r.exit_code == 2 and f"The plan was made with robot 'twin' (content sha256 {doc['robot']['sha256'][:12]})" \
-        in _said(r) and "put its folder in your workspace" in _said(r), r.output
+        in said(r) and "put its folder in your workspace" in said(r), r.output
     # the same name, other content: an edited robot.yaml is another robot
     yml = workspace / "robots/twin/robot.yaml"
     robot = yaml.safe_load(yml.read_text())
     robot["arms"]["left"]["dh"][2]["d"] = 0.31  # a longer upper arm
     yml.write_text(yaml.safe_dump(robot))
     r = runner.invoke(app, ["--workspace", str(workspace), "validate", str(plan)])
-    assert r.exit_code == 1 and "the plan was made with another robot named 'twin'" in _said(r), r.output
+    assert r.exit_code == 1 and "the plan was made with another robot named 'twin'" in said(r), r.output
 
 
 def test_the_rest_api_lists_and_plans_with_workspace_robots_scenes_and_objects(workspace, tmp_path, monkeypatch):

@@ -85,9 +85,10 @@ def bounded_continuous(xml: str) -> tuple[str, list[str]]:
 def load_named_robot(name: str) -> Robot:
     """A robot by its name only (the library's or the workspace's), never by a path: for names that
     come from a document (a plan's robot), which must not make the studio read a file it names."""
-    if name not in named("robots"):
+    entry = named("robots").get(name)
+    if entry is None:
         raise UnknownNameError("robot", name, robot_names())
-    return load_robot(named("robots")[name][1])
+    return load_robot(entry[1])
 
 
 def robot_names() -> list[str]:
@@ -291,10 +292,11 @@ def load_robot(name_or_path) -> Robot:
     p = Path(str(name_or_path))
     if p.suffix in (".yaml", ".yml") or p.is_file():
         path = p.resolve()
-    elif str(name_or_path) in named("robots"):
-        path = named("robots")[str(name_or_path)][1]
     else:
-        raise UnknownNameError("robot", str(name_or_path), robot_names())
+        entry = named("robots").get(str(name_or_path))
+        if entry is None:
+            raise UnknownNameError("robot", str(name_or_path), robot_names())
+        path = entry[1]
     try:  # an edited robot.yaml is read again (a studio runs for hours while its user edits it)
         key = f"{path}@{path.stat().st_mtime_ns}"
     except OSError:

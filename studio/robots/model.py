@@ -148,7 +148,16 @@ class Robot:
 
     def jacobian(self, arm: str, q) -> np.ndarray:
         """The TCP's geometric Jacobian (6, n) in the world frame (linear rows first), d(v, ω)/dq."""
-        return self.fk_jacobian(arm, q)[1]
+        a = self.arm_info(arm)
+        qf = self.home()
+        qf[a.idx] = self._check_q(arm, q)
+        d = self._data()
+        fid = self.model.getFrameId(a.tcp_frame)
+        pin.computeJointJacobians(self.model, d, qf)
+        pin.updateFramePlacements(self.model, d)
+        J = pin.getFrameJacobian(self.model, d, fid, pin.LOCAL_WORLD_ALIGNED)[:, a.idx]
+        R = self.base[:3, :3]
+        return np.vstack([R @ J[:3], R @ J[3:]])
 
     def rotation_jacobian_fn(self, arm: str):
         """A fast ``f(q) -> (R_world_tcp (3, 3), J_ω (3, n))`` for ``arm`` (q unchecked: the caller's
@@ -166,20 +175,6 @@ class Robot:
             J = pin.getFrameJacobian(model, d, fid, pin.LOCAL_WORLD_ALIGNED)
             return R_base @ M.rotation, R_base @ J[3:, idx]
         return f
-
-    def fk_jacobian(self, arm: str, q) -> tuple[np.ndarray, np.ndarray]:
-        """(T_world_tcp (4, 4), the Jacobian (6, n) as ``jacobian``) of ``arm`` at q (n,), from one
-        kinematics pass (a projection onto a constraint needs both at every step)."""
-        a = self.arm_info(arm)
-        qf = self.home()
-        qf[a.idx] = self._check_q(arm, q)
-        d = self._data()
-        fid = self.model.getFrameId(a.tcp_frame)
-        pin.computeJointJacobians(self.model, d, qf)
-        M = pin.updateFramePlacement(self.model, d, fid)
-        J = pin.getFrameJacobian(self.model, d, fid, pin.LOCAL_WORLD_ALIGNED)[:, a.idx]
-        R = self.base[:3, :3]
-        return self.base @ M.homogeneous, np.vstack([R @ J[:3], R @ J[3:]])
 
     # ---- inverse kinematics -------------------------------------------------------------------
     def _solver(self, arm: str):
