@@ -20,6 +20,20 @@ def _origin(kind: str, name: str) -> str:
     return origin
 
 
+def _loaded(kind: str, names, load, t: Table, style: str = "red"):
+    """(name, origin, what ``load(name)`` gives) for each entry of ``kind`` that loads; one that does
+    not gets a row of ``t`` with its origin and its error in the last column instead."""
+    blanks = len(t.columns) - 3
+    for name in names:
+        origin = _origin(kind, name)
+        try:
+            item = load(name)
+        except StudioError as exc:  # e.g. a robot whose URDF package is not installed
+            t.add_row(name, origin, *[""] * blanks, f"[{style}]{escape(str(exc))}[/]")
+            continue
+        yield name, origin, item
+
+
 @app.command()
 def objects() -> None:
     """List the object library."""
@@ -28,13 +42,8 @@ def objects() -> None:
     t = Table(title="objects (the library's objects/ and the workspace's)")
     for col in ("name", "from", "faces", "mass [kg]", "extents [m]", "parts"):
         t.add_column(escape(col))
-    for name in list_objects():
-        try:
-            o = load_object(name)
-        except StudioError as exc:
-            t.add_row(name, _origin("objects", name), "", "", "", f"[red]{escape(str(exc))}[/]")
-            continue
-        t.add_row(name, _origin("objects", name), str(len(o.mesh.faces)), f"{o.mass:.2f}",
+    for name, origin, o in _loaded("objects", list_objects(), load_object, t):
+        t.add_row(name, origin, str(len(o.mesh.faces)), f"{o.mass:.2f}",
                   " × ".join(f"{e:.3f}" for e in o.mesh.extents), ", ".join(f"{p.name} ({p.role})" for p in o.parts))
     console.print(t)
 
@@ -47,16 +56,11 @@ def robots() -> None:
     t = Table(title="robots (robots/<name>/robot.yaml, the library's and the workspace's)")
     for col in ("robot", "from", "kind", "arm", "DoF", "TCP frame", "gripper", "TCP at home [m]", "note"):
         t.add_column(escape(col))
-    for name in robot_names():
-        try:
-            r = load_robot(name)
-        except StudioError as exc:  # e.g. the URDF package is not installed
-            t.add_row(name, _origin("robots", name), "", "", "", "", "", "", f"[yellow]{escape(str(exc))}[/]")
-            continue
+    for name, origin, r in _loaded("robots", robot_names(), load_robot, t, style="yellow"):
         for arm in r.arms:
             a = r.arm_info(arm)
             p = r.fk(arm, a.home)[:3, 3]
-            t.add_row(name, _origin("robots", name), r.spec.kind, arm, str(a.dof), a.tcp_frame, a.gripper.name,
+            t.add_row(name, origin, r.spec.kind, arm, str(a.dof), a.tcp_frame, a.gripper.name,
                       " ".join(f"{v:+.3f}" for v in p), r.spec.description[:40])
     console.print(t)
 
@@ -69,16 +73,11 @@ def scenes() -> None:
     t = Table(title="scenes (configs/scenes/*.yaml and the workspace's scenes/*.yaml)")
     for col in ("scene", "from", "robot", "objects", "human", "handover region centre [m]"):
         t.add_column(escape(col), overflow="fold")
-    for name in scene_names():
-        try:
-            sc = load_scene(name)
-        except StudioError as exc:
-            t.add_row(name, _origin("scenes", name), "", "", "", f"[red]{escape(str(exc))}[/]")
-            continue
+    for name, origin, sc in _loaded("scenes", scene_names(), load_scene, t):
         h = sc.human
         for w in sc.warnings:
             console.print(f"[yellow]warning:[/] scene {name!r}: {escape(w)}", soft_wrap=True)
-        t.add_row(name, _origin("scenes", name), sc.robot.name, ", ".join(o.name for o in sc.objects),
+        t.add_row(name, origin, sc.robot.name, ", ".join(o.name for o in sc.objects),
                   f"{h.height:.2f} m, {h.handedness}-handed at ({h.position[0]:.2f}, {h.position[1]:.2f})",
                   " ".join(f"{v:+.3f}" for v in h.region.center))
     console.print(t)
