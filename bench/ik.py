@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """IK benchmark, TRAC-IK protocol: per arm, 10,000 random reachable targets (FK of uniform random q
 within the limits), tolerance 1e-5, seed midway between the limits, 5 ms timeout, times including
-failures. Prints success rate, mean and median; asserts nothing.
+failures. Prints success rate, mean and median, and the arm's DoF against its URDF chain's; asserts nothing.
 
 Reference (published): TRAC-IK 99.70 % at 0.38 ms mean on Panda; KDL 61.8 %, 2.1 ms.
 Target: >= 99.8 % on every arm at a mean <= 0.5 ms.
@@ -43,13 +43,17 @@ def main(argv=None) -> None:
             task = progress.add_task(f"{robot}:{arm}", total=args.n)
             rows.append(ik_benchmark(robot, arm, args.n, advance=lambda: progress.advance(task)))
     t = Table(title=f"bench/ik.py — {platform.node()} ({os.cpu_count()} cores), one thread, {time.strftime('%Y-%m-%d')}")
-    for col in ("robot", "arm", "DoF", "targets", "success", "mean [ms]", "median [ms]", "p99 [ms]", "set-up [s]"):
+    for col in ("robot", "arm", "DoF", "URDF DoF", "targets", "success", "mean [ms]", "median [ms]", "p99 [ms]", "set-up [s]"):
         t.add_column(escape(col), justify="left" if col in ("robot", "arm") else "right")
     for r in rows:
-        style = "red" if r.success < 0.998 or r.mean_ms > 0.5 else None
-        t.add_row(r.robot, r.arm, str(r.dof), str(r.n), f"{100 * r.success:.2f} %", f"{r.mean_ms:.3f}",
+        style = "red" if r.success < 0.998 or r.mean_ms > 0.5 or r.source_dof != r.dof else None
+        t.add_row(r.robot, r.arm, str(r.dof), str(r.source_dof), str(r.n), f"{100 * r.success:.2f} %", f"{r.mean_ms:.3f}",
                   f"{r.median_ms:.3f}", f"{r.p99_ms:.2f}", f"{r.setup_s:.2f}", style=style)
     console.print(t)
+    for r in rows:
+        if r.source_dof != r.dof:
+            console.print(f"[red]{r.robot}:{r.arm} plans {r.dof} joints of the {r.source_dof} on its URDF chain "
+                          "(a joint locked as shared by both arms, or dropped)[/]")
     worst = min(rows, key=lambda r: r.success)
     console.print(f"target >= 99.8 % at mean <= 0.5 ms: lowest success {100 * worst.success:.2f} % "
                   f"({worst.robot}:{worst.arm}), highest mean {max(r.mean_ms for r in rows):.3f} ms")

@@ -390,6 +390,7 @@ def _placed(obj: str, robot: Optional[str], scene: str, at: str):
 
 
 from . import cli_library  # noqa: E402,F401  (registers objects, robots, scenes)
+from . import cli_robot  # noqa: E402,F401  (registers robot init)
 
 
 def main() -> None:

@@ -26,6 +26,25 @@ class IKBench:
     median_ms: float
     p99_ms: float
     setup_s: float  # building the arm's IK model and seed table
+    source_dof: int  # moving joints from the arm's base to its tip in the URDF (DH: its rows): a
+    # joint the studio dropped or locked (a shared torso) shows as source_dof > dof
+
+
+def source_dof(robot, arm: str) -> int:
+    """The moving (revolute, continuous, prismatic) joints between the arm's base and tip links as
+    the URDF itself lists them (DH robots: their table's rows), read apart from pinocchio's model."""
+    import xml.etree.ElementTree as ET
+
+    spec = robot.spec.arms[arm]
+    if robot.spec.kind == "dh" or not robot.meta.get("urdf"):
+        return len(spec.dh)
+    parent = {j.find("child").get("link"): j for j in ET.parse(robot.meta["urdf"]).getroot().findall("joint")}
+    link, n = spec.tip, 0
+    while link != spec.base and link in parent:
+        j = parent[link]
+        n += j.get("type") in ("revolute", "continuous", "prismatic")
+        link = j.find("parent").get("link")
+    return n
 
 
 def ik_benchmark(robot_name: str, arm: str, n: int = 10_000, seed: int = 0, timeout: float = 0.005,
@@ -49,7 +68,7 @@ def ik_benchmark(robot_name: str, arm: str, n: int = 10_000, seed: int = 0, time
         if advance is not None:
             advance()
     return IKBench(robot_name, arm, len(lo), n, ok / n, float(times.mean() * 1e3), float(np.median(times) * 1e3),
-                   float(np.percentile(times, 99) * 1e3), setup)
+                   float(np.percentile(times, 99) * 1e3), setup, source_dof(robot, arm))
 
 
 DEFAULT_ARMS = (("humanoid", "left"), ("humanoid", "right"), ("panda", "arm"), ("baxter", "left"))

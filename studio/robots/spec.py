@@ -56,9 +56,23 @@ class DHRow(Strict):
         return self
 
 
+class URDFGripperSpec(Strict):
+    """A gripper made of the URDF's own finger links (urdf robots): ``joint`` opens them (joints that
+    mimic it follow), ``fingers`` are the two fingertip links, ``palm`` the link behind them. The
+    stroke, pads, palm and TCP are measured from their collision geometry (``urdf_gripper``)."""
+
+    joint: str
+    fingers: tuple[str, str]
+    palm: str | None = None
+    pad_length: Pos = 0.018  # [m] contact region at the fingertip (at most the finger's length)
+    clearance: NonNeg = 0.004  # [m] extra opening per side while approaching
+    payload: Pos = 1.0  # [kg]
+
+
 class ArmSpec(Strict):
-    gripper: str = "parallel_85"
-    tcp: PoseSpec = PoseSpec()  # tool frame relative to the DH flange / the URDF tip link
+    gripper: str | URDFGripperSpec = "parallel_85"  # a gripper name, a YAML path, or the URDF's fingers
+    tcp: PoseSpec | None = None  # tool frame relative to the DH flange / the URDF tip link (default:
+    # identity; with the URDF's fingers, measured between their pads)
     home: list[F] | None = None  # joint values; default: mid-limits
     # dh
     mount: PoseSpec | None = None  # first joint's frame in the torso frame
@@ -78,6 +92,9 @@ class URDFSource(Strict):
     path: str  # URDF path inside the package (or relative to robot.yaml when package is None)
     package_root: str | None = None  # folder inside the package that every mesh must stay in
     srdf: str | None = None  # an SRDF next to it: its <disable_collisions> pairs are never checked
+    # package://NAME/... of a URDF that is not in an installed package: NAME -> its folder, relative to
+    # the robot.yaml and inside package_root (default: the robot's own folder under its name)
+    packages: dict[str, str] = {}
 
 
 class RobotSpec(Strict):
@@ -106,6 +123,9 @@ class RobotSpec(Strict):
                 if not arm.base or not arm.tip:
                     raise ValueError(f"arm {name!r}: a urdf robot's arm needs 'base' and 'tip' links")
                 n = None
+            if self.kind == "dh" and not isinstance(arm.gripper, str):
+                raise ValueError(f"arm {name!r}: a gripper from finger links needs a urdf robot; give a dh arm a "
+                                 "gripper name (configs/grippers/) or a YAML path")
             if arm.home is not None and n is not None and len(arm.home) != n:
                 raise ValueError(f"arm {name!r}: home has {len(arm.home)} values for {n} joints")
         if self.kind == "urdf" and self.urdf is None:
