@@ -212,6 +212,16 @@ def test_robot_init_drafts_a_robot_that_loads_from_a_urdf_outside_any_package(tm
     assert r2.returncode != 0 and "--force" in r2.stdout + r2.stderr
 
 
+def test_robot_init_says_which_file_it_cannot_read(tmp_path):
+    urdf = write_twin(tmp_path)
+    bad = tmp_path / "broken.srdf"
+    bad.write_text("<robot><group name='arm'>")
+    r = subprocess.run([*HSTUDIO, "robot", "init", str(urdf), "--srdf", str(bad), "--out", str(tmp_path / "out")],
+                       capture_output=True, text=True)
+    assert r.returncode != 0 and "broken.srdf" in r.stdout + r.stderr
+    assert not (tmp_path / "out" / "robot.yaml").exists()
+
+
 def test_robot_init_needs_somewhere_to_write(tmp_path):
     urdf = write_twin(tmp_path)
     r = subprocess.run([*HSTUDIO, "robot", "init", str(urdf)], capture_output=True, text=True,

@@ -171,11 +171,14 @@ def draft_robot(urdf_path: Path, srdf_path: Path | None = None, name: str | None
     urdf_path = Path(urdf_path).resolve()
     if not urdf_path.is_file():
         raise ConfigError(f"URDF not found: {urdf_path}")
-    try:
-        urdf = ET.parse(urdf_path).getroot()
-        srdf = ET.parse(srdf_path).getroot() if srdf_path else None
-    except ET.ParseError as e:
-        raise ConfigError(f"cannot read {srdf_path if srdf_path and 'srdf' in str(e).lower() else urdf_path}: {e}") from None
+    def parse(path):
+        try:
+            return ET.parse(path).getroot()
+        except (ET.ParseError, OSError) as e:
+            raise ConfigError(f"cannot read {path}: {e}") from None
+
+    urdf = parse(urdf_path)
+    srdf = parse(srdf_path) if srdf_path else None
     if urdf.tag != "robot":
         raise ConfigError(f"{urdf_path.name}: not a URDF (its root element is <{urdf.tag}>, not <robot>)")
     name = name or re.sub(r"[^A-Za-z0-9_.-]", "_", urdf.get("name") or urdf_path.stem)
