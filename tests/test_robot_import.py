@@ -284,6 +284,9 @@ def test_robot_init_drafts_tiago_pro_kinova_and_romeo_with_every_urdf_joint(othe
     assert "'torso_lift_joint' is above the arms" in printed["tiago_pro"] and "could not decide" in printed["tiago_pro"]
     kinova = yaml.safe_load((ws / "robots" / "kinova" / "robot.yaml").read_text())
     assert kinova["arms"]["arm"]["home"] == [1.5707, 2.618, -1.5707, 3.1415, 2.618, 0.0]  # the SRDF's arm_up
+    # its fixed fingers hang on the arm: neither collision links nor body links (the gripper stands in)
+    assert kinova["body_links"] == ["j2s6s200_link_base"]
+    assert not any("finger" in lk for lk in kinova["arms"]["arm"]["collision_links"])
 
 
 @pytest.mark.parametrize("name", [n for n, v in OTHERS.items() if v[3]])

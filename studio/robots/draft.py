@@ -216,7 +216,7 @@ def draft_robot(urdf_path: Path, srdf_path: Path | None = None, name: str | None
         for st in srdf.findall("group_state"):
             states[st.get("name")] = {j.get("name"): float(j.get("value").split()[0]) for j in st.findall("joint")}
     arm_joint_names: set[str] = set()
-    arms = {}
+    arms, tops = {}, []
     for arm, (gname, base, tip) in zip(_arm_names([g[0] for g in groups]), groups):
         chain = [j for j in _path_joints(tip, base, by_child) if _moving(j)]
         names = [j.name for j in chain]
@@ -263,6 +263,7 @@ def draft_robot(urdf_path: Path, srdf_path: Path | None = None, name: str | None
                            "drawn at random with the hand hanging below the shoulder; check it clears "
                            "your table")
         top = chain[0].child
+        tops.append(top)
         own = set(grip["fingers"]) | {grip.get("palm")} if grip else \
             {lk for lk in below if lk != tip and _FINGER.search(lk) and lk not in [j.child for j in chain]}  # the built-in gripper stands in for them
         entry["collision_links"] = [lk for lk in _subtree(top, children) if lk in has_geo and lk not in own]
@@ -272,11 +273,8 @@ def draft_robot(urdf_path: Path, srdf_path: Path | None = None, name: str | None
         arms[arm] = entry
         d.arms[arm] = {"dof": len(names), "joints": names, "tip": tip, "gripper": gdesc, "home": home_src,
                        "from": f"SRDF group {gname!r}" if srdf is not None and "+" not in gname else "the URDF's tree"}
-    in_arms = {lk for e in arms.values() for lk in e["collision_links"]}
-    grip_links = {lk for e in arms.values() if isinstance(e["gripper"], dict)
-                  for lk in e["gripper"]["fingers"] + [e["gripper"].get("palm")]}
-    body = [lk for lk in links if lk in has_geo and lk not in in_arms and lk not in grip_links
-            and not any(lk in _subtree(e["tip"], children) for e in arms.values())]
+    moved = {lk for t in tops for lk in _subtree(t, children)}  # everything an arm carries, its hand included
+    body = [lk for lk in links if lk in has_geo and lk not in moved]
     # ---- locks: every other moving joint, SRDF state values where there are, else 0 / mid-range ------
     counts: dict[str, int] = {}
     for e in arms.values():
