@@ -45,32 +45,29 @@ def init(urdf: Path = typer.Argument(..., help="the robot's URDF"),
             out = ws / "robots" / d.name
         path = write_draft(d, out, overwrite=force)
         robot = load_robot(path)
+        from pinocchio.rpy import matrixToRpy  # (R = Rz Ry Rx, as URDF)
+
         for arm in d.needs_tcp:  # no end-effector frame: a TCP from the hand's geometry
             T = hand_tcp(robot, arm)
             if T is not None:
-                from pinocchio.rpy import matrixToRpy as matrix_to_rpy  # (R = Rz Ry Rx, as URDF)
-
                 d.yaml["arms"][arm]["tcp"] = {"xyz": [round(float(v), 4) for v in T[:3, 3]],
-                                              "rpy": [round(float(v), 4) for v in matrix_to_rpy(T[:3, :3])]}
+                                              "rpy": [round(float(v), 4) for v in matrixToRpy(T[:3, :3])]}
         if d.needs_tcp:
-            path = write_draft(d, out, overwrite=True)
-            robot = load_robot(path)
-        if d.needs_home:  # no SRDF state: sample a resting pose and write the draft again
+            robot = load_robot(write_draft(d, out, overwrite=True))
+        if d.needs_home:  # no SRDF state: sample a resting pose (with the TCP above) and write the draft again
             for arm in d.needs_home:
                 d.yaml["arms"][arm]["home"] = [round(float(v), 4) for v in rest_pose(robot, arm)]
-            path = write_draft(d, out, overwrite=True)
-            robot = load_robot(path)
+            robot = load_robot(write_draft(d, out, overwrite=True))
         z, shoulder = stand_on_floor(robot)
-        if abs(z) > 1e-4:  # stand it on the floor and write the draft again
+        if abs(z) > 1e-4:
             d.yaml["base"]["xyz"][2] = round(z, 4)
             d.notes.append(f"base: z = {z:.3f} m puts the lowest collision geometry on the floor; a robot on a "
                            "pedestal or a mobile base needs its own height and position in the scene")
-            path = write_draft(d, out, overwrite=True)
-            robot = load_robot(path)
         if shoulder < 0.9:
             d.notes.append(f"the arms' first joints are {shoulder:.2f} m above the floor: on a 0.72 m table they "
                            "reach little; mount the robot higher (base: xyz z) if it stands on a pedestal")
-            write_draft(d, out, overwrite=True)
+        if abs(z) > 1e-4 or shoulder < 0.9:  # the base and the notes only: the loaded robot's joints, gripper
+            write_draft(d, out, overwrite=True)  # and self-collision pairs do not depend on them
         contacts = robot.collision().home_contacts
     except StudioError as exc:
         _fail(exc)

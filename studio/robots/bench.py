@@ -33,18 +33,12 @@ class IKBench:
 def source_dof(robot, arm: str) -> int:
     """The moving (revolute, continuous, prismatic) joints between the arm's base and tip links as
     the URDF itself lists them (DH robots: their table's rows), read apart from pinocchio's model."""
-    import xml.etree.ElementTree as ET
+    from .draft import chain_dof
 
     spec = robot.spec.arms[arm]
     if robot.spec.kind == "dh" or not robot.meta.get("urdf"):
         return len(spec.dh)
-    parent = {j.find("child").get("link"): j for j in ET.parse(robot.meta["urdf"]).getroot().findall("joint")}
-    link, n = spec.tip, 0
-    while link != spec.base and link in parent:
-        j = parent[link]
-        n += j.get("type") in ("revolute", "continuous", "prismatic")
-        link = j.find("parent").get("link")
-    return n
+    return chain_dof(robot.meta["urdf"], spec.base, spec.tip)
 
 
 def ik_benchmark(robot_name: str, arm: str, n: int = 10_000, seed: int = 0, timeout: float = 0.005,

@@ -5,6 +5,7 @@ and ``load_robot``, which builds each library robot once per process.
 from __future__ import annotations
 
 import threading
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -265,10 +266,7 @@ def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
     chains = {arm_name: _chain(full, spec.name, arm_name, arm, mimic) for arm_name, arm in spec.arms.items()}
     # a joint on more than one arm's chain (a torso under both shoulders) is held at its lock: value:
     # the planner moves each arm on its own, and a shared joint would move the other arm's base
-    counts: dict[str, int] = {}
-    for names in chains.values():
-        for n in names:
-            counts[n] = counts.get(n, 0) + 1
+    counts = Counter(n for names in chains.values() for n in names)
     shared = tuple(n for n in full.names[1:] if counts.get(n, 0) > 1)
     arm_joints = {a: [n for n in names if n not in shared] for a, names in chains.items()}
     keep = {n for v in arm_joints.values() for n in v}

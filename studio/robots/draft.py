@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import re
 import shutil
+from collections import Counter
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +39,11 @@ class _Joint:
     lower: float | None
     upper: float | None
     mimic: str | None
+
+    @property
+    def range(self) -> tuple[float, float]:
+        """Its limits, ±π where the URDF gives none (a continuous joint)."""
+        return (self.lower if self.lower is not None else -np.pi, self.upper if self.upper is not None else np.pi)
 
 
 @dataclass
@@ -68,8 +74,7 @@ def _tree(urdf: ET.Element):
     for j in joints.values():
         children.setdefault(j.parent, []).append(j)
     links = [lk.get("name") for lk in urdf.findall("link")]
-    roots = [lk for lk in links if lk not in by_child]
-    return joints, by_child, children, links, roots
+    return joints, by_child, children, links
 
 
 def _moving(j: _Joint) -> bool:
@@ -84,6 +89,13 @@ def _path_joints(link: str, stop: str | None, by_child) -> list[_Joint]:
         out.append(j)
         link = j.parent
     return list(reversed(out))
+
+
+def chain_dof(urdf_path, base: str, tip: str) -> int:
+    """The moving joints between ``base`` and ``tip`` as the URDF file lists them (read apart from
+    pinocchio's model, so that a joint the studio locked or dropped shows: ``bench ik``)."""
+    _, by_child, _, _ = _tree(ET.parse(urdf_path).getroot())
+    return sum(_moving(j) for j in _path_joints(tip, base, by_child))
 
 
 def _subtree(link: str, children) -> list[str]:
@@ -184,7 +196,7 @@ def draft_robot(urdf_path: Path, srdf_path: Path | None = None, name: str | None
     name = name or re.sub(r"[^A-Za-z0-9_.-]", "_", urdf.get("name") or urdf_path.stem)
     if not NAME.fullmatch(name):
         raise ConfigError(f"robot name {name!r}: use letters, digits, '_', '.', '-' (up to 64, starting with a letter or digit)")
-    joints, by_child, children, links, roots = _tree(urdf)
+    joints, by_child, children, links = _tree(urdf)
     d = Draft(name, {})
     has_geo = {lk.get("name") for lk in urdf.findall("link") if lk.find("collision") is not None}
 
@@ -255,8 +267,7 @@ def draft_robot(urdf_path: Path, srdf_path: Path | None = None, name: str | None
                 home_src = f"SRDF state {sname!r}"
                 break
         if home_src is None:
-            lim = [(j.lower if j.lower is not None else -np.pi, j.upper if j.upper is not None else np.pi) for j in chain]
-            entry["home"] = [round(float(np.clip(0.0, lo, hi)), 6) for lo, hi in lim]
+            entry["home"] = [round(float(np.clip(0.0, *j.range)), 6) for j in chain]
             home_src = "sampled (no SRDF state)"
             d.needs_home.append(arm)
             d.notes.append(f"arm {arm!r}: no SRDF state holds all its joints: home is a self-collision-free pose "
@@ -276,18 +287,14 @@ def draft_robot(urdf_path: Path, srdf_path: Path | None = None, name: str | None
     moved = {lk for t in tops for lk in _subtree(t, children)}  # everything an arm carries, its hand included
     body = [lk for lk in links if lk in has_geo and lk not in moved]
     # ---- locks: every other moving joint, SRDF state values where there are, else 0 / mid-range ------
-    counts: dict[str, int] = {}
-    for e in arms.values():
-        for j in _path_joints(e["tip"], e["base"], by_child):
-            counts[j.name] = counts.get(j.name, 0) + 1
+    counts = Counter(j.name for e in arms.values() for j in _path_joints(e["tip"], e["base"], by_child))
     state_vals = {k: v for s in states.values() for k, v in s.items()}
     above = {j.name for e in arms.values() for j in _path_joints(e["base"], None, by_child)}  # a lift, a trunk
     lock = {}
     for j in joints.values():
         if not _moving(j) or j.mimic or (j.name in arm_joint_names and counts.get(j.name, 0) < 2):
             continue
-        lo = j.lower if j.lower is not None else -np.pi
-        hi = j.upper if j.upper is not None else np.pi
+        lo, hi = j.range
         carries = counts.get(j.name, 0) > 1 or j.name in above
         v = state_vals.get(j.name, (lo + hi) / 2 if carries else float(np.clip(0.0, lo, hi)))
         lock[j.name] = round(float(v), 6)
