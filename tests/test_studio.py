@@ -208,6 +208,8 @@ def test_compute_grasps_is_the_planners_policy_for_the_chosen_arm(studio, browse
         g.scored = None
         page.get_by_role("button", name="Compute grasps").click()
         wait_for(lambda: g.scored is not None, what=f"the grasps of arm {arm}")
+        # the funnel's text is written after the scores: wait for it to name this arm (or time out)
+        wait_for(lambda: f"arm **{arm}**" in g.md_funnel.content, timeout=10, what=f"the funnel of arm {arm}")
         want = arm_grasps(scene, st.planned_name, arm, zones=[z.as_part() for z in s.zones.zones],
                           config=studio.store.config, weights=g.weights())
         assert g.cands.gripper == st.robot.arm_info(arm).gripper
