@@ -70,7 +70,7 @@ def scenes() -> None:
     """List the scenes: robot, table, objects and the human receiver."""
     from .scene import load_scene, scene_names
 
-    t = Table(title="scenes (configs/scenes/*.yaml and the workspace's scenes/*.yaml)")
+    t = Table(title="scenes (configs/scenes/*.yaml and the workspace's scenes/*.yaml, scenes/*/scene.yaml)")
     for col in ("scene", "from", "robot", "objects", "human", "handover region centre [m]"):
         t.add_column(escape(col), overflow="fold")
     for name, origin, sc in _loaded("scenes", scene_names(), load_scene, t):

@@ -4,8 +4,8 @@ workspace.
 The repository root is found next to the package (editable installs and source checkouts); set
 ``HSTUDIO_HOME`` to point the studio at another data root with the same layout. A **workspace**
 (``HSTUDIO_WORKSPACE``, or ``hstudio --workspace DIR``) is one folder of the user's own
-``objects/<name>/object.yaml``, ``robots/<name>/robot.yaml``, ``scenes/<name>.yaml`` and
-``grippers/<name>.yaml``, merged with the built-in library: a workspace entry shadows a built-in
+``objects/<name>/object.yaml``, ``robots/<name>/robot.yaml``, ``scenes/<name>.yaml`` (or
+``scenes/<name>/scene.yaml``, a scene with files of its own) and ``grippers/<name>.yaml``, merged with the built-in library: a workspace entry shadows a built-in
 one of the same name (``named`` says which is which).
 """
 
@@ -42,12 +42,13 @@ def inside(path: Path, root: Path) -> bool:
         return False
 
 
-# kind -> (the built-in folder, the workspace subfolder, the pattern of an entry, how a name is found)
+# kind -> (the built-in folder, the workspace subfolder, the patterns of an entry: a file's name is its
+# stem, a folder's file (``*/…``) takes the folder's name; within a folder the first pattern wins)
 _LAYOUT = {
-    "objects": (lambda: objects_dir(), "objects", "*/object.yaml"),
-    "robots": (lambda: data_root() / "robots", "robots", "*/robot.yaml"),
-    "scenes": (lambda: configs_dir() / "scenes", "scenes", "*.yaml"),
-    "grippers": (lambda: grippers_dir(), "grippers", "*.yaml"),
+    "objects": (lambda: objects_dir(), "objects", ("*/object.yaml",)),
+    "robots": (lambda: data_root() / "robots", "robots", ("*/robot.yaml",)),
+    "scenes": (lambda: configs_dir() / "scenes", "scenes", ("*/scene.yaml", "*.yaml")),
+    "grippers": (lambda: grippers_dir(), "grippers", ("*.yaml",)),
 }
 
 
@@ -68,13 +69,14 @@ def library_dirs(kind: str) -> list[tuple[str, Path]]:
 def named(kind: str, only: str | None = None) -> dict[str, tuple[str, Path]]:
     """name -> (origin, path of its file) for every entry of ``kind``, the workspace's shadowing the
     built-in library's (``only``: 'workspace' or 'built-in' alone); sorted by name. The name of an
-    object or robot is its folder's, of a scene or gripper its file's stem."""
-    pattern = _LAYOUT[kind][2]
+    object, a robot or a scene folder is the folder's, of a scene or gripper file its stem."""
     out: dict[str, tuple[str, Path]] = {}
     for origin, folder in library_dirs(kind):
         if only is not None and origin != only:
             continue
-        for p in sorted(folder.glob(pattern)) if folder.is_dir() else ():
-            name = p.parent.name if "/" in pattern else p.stem
-            out.setdefault(name, (origin, p))
+        for pattern in _LAYOUT[kind][2]:
+            for p in sorted(folder.glob(pattern)) if folder.is_dir() else ():
+                name = p.parent.name if "/" in pattern else p.stem
+                if not name.startswith("."):  # an upload being unpacked
+                    out.setdefault(name, (origin, p))
     return dict(sorted(out.items()))

@@ -80,11 +80,14 @@ def robot_document(robot) -> dict:
 
 
 def scene_document(scene) -> dict:
-    """A scene as plain data: robot name, table, obstacles, objects (name, pose) and the receiver."""
+    """A scene as plain data: robot name, table, obstacles (boxes; meshes by pose, face count and
+    bounds in their own frame), objects (name, pose) and the receiver."""
     h = scene.human
     return {"name": scene.name, "description": scene.description, "robot": scene.robot.name,
             "table": None if scene.table is None else _box(scene.table),
             "obstacles": [_box(b) for b in scene.obstacles],
+            "mesh_obstacles": [{"name": n, "T_world_mesh": _r(T), "faces": int(len(m.faces)),
+                                "bounds": _r(m.bounds)} for n, (m, T) in scene.mesh_obstacles.items()],
             "objects": [{"name": o.name, "model": o.model.name, "T_world_object": _r(o.T_world_object)}
                         for o in scene.objects],
             "human": {"position": _r(h.position), "facing": _r(h.facing), "height": round(float(h.height), 6),

@@ -262,7 +262,8 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Sc
             meshes[ob.name] = (mesh, T)
     objects = []
     for os_ in spec.objects:
-        obj = load_object(os_.object)
+        ref = os_.object  # a library name, or a path relative to the scene file's folder
+        obj = load_object(ref if Path(ref).is_absolute() or not _is_path(ref) else Path(folder) / ref)
         name = os_.name or obj.name
         if name in names:
             raise ConfigError(f"scene {spec.name}: duplicate name {name!r} (give objects distinct 'name's)")
@@ -284,6 +285,10 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Sc
     _check_overlaps(spec.name, objects, obstacles, meshes)
     human = make_human(spec.human)
     return Scene(spec.name, spec.description, robot, table, tuple(obstacles), meshes, tuple(objects), human, source)
+
+
+def _is_path(ref: str) -> bool:
+    return "/" in ref or "\\" in ref or Path(ref).suffix != ""
 
 
 def _body_overlaps(scene: Scene) -> list[str]:

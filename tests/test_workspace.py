@@ -106,6 +106,19 @@ def test_a_scene_names_its_robot_by_a_path_relative_to_itself(workspace, monkeyp
     assert sc.robot.name == "twin"
 
 
+def test_a_scene_names_an_object_by_a_path_relative_to_itself_wherever_it_is_loaded_from(workspace, tmp_path,
+                                                                                          monkeypatch):
+    from studio.scene import load_scene
+
+    scene = yaml.safe_load((workspace / "scenes/kitchen2.yaml").read_text())
+    scene["robot"] = {"name": "humanoid"}
+    scene["objects"] = [{"object": "../objects/my_cup/object.yaml", "xy": [0.40, 0.05]}]
+    (workspace / "scenes/kitchen2.yaml").write_text(yaml.safe_dump(scene))
+    monkeypatch.chdir(tmp_path)  # not the scene's folder, nor its parent
+    sc = load_scene(workspace / "scenes/kitchen2.yaml")
+    assert [o.model.name for o in sc.objects] == ["my_cup"]
+
+
 def test_a_plan_pins_its_robot_and_names_it_where_the_robot_is_missing_or_another(workspace, tmp_path,
                                                                                   monkeypatch):
     runner = CliRunner()

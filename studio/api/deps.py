@@ -88,7 +88,8 @@ async def json_body(request: Request) -> None:
 async def multipart(request: Request) -> None:
     ct = _media_type(request)
     if ct != "multipart/form-data":
-        raise ApiError(415, f"upload as multipart/form-data with a 'mesh' file (got {ct[:60] or 'no content type'!r})")
+        field = "an 'archive' (zip) file" if request.url.path.rstrip("/").endswith(("/robots", "/scenes")) else "a 'mesh' file"
+        raise ApiError(415, f"upload as multipart/form-data with {field} (got {ct[:60] or 'no content type'!r})")
 
 
 JSON_BODY = [Depends(json_body)]  # route ``dependencies=``: the body must be JSON…

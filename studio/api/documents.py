@@ -73,6 +73,15 @@ class RobotOut(Strict):
     arms: dict[str, ArmOut]
 
 
+class RobotUploadOut(Strict):
+    """An uploaded robot bundle as kept in the workspace: the robot, the files kept, those left out."""
+
+    robot: RobotOut
+    files: list[str]
+    skipped: list[str]
+    links: dict[str, str]
+
+
 # ---- scenes -----------------------------------------------------------------------------------
 class BoxOut(Strict):
     """An oriented box: centre, rotation R (3×3) and full extents [m]."""
@@ -81,6 +90,15 @@ class BoxOut(Strict):
     center: Vec3
     R: Mat3
     size: Vec3
+
+
+class MeshObstacleOut(Strict):
+    """A mesh obstacle: its pose, face count and axis-aligned bounds in its own frame [m] (2 × 3)."""
+
+    name: str
+    T_world_mesh: Mat4
+    faces: int
+    bounds: list[Vec3]
 
 
 class SceneObjectOut(Strict):
@@ -106,8 +124,18 @@ class SceneOut(Strict):
     robot: str
     table: Optional[BoxOut]
     obstacles: list[BoxOut]
+    mesh_obstacles: list[MeshObstacleOut]
     objects: list[SceneObjectOut]
     human: HumanOut
+
+
+class SceneUploadOut(Strict):
+    """An uploaded scene as kept in the workspace: the scene, the files kept, those left out."""
+
+    scene: SceneOut
+    files: list[str]
+    skipped: list[str]
+    links: dict[str, str]
 
 
 # ---- grasps -----------------------------------------------------------------------------------

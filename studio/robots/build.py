@@ -245,6 +245,9 @@ def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
         urdf_path = (folder / src.path).resolve()
         root = (folder / (src.package_root or "")).resolve()
         packages = {folder.name: folder}
+    if not inside(root, pkg if src.package else folder):
+        raise PathEscapeError(f"{spec.name}: urdf.package_root {src.package_root!r} is outside "
+                              f"{'the package ' + repr(src.package) if src.package else 'the robot.yaml folder'}")
     for pname, rel in src.packages.items():
         pdir = ((pkg if src.package else folder) / rel).resolve()
         if not inside(pdir, root):

@@ -35,6 +35,10 @@ class SceneView:
         for b in s.obstacles:
             sc.add_box(f"/obstacles/{b.name}", color=(150, 150, 150), dimensions=tuple(b.size),
                        position=tuple(b.center), wxyz=wxyz(b.R))
+        for name, (mesh, T) in s.mesh_obstacles.items():
+            sc.add_mesh_simple(f"/obstacles/{name}", vertices=np.asarray(mesh.vertices, np.float32),
+                               faces=np.asarray(mesh.faces, np.uint32), color=(150, 150, 150),
+                               position=tuple(T[:3, 3]), wxyz=wxyz(T[:3, :3]))
         self._draw_neighbours()
         self.draw_object(self.stage.T_obj)
         self.draw_human()

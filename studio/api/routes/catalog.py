@@ -1,27 +1,35 @@
-"""What plans are made with, read-only: the robots (arms, joints, limits, home, TCP, gripper) and
-the scenes (table, obstacles, objects, receiver), by name."""
+"""What plans are made with: the robots (arms, joints, limits, home, TCP, gripper) and the scenes
+(table, obstacles, objects, receiver), by name; robots and scenes uploaded as a zip into the
+workspace (``studio.bundles``), and deleted from it."""
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from typing import Annotated, Optional
 
+from fastapi import APIRouter, File, Form, Response, UploadFile
+
+from ... import bundles
 from ...report import robot_document, scene_document
 from ...robots import load_robot, robot_names
 from ...scene import load_scene, scene_names
-from ..documents import RobotOut, SceneOut
+from ..deps import MULTIPART, StoreDep
+from ..documents import RobotOut, RobotUploadOut, SceneOut, SceneUploadOut
 from ..problems import responses
-from . import require_known
+from . import PREFIX, require_known
 
 router = APIRouter()
+UPLOAD_ERRORS = responses(409, 413, 415, 422, 500)
 
 
 @router.get("/robots", tags=["robots"], responses=responses(500))
 def list_robots() -> list[str]:
+    """The built-in robots and the workspace's, by name (a workspace robot shadows a built-in one)."""
     return robot_names()
 
 
 @router.get("/scenes", tags=["scenes"], responses=responses(500))
 def list_scenes() -> list[str]:
+    """The built-in scenes and the workspace's, by name."""
     return scene_names()
 
 
@@ -35,3 +43,44 @@ def get_robot(name: str) -> RobotOut:
 def get_scene(name: str) -> SceneOut:
     """Table, obstacles, objects and the receiver of a scene (by name only: no scene files)."""
     return SceneOut(**scene_document(load_scene(require_known("scene", name, scene_names()))))
+
+
+@router.post("/robots", tags=["robots"], status_code=201, dependencies=MULTIPART, responses=UPLOAD_ERRORS)
+def upload_robot(store: StoreDep,
+                 archive: Annotated[UploadFile, File(description="a zip of the robot's folder: robot.yaml, URDF, meshes")],
+                 name: Annotated[Optional[str], Form(max_length=64)] = None) -> RobotUploadOut:
+    """Add a robot to the workspace from a zip of its folder (robot.yaml with its URDF, SRDF and
+    meshes, as ``hstudio robot init`` writes it). The zip is checked before anything is inflated,
+    every member and every path the robot.yaml names must stay inside it, meshes are parsed under
+    the face cap, and the robot must load; only then is it kept, under ``name`` (default: its
+    robot.yaml's)."""
+    b = bundles.unpack(archive.file.read(), archive.filename, "robots", name, store.config)
+    return RobotUploadOut(robot=RobotOut(**robot_document(load_robot(b.name))), files=list(b.kept),
+                          skipped=list(b.skipped), links={"self": f"{PREFIX}/robots/{b.name}"})
+
+
+@router.post("/scenes", tags=["scenes"], status_code=201, dependencies=MULTIPART, responses=UPLOAD_ERRORS)
+def upload_scene(store: StoreDep,
+                 archive: Annotated[UploadFile, File(description="a zip of scene.yaml and its meshes, or the bare scene YAML")],
+                 name: Annotated[Optional[str], Form(max_length=64)] = None) -> SceneUploadOut:
+    """Add a scene to the workspace: a zip of its scene file (``scene.yaml``, or the only ``.yaml`` at
+    the zip's top) with the meshes of its obstacles, or the bare YAML. Checked as robots are; the
+    scene must load (robot, objects, placements, overlaps) before it is kept under ``name``
+    (default: its file's ``name:``)."""
+    b = bundles.unpack(archive.file.read(), archive.filename, "scenes", name, store.config)
+    return SceneUploadOut(scene=SceneOut(**scene_document(load_scene(b.name))), files=list(b.kept),
+                          skipped=list(b.skipped), links={"self": f"{PREFIX}/scenes/{b.name}"})
+
+
+@router.delete("/robots/{name}", tags=["robots"], status_code=204, responses=responses(404, 409, 500))
+def delete_robot(name: str) -> Response:
+    """Remove a robot from the workspace (built-in robots cannot be removed)."""
+    bundles.delete("robots", name)
+    return Response(status_code=204)
+
+
+@router.delete("/scenes/{name}", tags=["scenes"], status_code=204, responses=responses(404, 409, 500))
+def delete_scene(name: str) -> Response:
+    """Remove a scene from the workspace (built-in scenes cannot be removed)."""
+    bundles.delete("scenes", name)
+    return Response(status_code=204)
