@@ -519,3 +519,36 @@ def test_the_robot_dropdown_offers_a_workspace_robot_and_switches_to_it(studio, 
         wait_for(lambda: s.stage.robot.name == "twin", timeout=30, what="the workspace robot on the stage")
     finally:
         page.close()
+
+
+def test_choosing_a_workspace_scene_draws_its_mesh_obstacle_and_clears_the_previous_scene(studio, browser, tmp_path,
+                                                                                          monkeypatch):
+    """A scene of the user's workspace (a folder: scene.yaml and an STL shelf) in the Scene dropdown:
+    choosing it draws the shelf where the scene puts it, its two objects, and none of the default
+    scene's other objects or its fruit bowl."""
+    import trimesh
+    import yaml
+
+    folder = tmp_path / "ws" / "scenes" / "lab"
+    (folder / "meshes").mkdir(parents=True)
+    trimesh.creation.box((0.3, 0.3, 0.8)).export(folder / "meshes" / "shelf.stl")
+    (folder / "scene.yaml").write_text(yaml.safe_dump({
+        "name": "lab", "robot": {"name": "humanoid"},
+        "obstacles": [{"name": "shelf", "mesh": "meshes/shelf.stl", "pose": {"xyz": [0.62, 0.75, 0.4]}}],
+        "objects": [{"object": "mug", "xy": [0.45, 0.25]}, {"object": "bottle", "xy": [0.60, -0.20]}]}))
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
+    page, s = open_page(studio, browser)
+    names = lambda: set(page.evaluate("() => Object.entries(window.__viserMutable.nodeRefFromName)"  # noqa: E731
+                                      ".filter(([k, v]) => v).map(([k]) => k)"))
+    try:
+        wait_for(lambda: {"/obstacles/fruit_bowl", "/objects/kitchen_knife"} <= names(), what="the default scene drawn")
+        choose(page, "default", "lab")
+        wait_for(lambda: "/obstacles/shelf" in names(), timeout=30, what="the shelf in the browser's scene")
+        wait_for(lambda: np.allclose(node_position(page, "/obstacles/shelf"), [0.62, 0.75, 0.4], atol=1e-4),
+                 timeout=10, what="the shelf at its pose in the browser")
+        wait_for(lambda: not {n for n in names() if n.startswith(("/objects/", "/obstacles/"))}
+                 - {"/obstacles/shelf", "/objects/bottle"}, timeout=10, what="the default scene's things gone")
+        assert s.stage.scene_name == "lab" and s.stage.object_name == "mug"
+        shot(page, "studio-workspace-scene")
+    finally:
+        page.close()

@@ -23,15 +23,23 @@ class SceneView:
         self.robot = RobotView(ctx, robot_meshes)
         self._lit = False
         self.object_node = None
+        self._drawn: set[str] = set()  # the /obstacles/* and /objects/* nodes on the scene now
 
     def draw(self) -> None:
         """Everything but the robot, from the stage."""
         sc, s = self.ctx.scene, self.stage.base_scene
         self._light()
+        now = {f"/obstacles/{n}" for n in [b.name for b in s.obstacles] + list(s.mesh_obstacles)}
+        now |= {f"/objects/{o.name}" for o in s.objects}
+        for gone in sorted(self._drawn - now):  # the previous scene's (another scene was chosen)
+            sc.remove_by_name(gone)
+        self._drawn = now
         if s.table is not None:
             t = s.table
             sc.add_box("/table", color=(190, 170, 140), dimensions=tuple(t.size), position=tuple(t.center),
                        wxyz=wxyz(t.R))
+        else:
+            sc.remove_by_name("/table")
         for b in s.obstacles:
             sc.add_box(f"/obstacles/{b.name}", color=(150, 150, 150), dimensions=tuple(b.size),
                        position=tuple(b.center), wxyz=wxyz(b.R))
