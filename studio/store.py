@@ -31,7 +31,7 @@ from .config import PlannerConfig, load_planner_config, validate_model, yaml_loa
 from .errors import AnnotationError, ConfigError, MeshError, StudioError, UnknownNameError
 from .objects import Annotation, ObjectModel, Part, atomic_write_text, list_objects, load_object
 
-NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
+NAME_RE = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")  # fullmatch: "mug\n" is not "mug"
 JOB_ID_RE = re.compile(r"^[0-9a-f]{32}$")
 UPLOAD_SUFFIXES = ("stl", "obj", "ply", "off", "glb", "gltf", "3mf")
 ZONE_SHAPES = ("box", "sphere")
@@ -91,7 +91,7 @@ class Zone:
 
 
 def check_name(name: str, what: str = "name") -> str:
-    if not isinstance(name, str) or not NAME_RE.match(name):
+    if not isinstance(name, str) or not NAME_RE.fullmatch(name):
         raise StudioError(f"invalid {what} {str(name)[:80]!r}: use 1-64 characters a-z, 0-9, '_' or '-', "
                           "starting with a letter or digit")
     return name
@@ -147,7 +147,7 @@ class DataStore:
         return sorted(p.parent.name for p in (self.root / "objects").glob("*/object.yaml"))
 
     def is_uploaded(self, name: str) -> bool:
-        return NAME_RE.match(name or "") is not None and (self.root / "objects" / name / "object.yaml").is_file()
+        return NAME_RE.fullmatch(name or "") is not None and (self.root / "objects" / name / "object.yaml").is_file()
 
     def object_ref(self, name: str) -> str:
         """What load_object takes for ``name``: the library name or the upload's object.yaml path."""

@@ -92,6 +92,7 @@ def test_a_drafted_robot_uploaded_as_a_zip_is_listed_described_and_deleted(clien
     # the same name again, a built-in's name: 409, nothing written
     assert_problem(upload(client, "robots", zip_folder(drafted), name="twin_b"), 409)
     assert_problem(upload(client, "robots", zip_folder(drafted), name="humanoid"), 409)
+    assert_problem(upload(client, "robots", zip_folder(drafted), name="twin_b\n"), 422)  # not a second 'twin_b'
     assert leftovers(client) == ["robots/twin_b"]
     assert client.delete(f"{API}/robots/twin_b").status_code == 204
     assert client.get(f"{API}/robots").json() == before and leftovers(client) == []
@@ -237,3 +238,17 @@ def test_uploads_need_multipart_with_an_archive(client):
     assert_problem(r, 415)
     assert "'archive' (zip)" in r.json()["detail"]
     assert_problem(upload(client, "robots", b"name: x\n", "robot.yaml"), 422)  # a robot is always a zip
+
+
+def test_a_robot_from_an_installed_description_package_needs_only_its_robot_yaml(client):
+    """Panda's robot.yaml names its URDF inside example-robot-data: the zip holds the robot.yaml alone,
+    and the robot it makes is Panda's (same joints, same TCP at home) under the new name."""
+    from tests.test_workspace import REPO
+
+    doc = yaml.safe_load((REPO / "robots/panda/robot.yaml").read_text())
+    r = upload(client, "robots", zip_of({"robot.yaml": yaml.safe_dump({**doc, "name": "my_panda"})}))
+    assert r.status_code == 201, r.text
+    mine, theirs = r.json()["robot"], client.get(f"{API}/robots/panda").json()
+    assert r.json()["files"] == ["robot.yaml"] and mine["name"] == "my_panda"
+    assert mine["arms"]["arm"]["joints"] == theirs["arms"]["arm"]["joints"]
+    assert mine["arms"]["arm"]["T_world_tcp_home"] == theirs["arms"]["arm"]["T_world_tcp_home"]

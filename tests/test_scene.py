@@ -156,16 +156,20 @@ def test_objects_that_overlap_each_other_or_sink_into_an_obstacle_are_refused(tm
 
 
 def test_a_robot_body_inside_the_table_is_reported(tmp_path):
-    """Baxter's pedestal stands 120 mm inside the default table: no plan checks body parts, so the
-    scene says so (and the CLI prints it before planning); the humanoid's body is clear."""
+    """Baxter's pedestal (its wheeled base reaches 0.42 m in front of its root) stands 120 mm inside a
+    table whose near edge is 0.30 m in front of the root: no plan checks body parts, so the scene says
+    so (and the CLI prints it before planning). Baxter's own base, 0.13 m back, and the humanoid's
+    body are clear of the default table."""
     from studio.robots import load_robot
     from studio.scene import scene_with_robot
 
     assert load_scene("default").warnings == ()
-    w = scene_with_robot(load_scene("default"), load_robot("baxter")).warnings
+    assert scene_with_robot(load_scene("default"), load_robot("baxter")).warnings == ()
+    at_origin = _write(tmp_path, robot={"name": "baxter", "base": {"xyz": [0, 0, 0.93]}})
+    w = load_scene(at_origin).warnings
     assert len(w) == 1 and "'pedestal' is 120 mm inside the 'table'" in w[0]
+    r = CliRunner().invoke(app, ["plan", "mug", "--scene", str(at_origin)])
+    assert "warning:" in r.output and "pedestal" in r.output
     sc = load_scene(_write(tmp_path, obstacles=[{"name": "crate", "box": [0.3, 0.3, 0.3],
                                                  "pose": {"xyz": [0.1, 0.0, 0.6]}}]))  # into the humanoid's base
     assert any("inside the 'crate'" in x for x in sc.warnings)
-    r = CliRunner().invoke(app, ["plan", "book", "--robot", "baxter"])
-    assert "warning:" in r.output and "pedestal" in r.output

@@ -9,7 +9,9 @@ urdf:
   path: robots/baxter_description/urdf/baxter.urdf
   package_root: robots/baxter_description
   srdf: robots/baxter_description/srdf/baxter_manipulation.srdf
-base: {xyz: [0, 0, 0.93], rpy: [0, 0, 0]}
+# 0.13 m behind the origin: the pedestal's wheeled base reaches 0.42 m in front of the root, so it stops
+# 10 mm short of the default table's near edge (x = 0.30); at x = 0 it reached 120 mm into the table
+base: {xyz: [-0.13, 0, 0.93], rpy: [0, 0, 0]}
 arms:
   left:
     base: base

@@ -46,11 +46,12 @@ class ScenePanel:
         self.object_set()
 
     def object_set(self) -> None:
-        """Describe the stage's object and say it is new."""
+        """Describe the stage's object (and the scene's warnings: a body part in the table) and say
+        it is new."""
         o = self.stage.obj
         self.md_scene.content = (f"**{o.name}**: {len(o.mesh.faces)} faces, {o.mass:.2f} kg"
                                  + (", keep upright" if o.keep_upright else "")
-                                 + "".join(f"\n\n⚠ {w}" for w in o.warnings))
+                                 + "".join(f"\n\n⚠ {w}" for w in (*o.warnings, *self.stage.base_scene.warnings)))
         self.on_object()
 
     def _robot(self) -> None:

@@ -19,7 +19,7 @@ router = APIRouter(tags=["grasps"])
 
 
 def _safe_name(name: str, what: str) -> str:
-    if not NAME_RE.match(name or ""):
+    if not NAME_RE.fullmatch(name or ""):
         raise StudioError(f"invalid {what} name {str(name)[:64]!r}: use a-z, 0-9, '_' or '-'")
     return name
 
