@@ -93,7 +93,8 @@ def run_plan_job(root: str, job_id: str, request: dict) -> dict:
     try:
         plan = plan_request(store, request)
         write_plan(store.plan_path(job_id), plan)
-        return {"status": plan.status, "reason": plan.reason, "mode": plan.mode}
+        return {"status": plan.status, "reason": plan.reason, "mode": plan.mode, "robot": plan.robot_name,
+                "object": plan.object_name, "planning_time": round(float(plan.timing.get("total", 0.0)), 3)}
     except StudioError as exc:
         return {"error": str(exc)[:2000]}
 

@@ -311,7 +311,8 @@ class DataStore:
         jid = uuid.uuid4().hex
         atomic_write_text(self.plan_path(jid), parsed.model_dump_json(indent=1) + "\n")
         record = {"id": jid, "state": "done", "request": {"imported": True}, "created": time.time(),
-                  "finished": time.time(), "status": parsed.status, "reason": parsed.reason, "mode": parsed.mode}
+                  "finished": time.time(), "status": parsed.status, "reason": parsed.reason, "mode": parsed.mode,
+                  "robot": parsed.robot.name, "object": parsed.object.name}
         self.write_job(jid, record)
         return record
 

@@ -357,7 +357,7 @@ def test_a_browser_that_leaves_mid_plan_loses_nothing(studio, browser):
     wait_for(lambda: studio.store.read_job(job)["state"] == "done", timeout=180, what="the orphaned job")
     page2, s2 = open_page(studio, browser)
     s2.plans.refresh_stored()
-    s2.plans.dd_stored.value = next(o for o in s2.plans.dd_stored.options if o.startswith(job[:8]))
+    s2.plans.dd_stored.value = next(o for o in s2.plans.dd_stored.options if o.endswith(job[:6]))
     page2.get_by_role("button", name="Open stored plan").click()
     wait_for(lambda: s2.timeline.doc is not None, timeout=20, what="the stored plan")
     assert s2.timeline.doc.object.name == "cup"

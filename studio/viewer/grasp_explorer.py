@@ -60,7 +60,7 @@ class GraspExplorer:
         from ..planner.grasp_policy import default_arm
 
         self.cands = self.scored = None
-        self.selected = None
+        self.unselect()
         self.dd_arm.options = tuple(self.stage.robot.arms)
         self.dd_arm.value = default_arm(self.stage.planning_scene(), self.stage.planned_name)
         self.md_grasp.content = self.md_funnel.content = ""
@@ -76,7 +76,7 @@ class GraspExplorer:
                          weights=self.weights())
         dt = time.perf_counter() - t0
         self.cands, self.scored, self.orientation = got.candidates, got.scored, got.orientation
-        self.selected = None
+        self.unselect()
         self.draw()
         rows = "\n".join(f"| {s.name} | {s.entered} | {s.survived} | "
                          + ", ".join(f"{v} {k}" for k, v in s.died.items()) + " |" for s in self.cands.funnel.stages)
@@ -91,9 +91,12 @@ class GraspExplorer:
         return w
 
     def _reweight(self) -> None:
+        """New weights re-rank at once: the markers, and the selected grasp's card (rank, total)."""
         if self.scored is not None:
             self.scored = self.scored.reweighted(self.weights())
             self.draw()
+            if self.selected is not None:
+                self.select(self.selected)
 
     # ---- visibility ---------------------------------------------------------------------------
     def set_plan_shown(self, shown: bool) -> None:
@@ -193,6 +196,12 @@ class GraspExplorer:
             batched_opacities=np.full(len(T), 0.35))
 
     # ---- selection ----------------------------------------------------------------------------
+    def unselect(self) -> None:
+        """No grasp selected: its card and its red gripper go."""
+        self.selected = None
+        self.md_grasp.content = ""
+        self.ctx.scene.remove_by_name("/grasps/selected")
+
     def _on_marker_click(self, ev) -> None:
         """viser (>= 1.0) names the clicked member of the batch: ``instance_index``."""
         if self._zone_mode or ev.instance_index is None:

@@ -23,16 +23,16 @@ MODES = ("auto", "direct", "h2g2")
 class PlanPanel:
     """``job_id`` of the last job submitted, ``status`` ('ready' | 'planning'); the shown plan and
     its replay are the ``timeline``'s. ``submit(request) -> job id`` queues a plan job;
-    ``use_robot(name)`` switches the stage to a plan's robot; ``on_shown(bool)`` says whether a
-    plan is on screen."""
+    ``use_plan(doc)`` puts the stage where a plan was made (its scene, robot, object, person) or
+    raises a StudioError saying why it cannot; ``on_shown(bool)`` says whether a plan is on screen."""
 
     def __init__(self, ctx: SessionContext, stage: Stage, view: SceneView, zones: Callable[[], list[Zone]], *,
-                 submit: Callable[[dict], str], use_robot: Callable[[str], None], on_shown: Callable[[bool], None]):
+                 submit: Callable[[dict], str], use_plan: Callable[[object], None], on_shown: Callable[[bool], None]):
         self.ctx, self.stage, self._zones = ctx, stage, zones
-        self._submit, self._use_robot, self._on_shown = submit, use_robot, on_shown
+        self._submit, self._use_plan, self._on_shown = submit, use_plan, on_shown
         self.job_id: str | None = None
         self.status = "ready"
-        self._stored_ids: list[str] = []
+        self._stored_ids: dict[str, str] = {}  # label -> job id
         gui, on = ctx.gui, ctx.on
         with gui.add_folder("Plan"):
             self.dd_mode = gui.add_dropdown("Mode", MODES, initial_value="auto")
@@ -82,15 +82,12 @@ class PlanPanel:
             self.load_plan_text(store.plan_text(job_id))
 
     def load_plan_text(self, text: str) -> None:
-        """Show a plan JSON document: its robot (switched to), status, funnel and motion."""
+        """Show a plan JSON document: the stage switched to where it was made (scene, robot, object,
+        person), its status, funnel and motion."""
         from ..planner.plan_json import load_plan, validate_plan
 
         doc = load_plan(text)
-        if doc.robot.name != self.stage.robot.name:
-            self._use_robot(doc.robot.name)
-            if self.stage.robot.name != doc.robot.name:  # it could not be loaded (and the user was told why)
-                raise StudioError(f"the plan is for {doc.robot.name!r}, which cannot be loaded here: "
-                                  f"{self.ctx.last_error}")
+        self._use_plan(doc)
         self.md_plan.content = _summary(doc, validate_plan(doc))
         self._on_shown(True)
         self.timeline.show(doc)
@@ -125,19 +122,35 @@ class PlanPanel:
         self.ctx.notify("Imported", f"{f.name}: {doc.status}, {len(doc.segments)} segments")
 
     def refresh_stored(self) -> None:
-        """The 50 newest finished jobs of the data folder (this browser's, others', the API's)."""
+        """The 50 newest finished jobs of the data folder (this browser's, others', the API's), each
+        by its own summary: object, robot, mode, status, when and how long it took."""
         recs = [r for r in self.stage.store.jobs() if r.get("state") == "done"][:50]
-        self._stored_ids = [r["id"] for r in recs]
-        self.dd_stored.options = [f"{r['id'][:8]} {(r.get('request') or {}).get('object', 'imported')} "
-                                  f"{r.get('status') or ''}" for r in recs] or ["(none)"]
+        labels = [stored_label(r) for r in recs]
+        self._stored_ids = dict(zip(labels, (r["id"] for r in recs)))
+        options = labels or ["(none)"]
+        if list(self.dd_stored.options) != options:
+            keep = self.dd_stored.value
+            self.dd_stored.options = options
+            if keep in options:
+                self.dd_stored.value = keep
 
     def _open_stored(self) -> None:
-        self.refresh_stored()
         v = self.dd_stored.value
-        if v == "(none)":
-            raise StudioError("no stored plan yet")
-        job_id = next(i for i in self._stored_ids if i.startswith(v.split()[0]))
-        self.load_plan_text(self.stage.store.plan_text(job_id))
+        if v not in self._stored_ids:
+            raise StudioError("no stored plan chosen" if self._stored_ids else "no stored plan yet")
+        self.load_plan_text(self.stage.store.plan_text(self._stored_ids[v]))
+
+
+def stored_label(rec: dict) -> str:
+    """A stored plan in one line: 'mug · humanoid · direct ok · 14:02:11 (1.4 s) · 3f2a9c'."""
+    req = rec.get("request") or {}
+    obj = rec.get("object") or req.get("object") or "?"
+    robot = rec.get("robot") or req.get("robot") or "(scene's robot)"
+    when = time.strftime("%H:%M:%S", time.localtime(rec.get("finished") or rec.get("created") or 0))
+    took = f" ({rec['planning_time']:.1f} s)" if rec.get("planning_time") is not None else ""
+    how = "imported" if req.get("imported") else ""
+    return (f"{obj} · {robot} · {rec.get('mode') or '?'} {rec.get('status') or ''} · {when}{took}"
+            f"{' · ' + how if how else ''} · {rec['id'][:6]}")
 
 
 def _summary(doc, problems: list[str]) -> str:

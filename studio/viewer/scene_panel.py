@@ -86,6 +86,41 @@ class ScenePanel:
         self.set_object(obj.name)
         self.ctx.notify("Annotated", f"{obj.name}: {len(obj.parts)} parts")
 
+    def adopt(self, doc) -> None:
+        """Put the stage where ``doc`` (a PlanDoc) was planned — its scene, robot and object, the
+        object at its initial pose, the person where the plan has them — through the dropdowns, as a
+        user would; a StudioError says which of them this studio does not have."""
+        scene = doc.scene.name if doc.scene is not None else None
+        if scene is not None and scene != self.stage.scene_name:
+            if scene not in self.dd_scene.options:
+                raise StudioError(f"the plan was made in scene {scene!r}, which this studio does not have "
+                                  f"(scenes: {', '.join(self.dd_scene.options)}); put its file in the workspace")
+            self.dd_scene.value = scene  # its callback loads it (and its robot)
+        want = doc.robot.name
+        if want != self.stage.robot.name:
+            if want not in self.dd_robot.options:
+                raise StudioError(f"the plan is for robot {want!r}, which this studio does not have "
+                                  f"(robots: {', '.join(self.dd_robot.options)})")
+            self.dd_robot.value = want
+            if self.stage.robot.name != want:  # it could not be loaded (and the user was told why)
+                raise StudioError(f"the plan is for {want!r}, which cannot be loaded here: {self.ctx.last_error}")
+        name = doc.object.name
+        if name not in (self.stage.object_name, self.stage.planned_name):
+            if name not in self.stage.store.object_names():
+                raise StudioError(f"the plan's object {name!r} is not in this studio's library, workspace or "
+                                  "uploads; upload its mesh and object.yaml first")
+            self.dd_object.value = name
+            if self.stage.object_name != name:
+                raise StudioError(f"the plan's object {name!r} cannot be loaded here: {self.ctx.last_error}")
+        T = np.asarray(doc.object.T_world_object_initial, float)
+        if not np.allclose(T, self.stage.T_obj, atol=1e-9):
+            self.stage.move_object(T)
+            self.on_object_moved()
+        Th = np.asarray(doc.human.T_world_human, float)
+        h = self.stage.human()
+        if not (np.allclose(Th[:2, 3], h.position[:2], atol=1e-9) and np.allclose(Th[:3, 0], h.facing, atol=1e-9)):
+            self.move_human(Th[:2, 3], float(np.degrees(np.arctan2(Th[1, 0], Th[0, 0]))))
+
     # ---- direct manipulation ------------------------------------------------------------------
     def _drag_toggle(self) -> None:
         """Transform controls on the person (slide on the floor, turn) and the object (slide, turn)."""

@@ -24,6 +24,7 @@ class SceneView:
         self._lit = False
         self.object_node = None
         self._drawn: set[str] = set()  # the /obstacles/* and /objects/* nodes on the scene now
+        self.followers: list[Callable[[np.ndarray], None]] = []  # called with T_world_object (4, 4)
 
     def draw(self) -> None:
         """Everything but the robot, from the stage."""
@@ -85,9 +86,17 @@ class SceneView:
         self.object_node = h
 
     def place_object(self, T: np.ndarray) -> None:
-        """Move the drawn object (the replay carries it) without redrawing it."""
+        """Move the drawn object (the replay carries it) without redrawing it; what rides on the
+        object (``followers``: the zones) moves with it."""
         if self.object_node is not None:
             self.object_node.position, self.object_node.wxyz = T[:3, 3], wxyz(T[:3, :3])
+        for follow in self.followers:
+            follow(T)
+
+    def at_start(self) -> None:
+        """The robot at home and the object where it lies: no plan is shown."""
+        self.robot.draw(self.stage.robot, self.stage.robot.home())
+        self.place_object(self.stage.T_obj)
 
     def draw_human(self) -> None:
         h = self.stage.human()

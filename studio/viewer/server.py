@@ -3,6 +3,8 @@ pool it is given (``studio.launch`` gives it the REST API's, so both shells shar
 
 from __future__ import annotations
 
+import logging
+import os
 import threading
 from typing import Callable, Protocol
 
@@ -10,6 +12,8 @@ import viser
 
 from ..store import DataStore
 from .session import Session
+
+log = logging.getLogger(__name__)
 
 
 class JobPool(Protocol):
@@ -34,6 +38,8 @@ class Studio:
         self.port = self.server.get_port()
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
+        self._stopped = threading.Event()
+        threading.Thread(target=self._watch_plans, daemon=True, name="stored-plans").start()
 
     @property
     def url(self) -> str:
@@ -85,5 +91,24 @@ class Studio:
     def closed(self, client) -> bool:
         return client.client_id in self._gone
 
+    def _watch_plans(self, period: float = 1.0) -> None:
+        """Every tab's *Stored plans* follow the data folder: a plan finished by another tab, by the
+        API or imported anywhere is listed within ``period`` [s], without a reload."""
+        jobs, seen = self.store.root / "jobs", None
+        while not self._stopped.wait(period):
+            try:
+                now = sorted((e.name, e.stat().st_mtime_ns) for e in os.scandir(jobs))
+            except OSError:
+                continue
+            if now == seen:
+                continue
+            seen = now
+            for s in list(self.sessions.values()):
+                try:
+                    s.ctx.guard(s.plans.refresh_stored)
+                except Exception:  # noqa: BLE001 - told to that tab; the others are still refreshed
+                    log.exception("refreshing the stored plans of a tab")
+
     def stop(self):
+        self._stopped.set()
         self.server.stop()

@@ -53,9 +53,10 @@ class Session:
         self.grasps = GraspExplorer(self.ctx, self.stage, zones=lambda: self.zones.zones)
         self.zones = ZoneEditor(self.ctx, self.stage, on_mode=self.grasps.set_zone_mode,
                                 on_change=self._clear_plan)
+        self.view.followers.append(self.zones.place)  # zones ride on the object during a replay
         self.plans = PlanPanel(self.ctx, self.stage, self.view, zones=lambda: self.zones.zones,
                                submit=lambda request: studio.jobs().submit(request),
-                               use_robot=self._use_robot, on_shown=self.grasps.set_plan_shown)
+                               use_plan=self.scene.adopt, on_shown=self.grasps.set_plan_shown)
         self.timeline: PlanTimeline = self.plans.timeline
         client.camera.position = (0.95, -1.35, 1.55)
         client.camera.look_at = (0.45, 0.02, 0.9)
@@ -85,10 +86,6 @@ class Session:
     def _human_moved(self) -> None:
         self.view.draw_human()
         self._clear_plan()
-
-    def _use_robot(self, name: str) -> None:
-        """A plan for another robot: switch to it (the dropdown's callback loads it)."""
-        self.scene.dd_robot.value = name
 
     def _clear_plan(self) -> None:
         self.plans.clear()

@@ -35,12 +35,11 @@ class PlanTimeline:
 
     def show(self, doc) -> None:
         """Draw ``doc`` (a PlanDoc) and put the robot at its start (t = 0); a plan without motion
-        (a failure) only clears the last one."""
-        self.ctx.scene.remove_by_name("/plan")
+        (a failure) only clears the last one: no paths, the slider back to 0, the robot at home."""
+        self.clear()
         self.doc = doc
         self.replay = Replay(doc, self.stage.robot) if doc.segments else None
         if self.replay is None:
-            self.sl_t.disabled = self.bt_play.disabled = True
             return
         self._draw_paths(doc)
         self._draw_ghosts(doc)
@@ -50,11 +49,23 @@ class PlanTimeline:
         self.set_time(0.0)
 
     def clear(self) -> None:
+        """No plan: its paths and ghosts go, the slider is back to 0 of 1 s, and the robot and the
+        object are back where they start (if a replay had moved them)."""
+        replayed = self.replay is not None
         self.doc = self.replay = None
         self.playing = False
+        self.bt_play.label = "Play"
         self.ctx.scene.remove_by_name("/plan")
         self.sl_t.disabled = self.bt_play.disabled = True
+        self._t_from_code = True
+        try:
+            self.sl_t.value, self.sl_t.max = 0.0, 1.0
+        finally:
+            self._t_from_code = False
+        self.t, self.current_segment = 0.0, 0
         self.dd_seg.options = ["(all)"]
+        if replayed:
+            self.view.at_start()
 
     def _draw_paths(self, doc) -> None:
         """Each segment's TCP path, coloured by arm (``/plan/tcp_path``)."""
@@ -89,7 +100,7 @@ class PlanTimeline:
         self.view.robot.draw(self.stage.robot, q, openings)
         self.view.place_object(T_obj)
         self.current_segment = k
-        if not from_slider:
+        if not from_slider or abs(round(self.t, 2) - float(t)) > 1e-9:  # a typed time past the end: clamped
             self._t_from_code = True
             try:
                 self.sl_t.value = round(self.t, 2)

@@ -23,6 +23,7 @@ class ZoneEditor:
         self.on_mode, self.on_change = on_mode, on_change
         self.zones: list[Zone] = []
         self._drawn: list[str] = []
+        self._handles: dict = {}  # zone name -> its scene handle
         gui, on = ctx.gui, ctx.on
         with gui.add_folder("Human zones"):
             self.cb_zone = gui.add_checkbox("Zone mode (click the object)", False)
@@ -100,12 +101,23 @@ class ZoneEditor:
         sc, T = self.ctx.scene, self.stage.T_obj
         for name in self._drawn:
             sc.remove_by_name(f"/zones/{name}")
+        self._handles = {}
         for z in self.zones:
             p = T[:3, :3] @ np.asarray(z.center) + T[:3, 3]
             if z.shape == "sphere":
-                sc.add_icosphere(f"/zones/{z.name}", radius=z.radius, color=(0, 200, 255), position=p, opacity=0.5)
+                h = sc.add_icosphere(f"/zones/{z.name}", radius=z.radius, color=(0, 200, 255), position=p, opacity=0.5)
             else:
-                sc.add_box(f"/zones/{z.name}", color=(0, 200, 255), dimensions=z.size, position=p,
-                           wxyz=wxyz(T[:3, :3]), opacity=0.5)
+                h = sc.add_box(f"/zones/{z.name}", color=(0, 200, 255), dimensions=z.size, position=p,
+                               wxyz=wxyz(T[:3, :3]), opacity=0.5)
+            self._handles[z.name] = h
         self._drawn = [z.name for z in self.zones]
         self.dd_zones.options = self._drawn or ["(none)"]
+
+    def place(self, T: np.ndarray) -> None:
+        """Move the drawn zones with the object to ``T`` (4, 4) T_world_object (a replay carries it)."""
+        for z in self.zones:
+            h = self._handles.get(z.name)
+            if h is not None:
+                h.position = T[:3, :3] @ np.asarray(z.center) + T[:3, 3]
+                if z.shape == "box":
+                    h.wxyz = wxyz(T[:3, :3])

@@ -1,0 +1,246 @@
+"""The studio off the happy path, in a real browser (headless Chromium): a session that changes its
+mind — another object after the grasps, a plan imported or reopened while something else is chosen,
+weights moved with a grasp selected, a plan cleared, a failed plan after a good one. Each test drives
+the page by its widgets and checks what the browser draws and what the session holds."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from tests import test_studio as ts
+from tests.test_studio import choose, open_page, wait_for
+
+launched, studio, browser = ts.launched, ts.studio, ts.browser  # the same fixtures: a studio for this module
+
+
+def live_nodes(page) -> set[str]:
+    """The scene nodes the browser has now (its map keeps removed names with no object)."""
+    return set(page.evaluate("() => Object.entries(window.__viserMutable.nodeRefFromName)"
+                             ".filter(([k, v]) => v).map(([k]) => k)"))
+
+
+def plan_here(page, s, timeout=180):
+    """Click Plan and wait for the plan to be shown; returns it."""
+    s.timeline.doc = None
+    page.get_by_role("button", name="Plan", exact=True).click()
+    wait_for(lambda: s.timeline.doc is not None or "error" in s.plans.md_plan.content, timeout=timeout,
+             what="the plan")
+    with s.ctx.lock:  # the session has finished showing it
+        return s.timeline.doc
+
+
+def number_box(page, label: str):
+    """The number box beside the viser slider labelled ``label`` (what a user types into)."""
+    sid = page.locator("label", has_text=label).first.get_attribute("for")
+    return page.locator(f"[id='{sid}']").locator("xpath=..").locator("input.mantine-NumberInput-input")
+
+
+def type_number(page, label: str, value: str) -> None:
+    box = number_box(page, label)
+    box.click()
+    box.fill(value)
+    box.press("Enter")
+
+
+def enabled(page, name: str) -> bool:
+    return page.get_by_role("button", name=name, exact=True).is_enabled()
+
+
+def test_change_the_object_after_the_grasps_then_plan(studio, browser):
+    """Compute grasps, choose another object, Plan: the plan of the new object is drawn and can be
+    played and exported (before, a removed marker handle broke it: 'Cannot assign to visible')."""
+    page, s = open_page(studio, browser)
+    try:
+        page.get_by_role("button", name="Compute grasps").click()
+        wait_for(lambda: s.grasps.scored is not None and s.grasps.markers is not None, what="the grasps")
+        choose(page, "mug", "book")
+        wait_for(lambda: s.stage.object_name == "book", timeout=10, what="the book to be chosen")
+        s.ctx.last_error = ""
+        doc = plan_here(page, s)
+        assert doc is not None and doc.object.name == "book" and doc.status == "ok", s.plans.md_plan.content
+        wait_for(lambda: enabled(page, "Play") and enabled(page, "Export plan JSON"), timeout=10,
+                 what="Play and Export enabled in the browser")
+        wait_for(lambda: "/plan/tcp_path" in live_nodes(page), timeout=10, what="the TCP path drawn")
+        assert s.ctx.last_error == ""
+    finally:
+        page.close()
+
+
+def _plan_file(tmp_path, obj: str, robot: str, mode: str = "direct"):
+    """A plan made by the core (as another machine would), exported as a JSON file."""
+    from studio.planner import plan_handover
+    from studio.planner.plan_json import plan_json
+
+    plan = plan_handover(obj, robot, mode=mode, seed=0)
+    assert plan.status == "ok", plan.reason
+    path = tmp_path / f"{obj}-{robot}.json"
+    path.write_text(plan_json(plan))
+    return path
+
+
+def test_import_a_plan_made_for_another_object_and_robot_switches_to_them(studio, browser, tmp_path):
+    """With the mug and the humanoid chosen, import Baxter's book plan: the studio switches the
+    robot and the object to the plan's, puts the book where the plan starts, and the replay carries
+    the book to the handover (before, it flew the mug). A plan whose object this studio does not have
+    is refused with a message saying so, and the shown plan stays."""
+    path = _plan_file(tmp_path, "book", "baxter")
+    doc = json.loads(path.read_text())
+    page, s = open_page(studio, browser)
+    try:
+        assert s.stage.object_name == "mug" and s.stage.robot.name == "humanoid"
+        page.locator("input[type=file]").nth(2).set_input_files(str(path))
+        wait_for(lambda: s.timeline.doc is not None and enabled(page, "Play"), timeout=60, what="the imported plan")
+        assert s.stage.robot.name == "baxter" and s.scene.dd_robot.value == "baxter"
+        assert s.stage.object_name == "book" and s.scene.dd_object.value == "book" and s.stage.obj.name == "book"
+        assert np.allclose(s.stage.T_obj, doc["object"]["T_world_object_initial"])
+        with s.ctx.lock:
+            s.timeline.set_time(s.timeline.replay.duration)
+        wait_for(lambda: np.allclose(_node_position(page, "/object"), np.asarray(doc["T_world_object_handover"])[:3, 3],
+                                     atol=1e-4), timeout=10, what="the book at the handover in the browser")
+        # an unknown object: said, nothing switched, the book's plan still shown
+        doc["object"]["name"] = "teapot"
+        bad = tmp_path / "teapot.json"
+        bad.write_text(json.dumps(doc))
+        s.ctx.last_error = ""
+        page.locator("input[type=file]").nth(2).set_input_files(str(bad))
+        wait_for(lambda: "teapot" in s.ctx.last_error, timeout=20, what="the refusal")
+        assert "upload its mesh" in s.ctx.last_error and s.timeline.doc.object.name == "book"
+        wait_for(lambda: page.get_by_text("is not in this studio's library").count() > 0, timeout=10,
+                 what="the refusal in the browser")
+    finally:
+        page.close()
+
+
+def _node_position(page, name):
+    from tests.test_studio import node_position
+
+    return node_position(page, name)
+
+
+def test_a_stored_plan_is_listed_in_an_open_tab_and_reopens_there_with_its_object(studio, browser):
+    """Tab A plans the mug; tab B, open before the plan finished and showing the book, lists it by
+    its own summary (object, robot, mode, status, time) without a reload, and opening it there
+    switches B to the mug at the plan's start."""
+    pa, a = open_page(studio, browser)
+    pb, b = open_page(studio, browser)
+    try:
+        choose(pb, "mug", "book")
+        wait_for(lambda: b.stage.object_name == "book", timeout=10, what="the book in tab B")
+        doc = plan_here(pa, a)
+        assert doc.status == "ok" and doc.object.name == "mug"
+        jid = a.plans.job_id
+        label = wait_for(lambda: next((o for o in b.plans.dd_stored.options if o.endswith(jid[:6])), None),
+                         timeout=10, what="tab A's plan in tab B's list")
+        assert label.startswith(f"mug · humanoid · {doc.mode} ok · ") and " s) · " in label
+        choose(pb, b.plans.dd_stored.value, label)
+        pb.get_by_role("button", name="Open stored plan").click()
+        wait_for(lambda: b.timeline.doc is not None, timeout=30, what="the stored plan in tab B")
+        assert b.stage.object_name == "mug" and np.allclose(b.stage.T_obj, doc.object.T_world_object_initial)
+        assert b.timeline.doc.object.name == "mug"
+    finally:
+        pa.close()
+        pb.close()
+
+
+def test_weights_changed_with_a_grasp_selected_update_its_card(studio, browser):
+    """Select a grasp, then move a weight slider in the browser: the card's rank and total are the
+    new ones."""
+    page, s = open_page(studio, browser)
+    g = s.grasps
+    try:
+        page.get_by_role("button", name="Compute grasps").click()
+        wait_for(lambda: g.scored is not None, what="the grasps")
+        i = int(g.scored.order[3])
+        g.select(i)
+        old_total = f"{g.scored.total[i]:.3f}"
+        wait_for(lambda: page.get_by_text(f"Grasp {i} (rank 4)").count() > 0, timeout=10, what="the card")
+        type_number(page, "w safety", "3")
+        wait_for(lambda: g.scored.weights[3] == 3.0, timeout=10, what="the new weight")
+        rank = int(np.flatnonzero(g.scored.order == i)[0]) + 1
+        total = f"{g.scored.total[i]:.3f}"
+        assert total != old_total
+        wait_for(lambda: page.get_by_text(f"Grasp {i} (rank {rank}) — total {total}").count() > 0, timeout=10,
+                 what="the card's new rank and total in the browser")
+    finally:
+        page.close()
+
+
+def test_changing_the_object_removes_the_selected_gripper(studio, browser):
+    page, s = open_page(studio, browser)
+    try:
+        page.get_by_role("button", name="Compute grasps").click()
+        wait_for(lambda: s.grasps.scored is not None, what="the grasps")
+        s.grasps.select(int(s.grasps.scored.order[0]))
+        wait_for(lambda: "/grasps/selected" in live_nodes(page), timeout=10, what="the selected gripper")
+        choose(page, "mug", "cup")
+        wait_for(lambda: s.stage.object_name == "cup", timeout=10, what="the cup")
+        wait_for(lambda: "/grasps/selected" not in live_nodes(page), timeout=10, what="the gripper gone")
+        assert s.grasps.md_grasp.content == ""
+    finally:
+        page.close()
+
+
+def test_clear_a_plan_and_a_failed_plan_after_a_good_one(studio, browser):
+    """Plan, replay to the end, then a change that clears the plan (a zone): the robot is back at
+    home and the object where it lies, in the browser. Then a plan that fails (direct, the knife
+    against the hammer): no path drawn, the slider back to 0 and disabled, the robot at home. A time
+    typed past the end of a plan is clamped to the end."""
+    from tests.test_studio import grippers_drawn_at
+
+    page, s = open_page(studio, browser)
+    tl, robot = s.timeline, s.stage.robot
+    try:
+        doc = plan_here(page, s)
+        assert doc.status == "ok"
+        T0 = np.array(s.stage.T_obj)
+        # a time typed past the end: clamped to the end, in the panel too
+        type_number(page, "Time [s]", f"{tl.replay.duration + 50:.2f}")
+        wait_for(lambda: abs(tl.t - tl.replay.duration) < 1e-9, timeout=10, what="the time clamped to the end")
+        wait_for(lambda: abs(float(tl.sl_t.value) - round(tl.replay.duration, 2)) < 1e-9, timeout=10,
+                 what="the slider at the end")
+        # a zone marked on the object makes the plan stale: cleared, everything back at the start
+        s.zones.add(np.zeros(3))
+        assert tl.doc is None
+        wait_for(lambda: grippers_drawn_at(page, robot, robot.home()), timeout=10, what="the robot at home")
+        wait_for(lambda: np.allclose(_node_position(page, "/object"), T0[:3, 3], atol=1e-4), timeout=10,
+                 what="the object back where it lies")
+        s.zones.zones = []
+        s.zones.draw()
+        # a good plan, then a failed one
+        assert plan_here(page, s).status == "ok"
+        tl.set_time(tl.replay.duration)
+        choose(page, "mug", "kitchen_knife")
+        wait_for(lambda: s.stage.object_name == "kitchen_knife", timeout=10, what="the knife")
+        choose(page, "auto", "direct")
+        failed = plan_here(page, s)
+        assert failed.status != "ok" and not failed.segments
+        assert tl.sl_t.disabled and tl.sl_t.value == 0.0 and tl.sl_t.max == 1.0
+        assert not enabled(page, "Play")
+        wait_for(lambda: "/plan/tcp_path" not in live_nodes(page), timeout=10, what="no path drawn")
+        assert grippers_drawn_at(page, robot, robot.home())
+    finally:
+        page.close()
+
+
+def test_zones_ride_on_the_object_during_a_replay(studio, browser):
+    """A zone marked on the mug's handle (where its receiver part is) stays on the handle while the
+    replay carries the mug: at the end it is where the handover pose puts it (before, it stayed at
+    the pick spot)."""
+    page, s = open_page(studio, browser)
+    try:
+        c = next(p.center for p in s.stage.obj.parts if p.role == "receiver")
+        with s.ctx.lock:
+            s.zones.add(np.asarray(c, float))
+        doc = plan_here(page, s)
+        assert doc.status == "ok", doc.reason
+        T_end = np.asarray(doc.T_world_object_handover)
+        with s.ctx.lock:
+            s.timeline.set_time(s.timeline.replay.duration)
+        want = T_end[:3, :3] @ np.asarray(c) + T_end[:3, 3]
+        wait_for(lambda: np.allclose(_node_position(page, "/zones/zone1"), want, atol=1e-4), timeout=10,
+                 what="the zone on the handle at the handover")
+    finally:
+        s.zones.zones = []
+        page.close()
