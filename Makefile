@@ -20,12 +20,15 @@ $(FULL): $(STAMP)
 
 install: $(STAMP)
 
-# the 3D studio (http://127.0.0.1:8080) and the REST API with the web pages (http://127.0.0.1:8000)
+# the 3D studio (http://127.0.0.1:8080) and the REST API with the web pages (http://127.0.0.1:8000);
+# make run PORT=8090 API_PORT=8010 WORKSPACE=my_ws picks other ports and a workspace
+SERVE_ARGS = $(if $(PORT),--port $(PORT)) $(if $(API_PORT),--api-port $(API_PORT))
+WS_ARG = $(if $(WORKSPACE),--workspace $(WORKSPACE))
 run: $(STAMP)
-	$(BIN)/hstudio serve
+	$(BIN)/hstudio $(WS_ARG) serve $(SERVE_ARGS)
 
 api: $(STAMP)
-	$(BIN)/hstudio api
+	$(BIN)/hstudio $(WS_ARG) api $(if $(API_PORT),--port $(API_PORT))
 
 # the browser tests drive Debian's Chromium with playwright (playwright's own browser download is never used)
 chromium:

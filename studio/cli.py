@@ -321,6 +321,7 @@ def serve(host: Optional[str] = typer.Option(None, help="interface for both serv
           data_dir: Optional[Path] = typer.Option(None, help="data folder (default ./hstudio-data)"),
           workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)")) -> None:
     """Start the 3D studio and the REST API in one process (default robot, scene and objects)."""
+    import signal
     import time
 
     from .launch import launch
@@ -335,6 +336,10 @@ def serve(host: Optional[str] = typer.Option(None, help="interface for both serv
                   f"  web pages:  {api_url}/\n  REST API:   {api_url}/api/v1  (docs: {api_url}/docs)\n"
                   f"  data:       {settings.data_dir.resolve()}\n  workspace:  {os.environ['HSTUDIO_WORKSPACE']}\n"
                   "Ctrl+C stops.")
+    def _stop(signum, frame):  # SIGTERM (systemd, docker, kill) stops as Ctrl+C does: workers included
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _stop)
     try:
         while True:
             time.sleep(1)

@@ -201,6 +201,18 @@ class PlanJobs:
         raise TimeoutError(f"plan job {job_id} not finished after {timeout} s")
 
     def shutdown(self, wait: bool = False) -> None:
+        """Stop the pool. Without ``wait`` the workers are terminated (a job they were running stays
+        'running' in its record and is run again by the next server on the folder): no worker
+        outlives the server, not even one on a job that would never end."""
         with self._lock:
             self._closed = True
+        procs = list((getattr(self._pool, "_processes", None) or {}).values())
         self._pool.shutdown(wait=wait, cancel_futures=not wait)
+        if not wait:
+            for p in procs:
+                if p.is_alive():
+                    p.terminate()
+            for p in procs:
+                p.join(2.0)
+                if p.is_alive():
+                    p.kill()

@@ -35,7 +35,8 @@ def launch(settings: Settings, *, studio_port: int = 8080, default_object: str =
     app = create_app(settings)
     studio = Studio(app.state.store, app.state.jobs_factory, host=settings.host, port=studio_port,
                     default_object=default_object)
-    app.state.studio_url = studio.url  # the API's /studio link
+    app.state.studio_url = studio.url  # the API's /studio link…
+    app.state.studio_open = studio.open_next  # …and what it opens (?object=, ?plan=)
     try:
         api, thread, api_url = _start_api(app, settings.host, settings.port)
     except BaseException:

@@ -5,6 +5,7 @@ is measured by ``bench/api.py``, not asserted here)."""
 from __future__ import annotations
 
 import socket
+from pathlib import Path
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -110,3 +111,72 @@ def test_burst_of_plans_loses_none_and_health_keeps_answering(server):
     listed = {p["id"] for p in httpx.get(f"{server}{API}/plans").json()}
     assert set(ids) <= listed
     assert len(codes) > 20 and set(codes) == {200}  # every poll during the burst was answered
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every live process below ``pid`` (children, the forkserver's workers…), from /proc."""
+    parents = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+                parents[int(d.name)] = int(stat.rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        kids = [c for c, pp in parents.items() if pp == p]
+        out.update(kids)
+        todo += kids
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.parametrize("command", ["serve", "api"])
+def test_sigterm_stops_the_server_and_every_worker(tmp_path, command):
+    """``hstudio serve`` / ``api`` with its plan workers busy: SIGTERM ends the server and no worker
+    process is left (before, 3-4 stayed alive, one on its job)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    api_port = _free_port()
+    hstudio = str(Path(sys.executable).parent / "hstudio")
+    args = (["serve", "--port", str(_free_port()), "--api-port", str(api_port)] if command == "serve"
+            else ["api", "--port", str(api_port)])
+    proc = subprocess.Popen([hstudio, *args, "--data-dir", str(tmp_path / "data"), "--workers", "2"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=tmp_path)
+    try:
+        url = f"http://127.0.0.1:{api_port}/api/v1"
+        t_end = time.monotonic() + 120
+        while time.monotonic() < t_end:
+            try:
+                if httpx.get(f"{url}/health", timeout=2).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                time.sleep(0.2)
+        for obj in ("mug", "hammer", "tv_remote"):
+            assert httpx.post(f"{url}/plans", json={"object": obj, "mode": "h2g2"}).status_code == 202
+        wait_until = time.monotonic() + 60
+        while len(_descendants(proc.pid)) < 3 and time.monotonic() < wait_until:  # forkserver + 2 workers
+            time.sleep(0.1)
+        workers = _descendants(proc.pid)
+        assert len(workers) >= 3, workers
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=60)
+        t_end = time.monotonic() + 15
+        while any(_alive(p) for p in workers) and time.monotonic() < t_end:
+            time.sleep(0.1)
+        assert not [p for p in workers if _alive(p)], "worker processes outlived the server"
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)

@@ -248,10 +248,14 @@ def test_zone_click_records_a_zone_at_the_clicked_point(studio, browser):
     err = np.linalg.norm(np.asarray(z.center) - target)
     assert err < 0.01, f"zone {err * 1000:.1f} mm from the clicked point"
     shot(page, "studio-zone")
-    # resize it with the slider, delete it, add it again, save it into the object's zones
+    # the slider sets the next zone's size; the button gives it to the chosen one
     z_ed.dd_zones.value = z.name
     z_ed.sl_zone_size.value = 5.0
-    assert abs(z_ed.zones[0].radius - 0.025) < 1e-9 and np.allclose(z_ed.zones[0].center, z.center)
+    assert z_ed.zones[0] == z
+    page.get_by_role("button", name="Resize zone to the size above").click()
+    wait_for(lambda: abs(z_ed.zones[0].radius - 0.025) < 1e-9, timeout=10, what="the zone resized")
+    assert np.allclose(z_ed.zones[0].center, z.center)
+    # delete it, add it again, save it into the object's zones
     page.get_by_role("button", name="Delete zone").click()
     wait_for(lambda: len(z_ed.zones) == 0, timeout=10, what="the zone to go")
     click_world(page, target_world)

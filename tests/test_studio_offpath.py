@@ -244,3 +244,66 @@ def test_zones_ride_on_the_object_during_a_replay(studio, browser):
     finally:
         s.zones.zones = []
         page.close()
+
+
+def test_robots_that_cannot_load_are_not_offered_and_a_failed_choice_is_undone(studio, browser, tmp_path,
+                                                                              monkeypatch):
+    """A workspace robot whose URDF package is not installed (as Panda and Baxter are without the
+    robots extra) is not offered, and the panel says so; one that fails when it is built (a gripper
+    that does not exist) is offered, and choosing it says why and puts the dropdown back on the
+    robot that is drawn."""
+    import yaml
+
+    from tests.test_workspace import REPO
+
+    ws = tmp_path / "ws" / "robots"
+    panda = yaml.safe_load((REPO / "robots/panda/robot.yaml").read_text())
+    (ws / "ghost").mkdir(parents=True)
+    (ws / "ghost" / "robot.yaml").write_text(yaml.safe_dump({**panda, "name": "ghost",
+                                                             "urdf": {**panda["urdf"], "package": "no_such_pkg"}}))
+    human = yaml.safe_load((REPO / "robots/humanoid/robot.yaml").read_text())
+    human["arms"]["left"]["gripper"] = "no_such_gripper"
+    (ws / "broken").mkdir()
+    (ws / "broken" / "robot.yaml").write_text(yaml.safe_dump({**human, "name": "broken"}))
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
+    page, s = open_page(studio, browser)
+    try:
+        offered = list(s.scene.dd_robot.options)
+        assert "broken" in offered and "ghost" not in offered and "humanoid" in offered, offered
+        s.ctx.last_error = ""
+        choose(page, "humanoid", "broken")
+        assert page.get_by_text("not offered (cannot load here): ghost").count() == 1
+        wait_for(lambda: "no_such_gripper" in s.ctx.last_error, timeout=20, what="the refusal")
+        wait_for(lambda: s.scene.dd_robot.value == "humanoid", timeout=10, what="the dropdown back on humanoid")
+        wait_for(lambda: page.evaluate("() => [...document.querySelectorAll('input[role=combobox]')]"
+                                       ".some(e => e.value === 'humanoid')"), timeout=10, what="'humanoid' shown")
+        assert s.stage.robot.name == "humanoid"
+    finally:
+        page.close()
+
+
+def test_landing_page_links_open_an_object_or_a_plan_in_the_studio(launched, browser):
+    """On the landing page, an object's name opens the studio with that object chosen; a stored
+    plan's "studio" link opens it there, replayable, with its object (clicked in the browser)."""
+    import httpx
+
+    studio, api = launched.studio, launched.api_url
+    jid = httpx.post(f"{api}/api/v1/plans", json={"object": "cup", "mode": "direct"}).json()["id"]
+    wait_for(lambda: httpx.get(f"{api}/api/v1/plans/{jid}").json()["state"] == "done", timeout=180, what="the plan")
+    page = browser.new_page(viewport={"width": 1200, "height": 900})
+    try:
+        for link, check in ((f"#objects a.open[href='/studio?object=bottle']",
+                             lambda s: s.stage.object_name == "bottle" and s.timeline.doc is None),
+                            (f"#plans a.open[href='/studio?plan={jid}']",
+                             lambda s: s.timeline.doc is not None and s.stage.object_name == "cup")):
+            page.goto(f"{api}/")
+            page.wait_for_function("() => document.body.dataset.loaded === '1'", timeout=30000)
+            before = set(studio.sessions)
+            page.locator(link).click()
+            page.wait_for_function("() => !!(window.__viserMutable && window.__viserMutable.nodeRefFromName['/object'])",
+                                   timeout=60000)
+            sid = wait_for(lambda: sorted(set(studio.sessions) - before), what="the studio's tab")[0]
+            wait_for(lambda: check(studio.sessions[sid]), timeout=30, what=f"what {link} opens")
+        assert httpx.get(f"{api}/studio?object=teapot", follow_redirects=False).status_code == 404
+    finally:
+        page.close()

@@ -98,6 +98,27 @@ def robot_names() -> list[str]:
     return list(named("robots"))
 
 
+def unavailable(name: str) -> str | None:
+    """Why robot ``name`` cannot be loaded on this machine — its URDF's description package is not
+    installed (Panda and Baxter without the ``robots`` extra) — or None. A robot.yaml with a mistake
+    is not "unavailable": loading it says what the mistake is."""
+    from .urdf import package_folder
+
+    entry = named("robots").get(name)
+    if entry is None:
+        return f"no robot {name!r}"
+    try:
+        spec = read_robot_spec(entry[1])
+    except ConfigError:
+        return None
+    if spec.kind == "urdf" and spec.urdf.package:
+        try:
+            package_folder(spec.urdf.package)
+        except ConfigError as e:
+            return str(e)
+    return None
+
+
 def _add_gripper(shapes, model, arm: str, g: GripperSpec):
     import coal
 

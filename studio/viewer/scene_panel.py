@@ -3,6 +3,7 @@ its object.yaml), and the drag handles that move the person and the object on th
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from typing import Callable
 
 import numpy as np
@@ -14,19 +15,26 @@ from .stage import Stage
 
 
 class ScenePanel:
-    """Changes the ``stage``, then says what changed: ``on_robot()`` (a new robot, at home),
+    """``robots``: name -> None, or why it cannot load here (not offered). Changes the ``stage``,
+    then says what changed: ``on_robot()`` (a new robot, at home),
     ``on_object()`` (a new object or annotation), ``on_object_moved()``, ``on_human_moved()``."""
 
-    def __init__(self, ctx: SessionContext, stage: Stage, *, robot_names: list[str], scene_names: list[str],
+    def __init__(self, ctx: SessionContext, stage: Stage, *, robots: dict, scene_names: list[str],
                  on_robot: Callable[[], None], on_object: Callable[[], None],
                  on_object_moved: Callable[[], None], on_human_moved: Callable[[], None]):
         self.ctx, self.stage = ctx, stage
         self.on_robot, self.on_object = on_robot, on_object
         self.on_object_moved, self.on_human_moved = on_object_moved, on_human_moved
         self._uploaded: str | None = None  # the last uploaded mesh's object name
+        self._reverting = False  # the dropdowns are being put back after a failed choice
         gui, on = ctx.gui, ctx.on
         with gui.add_folder("Scene"):
-            self.dd_robot = gui.add_dropdown("Robot", robot_names, initial_value=stage.robot.name)
+            offered = [n for n, why in robots.items() if why is None]
+            self.dd_robot = gui.add_dropdown("Robot", offered, initial_value=stage.robot.name)
+            hidden = {n: why for n, why in robots.items() if why is not None}
+            if hidden:  # said once, where the robot would be
+                gui.add_markdown(f"<small>not offered (cannot load here): {', '.join(hidden)} — "
+                                 f"{next(iter(hidden.values()))[:160]}</small>")
             self.dd_scene = gui.add_dropdown("Scene", scene_names, initial_value=stage.scene_name)
             self.dd_object = gui.add_dropdown("Object", stage.store.object_names(), initial_value=stage.object_name)
             self.up_mesh = gui.add_upload_button("Upload mesh", icon=None, hint="STL, OBJ, PLY, OFF, GLB, glTF, 3MF")
@@ -42,7 +50,10 @@ class ScenePanel:
 
     # ---- choices ------------------------------------------------------------------------------
     def set_object(self, name: str) -> None:
-        self.stage.set_object(name)
+        if self._reverting:
+            return
+        with self._or_revert():
+            self.stage.set_object(name)
         self.object_set()
 
     def object_set(self) -> None:
@@ -57,15 +68,37 @@ class ScenePanel:
     def _robot(self) -> None:
         from ..robots import load_robot
 
-        self.stage.set_robot(load_robot(self.dd_robot.value))
+        if self._reverting:
+            return
+        with self._or_revert():
+            robot = load_robot(self.dd_robot.value)
+        self.stage.set_robot(robot)
         self.on_robot()
 
     def _scene(self) -> None:
         """Another scene: its robot (unless the dropdown already names it), then the object in it."""
-        self.stage.set_scene(self.dd_scene.value)
+        if self._reverting:
+            return
+        with self._or_revert():
+            self.stage.set_scene(self.dd_scene.value)
         self.dd_robot.value = self.stage.robot.name
         self._robot()
         self.set_object(self.stage.object_name)
+
+    @contextmanager
+    def _or_revert(self):
+        """A choice that cannot be loaded puts the dropdowns back to what the stage has (and the
+        error is told): a dropdown never names a robot, scene or object that is not drawn."""
+        try:
+            yield
+        except Exception:
+            self._reverting = True
+            try:
+                self.dd_robot.value, self.dd_scene.value = self.stage.robot.name, self.stage.scene_name
+                self.dd_object.value = self.stage.object_name
+            finally:
+                self._reverting = False
+            raise
 
     def _upload_mesh(self) -> None:
         f = self.up_mesh.value

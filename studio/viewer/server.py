@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import os
 import threading
+import time
 from typing import Callable, Protocol
 
 import viser
@@ -39,6 +40,7 @@ class Studio:
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
         self._stopped = threading.Event()
+        self._pending: tuple[float, dict] | None = None  # (expiry, intent) for the next tab
         threading.Thread(target=self._watch_plans, daemon=True, name="stored-plans").start()
 
     @property
@@ -69,9 +71,15 @@ class Studio:
             return self._meshes[robot.name]
 
     def robot_names(self):
-        from ..robots import robot_names
+        """The robots a tab offers: those that can load here (not Panda and Baxter without the
+        ``robots`` extra, whose URDFs it installs)."""
+        return [n for n, why in self.robot_choices().items() if why is None]
 
-        return robot_names()
+    def robot_choices(self) -> dict:
+        """Every robot of the library and the workspace -> None, or why it cannot load here."""
+        from ..robots import robot_names, unavailable
+
+        return {n: unavailable(n) for n in robot_names()}
 
     def scene_names(self):
         from ..scene import scene_names
@@ -79,8 +87,17 @@ class Studio:
         return scene_names()
 
     # sessions ------------------------------------------------------------------------------------
+    def open_next(self, intent: dict, ttl: float = 30.0) -> None:
+        """The next tab that connects within ``ttl`` [s] opens ``intent``: {'object': name} or
+        {'plan': job id} (the web pages' "open in the studio" links; a browser cannot hand its URL's
+        query to a viser session)."""
+        self._pending = (time.monotonic() + ttl, dict(intent))
+
     def _connect(self, client: viser.ClientHandle):
-        self.sessions[client.client_id] = Session(self, client)
+        s = self.sessions[client.client_id] = Session(self, client)
+        pending, self._pending = self._pending, None
+        if pending is not None and time.monotonic() < pending[0]:
+            s.ctx.guard(lambda: s.open(pending[1]))
 
     def _disconnect(self, client: viser.ClientHandle):
         self._gone.add(client.client_id)

@@ -46,7 +46,7 @@ class Session:
         self.stage = Stage(studio.store, studio.scene, studio.default_object)
         self.view = SceneView(self.ctx, self.stage, studio.robot_meshes,
                               on_object_click=lambda ev: self.zones.on_object_click(ev))
-        self.scene = ScenePanel(self.ctx, self.stage, robot_names=studio.robot_names(),
+        self.scene = ScenePanel(self.ctx, self.stage, robots=studio.robot_choices(),
                                 scene_names=studio.scene_names(), on_robot=self._robot_changed,
                                 on_object=self._object_changed, on_object_moved=self._object_moved,
                                 on_human_moved=self._human_moved)
@@ -86,6 +86,13 @@ class Session:
     def _human_moved(self) -> None:
         self.view.draw_human()
         self._clear_plan()
+
+    def open(self, intent: dict) -> None:
+        """Open what a link asked for: {'plan': job id} (shown where it was made) or {'object': name}."""
+        if intent.get("plan"):
+            self.plans.load_plan_text(self.stage.store.plan_text(intent["plan"]))
+        elif intent.get("object"):
+            self.scene.dd_object.value = intent["object"]
 
     def _clear_plan(self) -> None:
         self.plans.clear()

@@ -33,8 +33,8 @@ class Stage:
 
     # ---- changes ------------------------------------------------------------------------------
     def set_scene(self, name: str) -> None:
+        self.base_scene = self._scenes(name)  # first: a scene that does not load changes nothing
         self.scene_name = name
-        self.base_scene = self._scenes(name)
 
     def set_robot(self, robot) -> None:
         """Put ``robot`` where the scene puts its own."""

@@ -1,6 +1,7 @@
 """The Human zones folder: in zone mode a click on the object marks where the person takes it
-(a sphere or a box in the object frame); zones are listed, resized, deleted and saved with the
-object, where the API's plans find them too."""
+(a sphere or a box in the object frame, of the size the slider gives); zones are listed, resized,
+deleted and saved with the object (``zones/<object>.json`` in the data folder), where the API's
+plans find them too."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..errors import StudioError
 from ..store import Zone
 from .context import SessionContext, wxyz
 from .stage import Stage
@@ -28,12 +30,14 @@ class ZoneEditor:
         with gui.add_folder("Human zones"):
             self.cb_zone = gui.add_checkbox("Zone mode (click the object)", False)
             self.dd_zone_shape = gui.add_dropdown("Zone shape", ("box", "sphere"), initial_value="sphere")
-            self.sl_zone_size = gui.add_slider("Zone size [cm]", 0.5, 10.0, 0.5, 2.5)
+            self.sl_zone_size = gui.add_slider("Zone size [cm]", 0.5, 10.0, 0.5, 2.5,
+                                               hint="the size of the next zone you mark")
             self.dd_zones = gui.add_dropdown("Zones", ("(none)",), initial_value="(none)")
+            self.bt_zone_resize = gui.add_button("Resize zone to the size above")
             self.bt_zone_del = gui.add_button("Delete zone")
             self.bt_zone_save = gui.add_button("Save zones to the object")
         self.cb_zone.on_update(on(lambda: self.on_mode(self.cb_zone.value)))
-        self.sl_zone_size.on_update(on(self._resize))
+        self.bt_zone_resize.on_click(on(self._resize))
         self.bt_zone_del.on_click(on(self._delete))
         self.bt_zone_save.on_click(on(self._save))
 
@@ -79,7 +83,9 @@ class ZoneEditor:
                     radius=0.0 if box else size / 2, rpy=z.rpy)
 
     def _resize(self) -> None:
-        """The size slider resizes the zone selected in the list (and sets the size of new ones)."""
+        """The zone chosen in the list takes the slider's size (the slider alone sets the next zone's)."""
+        if self.dd_zones.value not in {z.name for z in self.zones}:
+            raise StudioError("no zone to resize: mark one on the object first (zone mode)")
         out = [self._sized(z) if z.name == self.dd_zones.value else z for z in self.zones]
         if out != self.zones:
             self.zones = out

@@ -55,8 +55,15 @@ def report(plan_id: str, request: Request, store: StoreDep):
 
 
 @router.get("/studio")
-def studio_link(request: Request):
+def studio_link(request: Request, store: StoreDep, object: str | None = None, plan: str | None = None):
+    """To the 3D studio; ``?object=NAME`` or ``?plan=ID``: the tab it opens shows that object or plan."""
     url = getattr(request.app.state, "studio_url", None)
     if not url:
         raise ApiError(404, "the 3D studio is not running in this process: start it with `hstudio serve`")
+    if plan is not None:
+        store.read_job(plan)  # 404 for unknown ids
+        request.app.state.studio_open({"plan": plan})
+    elif object is not None:
+        store.object_ref(object)  # 404 listing the valid names
+        request.app.state.studio_open({"object": object})
     return RedirectResponse(url, status_code=307)
