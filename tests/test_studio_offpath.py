@@ -292,7 +292,7 @@ def test_landing_page_links_open_an_object_or_a_plan_in_the_studio(launched, bro
     wait_for(lambda: httpx.get(f"{api}/api/v1/plans/{jid}").json()["state"] == "done", timeout=180, what="the plan")
     page = browser.new_page(viewport={"width": 1200, "height": 900})
     try:
-        for link, check in ((f"#objects a.open[href='/studio?object=bottle']",
+        for link, check in (("#objects a.open[href='/studio?object=bottle']",
                              lambda s: s.stage.object_name == "bottle" and s.timeline.doc is None),
                             (f"#plans a.open[href='/studio?plan={jid}']",
                              lambda s: s.timeline.doc is not None and s.stage.object_name == "cup")):
