@@ -207,14 +207,19 @@ class DataStore:
             raise
         return load_object(folder / "object.yaml", config=self.config)
 
-    def annotate(self, name: str, annotation_text: str) -> ObjectModel:
+    def annotate(self, name: str, annotation_text: str, take_name: bool = False) -> ObjectModel:
         """Replace an upload's object.yaml (its mesh stays). The new annotation is checked by loading
-        it first; on any error the old one is kept."""
+        it first; on any error the old one is kept. ``take_name``: the upload takes the ``name:`` the
+        object.yaml gives (its folder and zones follow), else the upload's name is kept."""
         if not self.is_uploaded(name):
             raise UnknownNameError("uploaded object", str(name)[:80], self.uploaded_names())
         folder = self.root / "objects" / name
         old = yaml_load((folder / "object.yaml").read_text())
-        data = {**_annotation_mapping(annotation_text), "name": name, "mesh": old["mesh"]}
+        given = _annotation_mapping(annotation_text)
+        new = str(given.get("name") or name).lower() if take_name else name
+        if new != name:
+            self._check_free(new)
+        data = {**given, "name": new, "mesh": old["mesh"]}
         _validate_annotation(data)
         check = folder / f".check-{time.time_ns()}.yaml"
         try:
@@ -222,8 +227,27 @@ class DataStore:
             load_object(check, config=self.config)
         finally:
             check.unlink(missing_ok=True)
+        if new != name:
+            folder = self._rename(name, new)
         atomic_write_text(folder / "object.yaml", yaml.safe_dump(data, sort_keys=False))
         return load_object(folder / "object.yaml", config=self.config)
+
+    def _check_free(self, new: str) -> None:
+        check_name(new, "object name")
+        if new in list_objects() and not self.is_uploaded(new):
+            raise ConflictError(f"{new!r} is a library object; the object.yaml must name the upload otherwise")
+        if self.is_uploaded(new) or (self.root / "objects" / new).exists():
+            raise ConflictError(f"an uploaded object named {new!r} exists already; delete it or change the "
+                                "object.yaml's name")
+
+    def _rename(self, name: str, new: str) -> Path:
+        """Move upload ``name``'s folder and zones to ``new`` (checked free); returns the new folder."""
+        folder = self.root / "objects" / new
+        (self.root / "objects" / name).rename(folder)
+        zones = self.root / "zones" / f"{name}.json"
+        if zones.is_file():
+            zones.rename(self.root / "zones" / f"{new}.json")
+        return folder
 
     def delete_object(self, name: str) -> None:
         if not self.is_uploaded(name):

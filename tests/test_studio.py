@@ -410,21 +410,26 @@ def test_upload_a_mesh_and_its_annotation_from_the_browser(studio, browser, tmp_
     name = st.object_name
     assert name in studio.store.uploaded_names() and name in s.scene.dd_object.options
     assert len(st.obj.mesh.faces) == 12
+    wait_for(lambda: page.get_by_text("upload its object.yaml").count() > 0, timeout=10, what="the next step said")
     ann = tmp_path / "object.yaml"
-    ann.write_text("name: ignored\nmesh: x.stl\netiquette: {keep_upright: true}\n"
+    ann.write_text("name: My_Block\nmesh: x.stl\netiquette: {keep_upright: true}\n"
                    "parts:\n  - {name: top, role: receiver, center: [0, 0, 0.03], size: [0.05, 0.04, 0.04]}\n")
     page.locator("input[type=file]").nth(1).set_input_files(str(ann))
     wait_for(lambda: st.obj.keep_upright and len(st.obj.parts) == 1, timeout=20, what="the annotation")
-    assert st.object_name == name
+    # the object.yaml's name is the object's (before, the file's name replaced it)
+    name = "my_block"
+    assert st.object_name == name and s.scene.dd_object.value == name
+    assert name in studio.store.uploaded_names() and not studio.store.is_uploaded("blue_block")
     page.get_by_role("button", name="Compute grasps").click()
     wait_for(lambda: s.grasps.scored is not None and len(s.grasps.shown) > 0, what="grasps on the upload")
     # a bad annotation is refused and the mesh stays
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\nmesh: x.stl\nparts: [{name: a, role: teapot, center: [0, 0, 0], size: [1, 1, 1]}]\n")
+    # (its name, x, is not taken either: a refused annotation renames nothing)
     page.locator("input[type=file]").nth(1).set_input_files(str(bad))
     wait_for(lambda: "role" in s.ctx.last_error, timeout=20, what="the refusal")
     wait_for(lambda: page.get_by_text("Not possible").count() > 0, timeout=10, what="the error notification")
-    assert name in studio.store.uploaded_names()
+    assert name in studio.store.uploaded_names() and not studio.store.is_uploaded("x")
     assert studio.store.load(name).keep_upright  # the earlier annotation is kept
     page.close()
 

@@ -307,3 +307,75 @@ def test_landing_page_links_open_an_object_or_a_plan_in_the_studio(launched, bro
         assert httpx.get(f"{api}/studio?object=teapot", follow_redirects=False).status_code == 404
     finally:
         page.close()
+
+
+def test_an_upload_that_displaces_scene_objects_says_which(studio, browser, tmp_path):
+    """A 40 × 40 cm tray placed at the table's free spot overlaps scene objects: they are left out of
+    the planning scene, and the panel and the upload's notification name them (before: silently)."""
+    import trimesh
+
+    page, s = open_page(studio, browser)
+    try:
+        mesh = tmp_path / "tray.stl"
+        trimesh.creation.box(extents=(0.4, 0.4, 0.03)).export(mesh)
+        page.locator("input[type=file]").nth(0).set_input_files(str(mesh))
+        wait_for(lambda: s.stage.object_name.startswith("tray"), timeout=20, what="the uploaded tray")
+        with s.ctx.lock:  # the upload's callback has finished
+            aside = s.stage.set_aside()
+            planned = {o.name for o in s.stage.planning_scene().objects}
+        assert aside and not planned & set(aside), (aside, planned)
+        text = f"Set aside to make room for it: {', '.join(aside)}"
+        wait_for(lambda: page.get_by_text(text).count() > 0, timeout=10, what="the names in the panel")
+        assert not {f"/objects/{n}" for n in aside} & live_nodes(page)  # and they are not drawn
+    finally:
+        page.close()
+
+
+def _on_screen(page, points, inset=0.0) -> np.ndarray:
+    """(N,) whether each world point (N, 3) projects inside the canvas (shrunk by ``inset`` of its size)."""
+    from tests.test_studio import screen_xy
+
+    r = page.evaluate("() => { const b = window.__viserMutable.canvas.getBoundingClientRect();"
+                      " return [b.left, b.top, b.width, b.height]; }")
+    xy = np.array([screen_xy(page, p) for p in points])
+    lo = np.array([r[0] + inset * r[2], r[1] + inset * r[3]])
+    hi = np.array([r[0] + (1 - inset) * r[2], r[1] + (1 - inset) * r[3]])
+    return np.all((xy >= lo) & (xy <= hi), axis=1)
+
+
+def test_the_camera_frames_any_robot_and_the_person_and_focuses_on_the_object(studio, browser):
+    """At the start, after switching to Baxter (twice the humanoid's height on its pedestal), and after
+    *Frame robot and person*, every corner of the robot's links, the table and the person is in the
+    view; *Focus on the object* puts the object in the middle of the view; *Focus on the grasp* needs a
+    selected grasp and then looks at its TCP."""
+    page, s = open_page(studio, browser)
+    cam = s.client.camera
+    try:
+        for robot in ("humanoid", "baxter"):
+            if s.stage.robot.name != robot:
+                choose(page, s.stage.robot.name, robot)
+                wait_for(lambda: s.stage.robot.name == robot, timeout=60, what=robot)
+            with s.ctx.lock:
+                pts = s.camera.scene_points()
+                want = s.camera.framing()
+            wait_for(lambda: np.allclose(cam.position, want[0], atol=1e-3), timeout=10, what="the camera moved")
+            wait_for(lambda: _on_screen(page, pts).all(), timeout=10, what=f"{robot} and the person in view")
+        page.get_by_role("button", name="Focus on the object").click()
+        c = s.stage.T_obj[:3, :3] @ s.stage.obj.mesh.bounds.mean(axis=0) + s.stage.T_obj[:3, 3]
+        wait_for(lambda: np.allclose(cam.look_at, c, atol=1e-3), timeout=20, what="the camera on the object")
+        wait_for(lambda: _on_screen(page, [c], inset=0.3).all(), timeout=10, what="the object in the middle")
+        s.ctx.last_error = ""
+        page.get_by_role("button", name="Focus on the grasp").click()
+        wait_for(lambda: "no grasp selected" in s.ctx.last_error, timeout=10, what="the refusal")
+        page.get_by_role("button", name="Compute grasps").click()
+        wait_for(lambda: s.grasps.scored is not None, timeout=60, what="the grasps")
+        with s.ctx.lock:
+            s.grasps.select(int(s.grasps.scored.order[0]))
+            tcp = s.grasps.selected_tcp()
+        page.get_by_role("button", name="Focus on the grasp").click()
+        try:
+            wait_for(lambda: np.allclose(cam.look_at, tcp, atol=1e-3), timeout=20, what="the camera on the grasp")
+        except AssertionError:
+            raise AssertionError(f"look_at {cam.look_at}, tcp {tcp}, position {cam.position}") from None
+    finally:
+        page.close()

@@ -196,6 +196,12 @@ class GraspExplorer:
             batched_opacities=np.full(len(T), 0.35))
 
     # ---- selection ----------------------------------------------------------------------------
+    def selected_tcp(self) -> np.ndarray | None:
+        """(3,) world position of the selected grasp's TCP, or None."""
+        if self.selected is None or self.cands is None:
+            return None
+        return (self.stage.T_obj @ self.cands.Ts_object_tcp[self.selected])[:3, 3]
+
     def unselect(self) -> None:
         """No grasp selected: its card and its red gripper go."""
         self.selected = None

@@ -60,8 +60,12 @@ class ScenePanel:
         """Describe the stage's object (and the scene's warnings: a body part in the table) and say
         it is new."""
         o = self.stage.obj
+        aside = self.stage.set_aside()
+        hint = ("\n\nNo parts yet: upload its **object.yaml** (handle, blade, opening… docs/objects.md) so that "
+                "grasps leave the person's side free" if not o.parts and self.stage.store.is_uploaded(o.name) else "")
         self.md_scene.content = (f"**{o.name}**: {len(o.mesh.faces)} faces, {o.mass:.2f} kg"
-                                 + (", keep upright" if o.keep_upright else "")
+                                 + (", keep upright" if o.keep_upright else "") + hint
+                                 + (f"\n\nSet aside to make room for it: {', '.join(aside)}" if aside else "")
                                  + "".join(f"\n\n⚠ {w}" for w in (*o.warnings, *self.stage.base_scene.warnings)))
         self.on_object()
 
@@ -106,7 +110,10 @@ class ScenePanel:
         self._uploaded = obj.name
         self.dd_object.options = self.stage.store.object_names()
         self.dd_object.value = obj.name
-        self.ctx.notify("Uploaded", f"{obj.name}: {len(obj.mesh.faces)} faces")
+        aside = self.stage.set_aside()
+        self.ctx.notify("Uploaded", f"{obj.name}: {len(obj.mesh.faces)} faces, placed at the table's free spot"
+                        + (f" ({', '.join(aside)} set aside to make room)" if aside else "")
+                        + ". Next: upload its object.yaml to say which part is the handle.")
 
     def _upload_yaml(self) -> None:
         if self._uploaded is None:
@@ -115,8 +122,14 @@ class ScenePanel:
             text = self.up_yaml.value.content.decode("utf-8")
         except UnicodeDecodeError:
             raise StudioError("object.yaml must be UTF-8 text") from None
-        obj = self.stage.store.annotate(self._uploaded, text)  # checked before it replaces the old one
-        self.set_object(obj.name)
+        # checked before it replaces the old one; the upload takes the name the object.yaml gives
+        obj = self.stage.store.annotate(self._uploaded, text, take_name=True)
+        self._uploaded = obj.name
+        self.dd_object.options = self.stage.store.object_names()
+        if self.dd_object.value != obj.name:
+            self.dd_object.value = obj.name
+        else:
+            self.set_object(obj.name)
         self.ctx.notify("Annotated", f"{obj.name}: {len(obj.parts)} parts")
 
     def adopt(self, doc) -> None:

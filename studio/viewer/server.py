@@ -41,6 +41,7 @@ class Studio:
         self.server.on_client_disconnect(self._disconnect)
         self._stopped = threading.Event()
         self._pending: tuple[float, dict] | None = None  # (expiry, intent) for the next tab
+        self._reset_view_set = False
         threading.Thread(target=self._watch_plans, daemon=True, name="stored-plans").start()
 
     @property
@@ -85,6 +86,14 @@ class Studio:
         from ..scene import scene_names
 
         return scene_names()
+
+    def set_reset_view(self, position, look_at) -> None:
+        """Where viser's *Reset view* goes: the first tab's framing of the robot and the person (set
+        once; every tab shares it)."""
+        if not self._reset_view_set:
+            cam = self.server.initial_camera
+            cam.position, cam.look_at, cam.up = tuple(position), tuple(look_at), (0.0, 0.0, 1.0)
+            self._reset_view_set = True
 
     # sessions ------------------------------------------------------------------------------------
     def open_next(self, intent: dict, ttl: float = 30.0) -> None:

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import viser
 
+from .camera import CameraControls
 from .context import SessionContext
 from .grasp_explorer import GraspExplorer
 from .plan_panel import PlanPanel
@@ -58,9 +59,9 @@ class Session:
                                submit=lambda request: studio.jobs().submit(request),
                                use_plan=self.scene.adopt, on_shown=self.grasps.set_plan_shown)
         self.timeline: PlanTimeline = self.plans.timeline
-        client.camera.position = (0.95, -1.35, 1.55)
-        client.camera.look_at = (0.45, 0.02, 0.9)
-        client.camera.up_direction = (0.0, 0.0, 1.0)
+        self.camera = CameraControls(self.ctx, self.stage, studio.robot_meshes, selected_tcp=self.grasps.selected_tcp)
+        self.camera.frame_all()
+        studio.set_reset_view(*self.camera.framing())
         self.scene.object_set()
         self.view.robot.draw(self.stage.robot, self.stage.robot.home())
 
@@ -76,6 +77,8 @@ class Session:
         self.grasps.reset()
         self.view.draw()
         self.view.robot.draw(self.stage.robot, self.stage.robot.home())
+        if hasattr(self, "camera"):  # (not while the session is being built)
+            self.camera.frame_all()  # a robot of another size: it and the person framed again
 
     def _object_moved(self) -> None:
         self.view.draw_object(self.stage.T_obj)

@@ -75,6 +75,12 @@ class Stage:
         """The scene objects that stay next to the planned one."""
         return [o for o in self.planning_scene().objects if o.name != self.planned_name]
 
+    def set_aside(self) -> list[str]:
+        """The scene objects the planned one displaced: they overlap where it lies, so the planning
+        scene leaves them out (said to the user, never silent)."""
+        kept = {o.name for o in self.planning_scene().objects}
+        return [o.name for o in self.base_scene.objects if o.name not in kept and o.name != self.planned_name]
+
     def plan_request(self, mode: str, zones: list[Zone]) -> dict:
         """The plan job's request (what the REST API takes too)."""
         return {"object": self.object_name, "robot": self.robot.name, "scene": self.scene_name,
