@@ -50,6 +50,13 @@ def rpy_to_matrix(rpy) -> np.ndarray:
     return Rz @ Ry @ Rx
 
 
+def matrix_to_rpy(R) -> tuple[float, float, float]:
+    """The inverse of ``rpy_to_matrix``: (roll, pitch, yaw) [rad] of a rotation matrix (3, 3)."""
+    R = np.asarray(R, float)
+    return (float(np.arctan2(R[2, 1], R[2, 2])), float(-np.arcsin(np.clip(R[2, 0], -1.0, 1.0))),
+            float(np.arctan2(R[1, 0], R[0, 0])))
+
+
 def any_perpendicular(v: np.ndarray) -> np.ndarray:
     """Unit vectors (N, 3) perpendicular to each row of ``v`` (N, 3), chosen deterministically."""
     v = unit(np.atleast_2d(v))

@@ -44,6 +44,16 @@ def type_number(page, label: str, value: str) -> None:
     box.press("Enter")
 
 
+def choose_in(page, label: str, option: str) -> None:
+    """Pick ``option`` in the dropdown labelled ``label`` (by clicks)."""
+    box = page.locator(f"[id='{page.locator('label', has_text=label).first.get_attribute('for')}']")
+    box.scroll_into_view_if_needed()
+    box.click()
+    opt = page.get_by_role("option", name=option, exact=True)
+    opt.scroll_into_view_if_needed()
+    opt.click()
+
+
 def enabled(page, name: str) -> bool:
     return page.get_by_role("button", name=name, exact=True).is_enabled()
 
@@ -377,5 +387,88 @@ def test_the_camera_frames_any_robot_and_the_person_and_focuses_on_the_object(st
             wait_for(lambda: np.allclose(cam.look_at, tcp, atol=1e-3), timeout=20, what="the camera on the grasp")
         except AssertionError:
             raise AssertionError(f"look_at {cam.look_at}, tcp {tcp}, position {cam.position}") from None
+    finally:
+        page.close()
+
+
+def test_show_infeasible_has_a_legend_entry_for_every_drawn_kind(studio, browser):
+    """*Show infeasible* draws the GC5-infeasible grasps and the poses the rotation search rejected;
+    the legend names each reason, the rejected poses with how many of them are drawn."""
+    from studio.grasps.candidates import REJECT_REASONS
+
+    page, s = open_page(studio, browser)
+    g = s.grasps
+    try:
+        page.get_by_role("button", name="Compute grasps").click()
+        wait_for(lambda: g.scored is not None, timeout=60, what="the grasps")
+        page.get_by_text("Show infeasible").click()
+        wait_for(lambda: "infeasible, by reason" in g.html_legend.content, timeout=10, what="the legend")
+        rej = np.bincount(np.asarray(g.cands.rejected_reasons, int), minlength=len(REJECT_REASONS))
+        assert rej.sum() > 0
+        for k in np.flatnonzero(rej):
+            entry = f"pose rejected in the rotation search: {REJECT_REASONS[k]}"
+            assert entry in g.html_legend.content, g.html_legend.content
+            if rej[k] > min(500, len(g.cands.rejected_reasons)):
+                assert f"of {rej[k]} drawn" in g.html_legend.content
+        for reason in set(g.scored.reasons[~g.scored.feasible]):
+            assert reason in g.html_legend.content
+        wait_for(lambda: {"/grasps/markers", "/grasps/rejected"} <= live_nodes(page), timeout=10, what="both drawn")
+    finally:
+        page.close()
+
+
+def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, tmp_path, monkeypatch):
+    """Put a cup on the table, take the hammer off, drag the book 6 cm with its handle, then save the
+    scene: the workspace has it as a file, the Scene dropdown offers and shows it, and it loads with
+    exactly those edits. A plan while the edits are unsaved is refused; after saving, a plan asks for it."""
+    import yaml
+
+    from studio.scene import load_scene
+    from tests.test_studio import drag_handle
+
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
+    page, s = open_page(studio, browser)
+    ed, st = s.editor, s.stage
+    names = lambda: {o.name for o in st.base_scene.objects}  # noqa: E731
+    try:
+        page.get_by_text("Edit scene", exact=True).click()
+        choose_in(page, "Object to add", "cup")
+        page.get_by_role("button", name="Put it on the table").click()
+        wait_for(lambda: "cup" in names(), timeout=20, what="the cup on the table")
+        wait_for(lambda: "/objects/cup" in live_nodes(page), timeout=10, what="the cup drawn")
+        choose_in(page, "On the table", "hammer")
+        page.get_by_role("button", name="Take it off the table").click()
+        wait_for(lambda: "hammer" not in names(), timeout=20, what="the hammer off the table")
+        wait_for(lambda: "/objects/hammer" not in live_nodes(page), timeout=10, what="the hammer gone")
+        # plans need the edits saved
+        s.ctx.last_error = ""
+        page.get_by_role("button", name="Plan", exact=True).click()
+        wait_for(lambda: "not saved" in s.ctx.last_error, timeout=10, what="the refusal to plan")
+        # the book, by its handle, 6 cm along x
+        choose_in(page, "On the table", "book")
+        wait_for(lambda: ed.dd_item.value == "book", timeout=10, what="the book chosen")
+        book0 = next(o for o in st.base_scene.objects if o.name == "book").T_world_object.copy()
+        page.get_by_text("Move it (handle)").click()
+        u = drag_handle(page, s, "/edit/handle", book0[:3, 3], book0[:3, :3], 0, 0.2, 0.06)
+        wait_for(lambda: np.linalg.norm(next(o for o in st.base_scene.objects if o.name == "book").T_world_object[:3, 3]
+                                        - book0[:3, 3]) > 0.03, timeout=20, what="the book moved")
+        book1 = next(o for o in st.base_scene.objects if o.name == "book").T_world_object.copy()
+        assert np.dot(book1[:3, 3] - book0[:3, 3], u) > 0.03 and abs(book1[2, 3] - book0[2, 3]) < 1e-6
+        # save as my_kitchen
+        box = (page.locator("label", has_text="Save as").first
+               .locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]").locator("input").first)
+        box.fill("my_kitchen")
+        box.press("Enter")
+        wait_for(lambda: ed.tx_name.value == "my_kitchen", timeout=10, what="the name typed")
+        page.get_by_role("button", name="Save the scene to the workspace").click()
+        path = tmp_path / "ws" / "scenes" / "my_kitchen" / "scene.yaml"
+        wait_for(lambda: path.is_file() and st.scene_name == "my_kitchen", timeout=20, what="the saved scene chosen")
+        assert "my_kitchen" in s.scene.dd_scene.options and s.scene.dd_scene.value == "my_kitchen"
+        assert yaml.safe_load(path.read_text())["name"] == "my_kitchen" and not st.edited
+        saved = load_scene("my_kitchen")
+        assert {o.name for o in saved.objects} == names() and "cup" in names() and "hammer" not in names()
+        assert np.allclose(next(o for o in saved.objects if o.name == "book").T_world_object, book1, atol=1e-5)
+        # (the module's plan workers started before this test's workspace was set: the request is checked)
+        assert s.plans.request()["scene"] == "my_kitchen" and not st.edited
     finally:
         page.close()

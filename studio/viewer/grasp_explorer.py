@@ -174,7 +174,9 @@ class GraspExplorer:
         self.html_legend.visible = True
 
     def _draw_rejected(self, counts: dict) -> None:
-        """Up to 500 candidates the collision filter rejected, translucent, by reason (into ``counts``)."""
+        """Up to 500 of the poses the rotation search rejected (against the support plane, into the
+        object), translucent, by reason; each reason's legend entry (into ``counts``) says how many
+        of all its rejects are drawn."""
         from ..grasps.candidates import REJECT_REASONS
 
         c = self.cands
@@ -182,14 +184,15 @@ class GraspExplorer:
             return
         m = gripper_mesh(c.gripper, slim=True)
         T = self.stage.T_obj @ c.rejected_Ts[:500]
-        cols = []
-        for k in c.rejected_reasons[:500]:
-            name = f"rejected: {REJECT_REASONS[int(k)]}"
-            if name not in counts:
-                counts[name] = (0, REASON_COLOURS[(len(counts) + 3) % len(REASON_COLOURS)])
-            n, col = counts[name]
-            counts[name] = (n + 1, col)
-            cols.append(col)
+        total = np.bincount(np.asarray(c.rejected_reasons, int), minlength=len(REJECT_REASONS))
+        drawn = np.bincount(np.asarray(c.rejected_reasons[:500], int), minlength=len(REJECT_REASONS))
+        colour = {}
+        for k in np.flatnonzero(total):
+            colour[k] = REASON_COLOURS[(len(counts) + 3) % len(REASON_COLOURS)]
+            label = f"pose rejected in the rotation search: {REJECT_REASONS[k]}"
+            counts[label if drawn[k] == total[k] else f"{label} ({drawn[k]} of {total[k]} drawn)"] = \
+                (int(drawn[k]), colour[k])
+        cols = [colour[int(k)] for k in c.rejected_reasons[:500]]
         self.ctx.scene.add_batched_meshes_simple(
             "/grasps/rejected", m.vertices, m.faces, batched_wxyzs=np.array([wxyz(R) for R in T[:, :3, :3]]),
             batched_positions=T[:, :3, 3], batched_colors=np.asarray(cols, np.uint8),

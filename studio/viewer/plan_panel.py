@@ -57,6 +57,9 @@ class PlanPanel:
         """Submit a plan job (the shared pool) and follow it in the background."""
         if self.status == "planning":
             raise StudioError("a plan is running for this browser; wait for it")
+        if self.stage.edited:
+            raise StudioError("the scene has edits that are not saved: save it (Edit scene → Save) and the "
+                              "planner plans in it")
         self.job_id = self._submit(self.request())
         self.status = "planning"
         self.bt_plan.disabled = True

@@ -89,6 +89,13 @@ class ScenePanel:
         self._robot()
         self.set_object(self.stage.object_name)
 
+    def choose_scene(self, name: str) -> None:
+        """Scene ``name`` on the stage, read from its file again even if it is the one chosen."""
+        if self.dd_scene.value == name:
+            self._scene()
+        else:
+            self.dd_scene.value = name
+
     @contextmanager
     def _or_revert(self):
         """A choice that cannot be loaded puts the dropdowns back to what the stage has (and the

@@ -52,10 +52,17 @@ class Studio:
     def scene(self, name: str):
         from ..scene import load_scene
 
+        from ..paths import named
+
+        entry = named("scenes").get(name)
+        try:  # a scene file saved again (the scene editor, the user) is read again
+            key = (name, entry[1].stat().st_mtime_ns) if entry else (name, 0)
+        except OSError:
+            key = (name, 0)
         with self._cache_lock:
-            if name not in self._scenes:
-                self._scenes[name] = load_scene(name)
-            return self._scenes[name]
+            if key not in self._scenes:
+                self._scenes[key] = load_scene(name)
+            return self._scenes[key]
 
     def robot_meshes(self, robot):
         """[(shape name, trimesh in the shape frame, group)] of the robot's links (grippers apart)."""

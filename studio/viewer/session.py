@@ -17,6 +17,7 @@ from .camera import CameraControls
 from .context import SessionContext
 from .grasp_explorer import GraspExplorer
 from .plan_panel import PlanPanel
+from .scene_editor import SceneEditor
 from .scene_panel import ScenePanel
 from .scene_view import SceneView
 from .stage import Stage
@@ -59,6 +60,8 @@ class Session:
                                submit=lambda request: studio.jobs().submit(request),
                                use_plan=self.scene.adopt, on_shown=self.grasps.set_plan_shown)
         self.timeline: PlanTimeline = self.plans.timeline
+        self.editor = SceneEditor(self.ctx, self.stage, on_changed=self.scene.object_set,
+                                  on_saved=lambda name: self._scene_saved(studio, name))
         self.camera = CameraControls(self.ctx, self.stage, studio.robot_meshes, selected_tcp=self.grasps.selected_tcp)
         self.camera.frame_all()
         studio.set_reset_view(*self.camera.framing())
@@ -71,6 +74,13 @@ class Session:
         self.grasps.reset()
         self._clear_plan()
         self.view.draw()
+        if hasattr(self, "editor"):  # (not while the session is being built)
+            self.editor.refresh()
+
+    def _scene_saved(self, studio, name: str) -> None:
+        """A scene saved by the editor: offered in the Scene dropdown and chosen (read from its file)."""
+        self.scene.dd_scene.options = studio.scene_names()
+        self.scene.choose_scene(name)
 
     def _robot_changed(self) -> None:
         self._clear_plan()

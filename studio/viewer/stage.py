@@ -23,6 +23,7 @@ class Stage:
         self.store, self._scenes = store, scenes
         self.scene_name = "default"
         self.base_scene: Scene = scenes(self.scene_name)
+        self.edited = False  # the scene was edited here and not saved
         self.human_xy: list[float] | None = None
         self.human_facing: float | None = None
         self.set_object(object_name)
@@ -35,6 +36,19 @@ class Stage:
     def set_scene(self, name: str) -> None:
         self.base_scene = self._scenes(name)  # first: a scene that does not load changes nothing
         self.scene_name = name
+        self.edited = False
+
+    def edit(self, spec, folder) -> None:
+        """The scene as ``spec`` (a SceneSpec, paths relative to ``folder``) has it — built and
+        checked as a file would be (a StudioError changes nothing) — with the robot on the stage and
+        the object where it now lies. Plans need it saved first (``edited``)."""
+        from ..scene import build_scene
+
+        scene = build_scene(spec, folder, self.base_scene.source)
+        if scene.robot.name != self.robot.name:
+            scene = scene_with_robot(scene, self.robot)
+        self.base_scene, self.edited = scene, True
+        self.set_object(self.object_name)
 
     def set_robot(self, robot) -> None:
         """Put ``robot`` where the scene puts its own."""
