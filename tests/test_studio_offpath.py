@@ -472,3 +472,59 @@ def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, tmp_path, 
         assert s.plans.request()["scene"] == "my_kitchen" and not st.edited
     finally:
         page.close()
+
+
+def test_annotate_the_object_in_the_browser_and_save_it_to_the_workspace(studio, browser, tmp_path, monkeypatch):
+    """Annotation mode on the mug, with its grasps computed: the panel says how many candidates each
+    part makes infeasible; add a functional part, move it with its handle and widen it with its
+    corner handle (by the mouse); the counts follow at once; save: the workspace's object.yaml is
+    the one the planner loads, and it is the studio's object now."""
+    from studio.annotate import part_effects
+    from studio.objects import load_object
+    from tests.test_studio import drag_handle
+
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
+    page, s = open_page(studio, browser)
+    a, g = s.annotator, s.grasps
+    try:
+        page.get_by_role("button", name="Compute grasps").click()
+        wait_for(lambda: g.scored is not None, timeout=60, what="the grasps")
+        page.get_by_text("Annotate", exact=True).click()
+        page.get_by_text("Annotation mode").click()
+        wait_for(lambda: a.draft is not None, timeout=10, what="annotation mode")
+        n_handle = part_effects(a.draft, g.cands, g.scored)["handle"][0]
+        assert n_handle > 0
+        wait_for(lambda: page.get_by_text(f"{n_handle} infeasible: fingers on it").count() > 0, timeout=10,
+                 what="the handle's count in the panel")
+        choose_in(page, "Role", "functional")
+        page.get_by_role("button", name="Add a part").click()
+        wait_for(lambda: any(p.name == "functional" for p in a.draft.parts), timeout=10, what="the new part")
+        new = next(p for p in a.draft.parts if p.name == "functional")
+        T = s.stage.T_obj
+        c0 = T[:3, :3] @ new.center + T[:3, 3]
+        u = drag_handle(page, s, "/annotate/move", c0, T[:3, :3] @ new.R, 1, 0.12, 0.03)
+        wait_for(lambda: np.linalg.norm(next(p for p in a.draft.parts if p.name == "functional").center - new.center)
+                 > 0.015, timeout=20, what="the part moved")
+        moved = next(p for p in a.draft.parts if p.name == "functional")
+        assert np.dot(T[:3, :3] @ (moved.center - new.center), u) > 0.015
+        assert np.allclose(moved.size, new.size)
+        corner = T[:3, :3] @ (moved.center + moved.R @ (moved.size / 2)) + T[:3, 3]
+        drag_handle(page, s, "/annotate/size", corner, T[:3, :3] @ moved.R, 0, 0.05, 0.02)
+        wait_for(lambda: next(p for p in a.draft.parts if p.name == "functional").size[0] > moved.size[0] + 0.02,
+                 timeout=20, what="the part wider")
+        wide = next(p for p in a.draft.parts if p.name == "functional")
+        assert np.allclose(wide.center, moved.center) and np.allclose(wide.size[1:], moved.size[1:], atol=1e-6)
+        with s.ctx.lock:
+            n_new = part_effects(a.draft, g.cands, g.scored)["functional"][0]
+        wait_for(lambda: f"| functional | functional | {n_new} infeasible" in a.md.content, timeout=10,
+                 what="the new part's count")
+        page.get_by_role("button", name="Save object.yaml to the workspace").click()
+        path = tmp_path / "ws" / "objects" / "mug" / "object.yaml"
+        wait_for(lambda: path.is_file() and a.draft is None, timeout=20, what="the saved object.yaml")
+        saved = load_object("mug")
+        assert saved.annotation_path == path.resolve()
+        assert any(p.name == "functional" and np.allclose(p.size, wide.size, atol=1e-6) for p in saved.parts)
+        wait_for(lambda: any(p.name == "functional" for p in s.stage.obj.parts), timeout=10,
+                 what="the studio's mug is the saved one")
+    finally:
+        page.close()

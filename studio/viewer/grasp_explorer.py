@@ -84,6 +84,21 @@ class GraspExplorer:
                                   f"{int(self.scored.feasible.sum())} GC5-feasible ({dt * 1000:.0f} ms)\n\n"
                                   f"| stage | in | out | died |\n|---|---|---|---|\n{rows}")
 
+    def rescore(self, obj) -> None:
+        """The same candidates scored against ``obj`` (an annotation being edited), as ``compute``
+        scores them: at the first presentation orientation toward the person."""
+        from ..gc5 import score_grasps
+        from ..planner.grasp_policy import orientations, toward_person
+
+        if self.cands is None:
+            return
+        ori = orientations(obj, toward_person(self.stage.planning_scene()))[0]
+        self.scored = score_grasps(obj, self.cands, direction=ori.direction_obj, up=ori.up_obj,
+                                   zones=[z.as_part() for z in self._zones()], config=self.stage.store.config,
+                                   weights=self.weights())
+        self.unselect()
+        self.draw()
+
     def weights(self) -> dict[str, float]:
         w = {t: float(self.sl_w[t].value) for t in TERMS}
         if sum(w.values()) <= 0:

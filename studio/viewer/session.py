@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import viser
 
+from .annotation_editor import AnnotationEditor
 from .camera import CameraControls
 from .context import SessionContext
 from .grasp_explorer import GraspExplorer
@@ -60,6 +61,8 @@ class Session:
                                submit=lambda request: studio.jobs().submit(request),
                                use_plan=self.scene.adopt, on_shown=self.grasps.set_plan_shown)
         self.timeline: PlanTimeline = self.plans.timeline
+        self.annotator = AnnotationEditor(self.ctx, self.stage, effects=self._part_effects,
+                                          on_changed=self._draft_changed, on_saved=self._annotation_saved)
         self.editor = SceneEditor(self.ctx, self.stage, on_changed=self.scene.object_set,
                                   on_saved=lambda name: self._scene_saved(studio, name))
         self.camera = CameraControls(self.ctx, self.stage, studio.robot_meshes, selected_tcp=self.grasps.selected_tcp)
@@ -76,6 +79,30 @@ class Session:
         self.view.draw()
         if hasattr(self, "editor"):  # (not while the session is being built)
             self.editor.refresh()
+            if self.annotator.draft is not None and self.annotator.draft.name != self.stage.obj.name:
+                self.annotator.cb_mode.value = False  # another object: its own annotation, not this draft
+
+    def _part_effects(self, draft) -> dict:
+        """What each part of the annotation being edited does to the computed grasp candidates."""
+        from ..annotate import part_effects
+
+        g = self.grasps
+        return {} if g.cands is None or g.scored is None else part_effects(draft, g.cands, g.scored)
+
+    def _draft_changed(self, draft) -> None:
+        """The annotation being edited: the markers scored against it (new units: new candidates needed)."""
+        if draft.units != self.stage.obj.units:
+            self.grasps.reset()
+        else:
+            self.grasps.rescore(draft)
+
+    def _annotation_saved(self, name: str) -> None:
+        """The saved object.yaml is the object now (the workspace's shadows a built-in one)."""
+        self.scene.dd_object.options = self.stage.store.object_names()
+        if self.scene.dd_object.value == name:
+            self.scene.set_object(name)
+        else:
+            self.scene.dd_object.value = name
 
     def _scene_saved(self, studio, name: str) -> None:
         """A scene saved by the editor: offered in the Scene dropdown and chosen (read from its file)."""
