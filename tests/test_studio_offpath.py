@@ -528,3 +528,35 @@ def test_annotate_the_object_in_the_browser_and_save_it_to_the_workspace(studio,
                  what="the studio's mug is the saved one")
     finally:
         page.close()
+
+
+def test_suggested_parts_join_the_draft_for_the_user_to_edit(studio, browser, tmp_path):
+    """An uploaded tool with no parts (a 24 mm round handle, a thin shaft): *Suggest parts* adds a
+    receiver handle and a hazard at the far end to the draft, drawn with the others, each then
+    editable (its role changed here) like a part added by hand."""
+    from tests.test_suggest import _screwdriver
+
+    mesh = tmp_path / "driver.stl"
+    _screwdriver().export(mesh)
+    page, s = open_page(studio, browser)
+    a = s.annotator
+    try:
+        page.locator("input[type=file]").nth(0).set_input_files(str(mesh))
+        wait_for(lambda: s.stage.object_name.startswith("driver") and not s.stage.obj.parts, timeout=20,
+                 what="the uploaded tool")
+        page.get_by_text("Annotate", exact=True).click()
+        page.get_by_text("Annotation mode").click()
+        wait_for(lambda: a.draft is not None, timeout=10, what="annotation mode")
+        page.get_by_role("button", name="Suggest parts").click()
+        wait_for(lambda: len(a.draft.parts) >= 2, timeout=20, what="the suggestions in the draft")
+        roles = {p.name: p.role for p in a.draft.parts}
+        assert roles.get("handle") == "receiver" and "hazard" in roles.values(), roles
+        wait_for(lambda: {f"/annotate/part{i}" for i in range(len(a.draft.parts))} <= live_nodes(page), timeout=10,
+                 what="the suggested boxes drawn")
+        choose_in(page, "Part", "handle")
+        wait_for(lambda: a.dd_part.value == "handle", timeout=10, what="the handle chosen")
+        choose_in(page, "Role", "robot")
+        wait_for(lambda: {p.name: p.role for p in a.draft.parts}["handle"] == "robot", timeout=10,
+                 what="the suggestion edited")
+    finally:
+        page.close()

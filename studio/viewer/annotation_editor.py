@@ -38,6 +38,7 @@ class AnnotationEditor:
             self.tx_name = gui.add_text("Part name", initial_value="")
             self.dd_role = gui.add_dropdown("Role", ROLES, initial_value="receiver")
             self.bt_add = gui.add_button("Add a part")
+            self.bt_suggest = gui.add_button("Suggest parts", hint="proposed from the shape: accept, edit or delete them")
             self.bt_del = gui.add_button("Delete the part")
             self.cb_axes = gui.add_checkbox("Turn up and front (handle)", False)
             self.cb_upright = gui.add_checkbox("Keep upright", False)
@@ -50,6 +51,7 @@ class AnnotationEditor:
         self.tx_name.on_update(on(self._rename))
         self.dd_role.on_update(on(self._set_role))
         self.bt_add.on_click(on(self.add_part))
+        self.bt_suggest.on_click(on(self.suggest))
         self.bt_del.on_click(on(self.delete_part))
         self.cb_axes.on_update(on(self.draw))
         self.cb_upright.on_update(on(lambda: self.change(keep_upright=self.cb_upright.value)))
@@ -123,6 +125,29 @@ class AnnotationEditor:
             name, k = f"{role}{k}", k + 1
         self.change(parts=self._parts() + [annotate.part(name, role, (lo + hi) / 2, (hi - lo) / 3)])
         self._list(name)
+
+    def suggest(self) -> None:
+        """The parts ``studio.suggest`` proposes from the shape, added to the draft (names kept
+        unique); each is then edited or deleted like any other, and the panel says which rule made it."""
+        from ..suggest import suggest_parts
+
+        if self.draft is None:
+            raise StudioError("turn on annotation mode first")
+        found = suggest_parts(self.draft)
+        if not found:
+            raise StudioError("no part could be read from this shape: add them by hand")
+        names, parts, said = {p.name for p in self.draft.parts}, self._parts(), []
+        for sg in found:
+            name, k = sg.name, 2
+            while name in names:
+                name, k = f"{sg.name}{k}", k + 1
+            names.add(name)
+            checked = annotate.part(name, sg.role, sg.center, sg.size)
+            parts.append(annotate.Part(checked.name, checked.role, checked.center, checked.size, sg.R))
+            said.append(f"{name} ({sg.role}): {sg.why}")
+        self.change(parts=parts)
+        self._list(parts[-len(found)].name)
+        self.ctx.notify("Suggested", "; ".join(said))
 
     def delete_part(self) -> None:
         k = self._index()

@@ -4,7 +4,7 @@
 the page connected, the scene's object in the browser's scene, and the first non-blank canvas, in
 seconds from `page.goto`. Target: the first tab's render within 5 s. Prints; asserts nothing.
 
-    .venv/bin/python bench/studio.py [--runs 3]
+    .venv/bin/python bench/first_render.py [--runs 3]
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ def main(argv=None) -> None:
     with sync_playwright() as pw:
         for _ in range(args.runs):
             runs.append(one_run(pw))
-    t = Table(title=f"bench/studio.py — {platform.node()} ({__import__('os').cpu_count()} cores), "
+    t = Table(title=f"bench/first_render.py — {platform.node()} ({__import__('os').cpu_count()} cores), "
                     f"{time.strftime('%Y-%m-%d')}, headless Chromium, {args.runs} fresh servers: median (min–max) [s]")
     t.add_column("")
     for k in ("server ready", "connected", "object in scene", "first render"):
