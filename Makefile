@@ -48,6 +48,9 @@ bench: $(FULL)
 	$(BIN)/python bench/real.py
 	$(BIN)/python bench/upright.py
 	$(BIN)/python bench/api.py
+	$(BIN)/python bench/robots.py
+	$(BIN)/python bench/suggest.py
+	$(BIN)/python bench/first_render.py
 
 objects: $(STAMP)
 	$(BIN)/python objects/generate.py
