@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from tests import test_studio as ts
 from tests.test_studio import choose, open_page, wait_for
@@ -418,8 +419,8 @@ def test_show_infeasible_has_a_legend_entry_for_every_drawn_kind(studio, browser
 
 
 def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, tmp_path, monkeypatch):
-    """Put a cup on the table, take the hammer off, drag the book 6 cm with its handle, then save the
-    scene: the workspace has it as a file, the Scene dropdown offers and shows it, and it loads with
+    """Put a cup on the table, take the hammer off, drag the book 6 cm with its handle, move the
+    person, then save the scene: the workspace has it as a file, the Scene dropdown offers and shows it, and it loads with
     exactly those edits. A plan while the edits are unsaved is refused; after saving, a plan asks for it."""
     import yaml
 
@@ -454,6 +455,9 @@ def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, tmp_path, 
                                         - book0[:3, 3]) > 0.03, timeout=20, what="the book moved")
         book1 = next(o for o in st.base_scene.objects if o.name == "book").T_world_object.copy()
         assert np.dot(book1[:3, 3] - book0[:3, 3], u) > 0.03 and abs(book1[2, 3] - book0[2, 3]) < 1e-6
+        # the person moved (the drag handles' path is tested in test_studio): saved with the scene
+        with s.ctx.lock:
+            s.scene.move_human([0.95, 0.10], 170.0)
         # save as my_kitchen
         box = (page.locator("label", has_text="Save as").first
                .locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]").locator("input").first)
@@ -468,6 +472,8 @@ def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, tmp_path, 
         saved = load_scene("my_kitchen")
         assert {o.name for o in saved.objects} == names() and "cup" in names() and "hammer" not in names()
         assert np.allclose(next(o for o in saved.objects if o.name == "book").T_world_object, book1, atol=1e-5)
+        assert np.allclose(saved.human.position[:2], [0.95, 0.10], atol=1e-6)
+        assert np.degrees(np.arctan2(saved.human.facing[1], saved.human.facing[0])) == pytest.approx(170.0, abs=1e-4)
         # (the module's plan workers started before this test's workspace was set: the request is checked)
         assert s.plans.request()["scene"] == "my_kitchen" and not st.edited
     finally:
@@ -558,5 +564,69 @@ def test_suggested_parts_join_the_draft_for_the_user_to_edit(studio, browser, tm
         choose_in(page, "Role", "robot")
         wait_for(lambda: {p.name: p.role for p in a.draft.parts}["handle"] == "robot", timeout=10,
                  what="the suggestion edited")
+    finally:
+        page.close()
+
+
+def _line_points(page, name) -> list[np.ndarray]:
+    """The world points (K, 3) of each line (an arc of a rotation handle) under scene node ``name``."""
+    raw = page.evaluate(
+        "(n) => { const m = window.__viserMutable, o = m.nodeRefFromName[n], root = m.nodeRefFromName[''];"
+        " const out = []; if (o) o.traverse(c => { const a = c.geometry && c.geometry.attributes"
+        " && c.geometry.attributes.instanceStart; if (!a) return; const pts = [];"
+        " for (let i = 0; i < a.count; i++) { const p = c.position.clone().set(a.getX(i), a.getY(i), a.getZ(i));"
+        " c.localToWorld(p); root.worldToLocal(p); pts.push([p.x, p.y, p.z]); } out.push(pts); }); return out; }", name)
+    return [np.asarray(p, float) for p in raw if len(p) >= 8]
+
+
+def test_annotation_axes_upright_mass_and_units_are_set_in_the_browser(studio, browser, tmp_path, monkeypatch):
+    """In annotation mode: turn the up/front handle about the vertical by dragging its arc with the
+    mouse (front turns, up stays), untick *Keep upright*, type a mass, choose the units; saved, the
+    object.yaml has them."""
+    import yaml
+
+    from tests.test_studio import drag, set_camera
+
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
+    page, s = open_page(studio, browser)
+    a = s.annotator
+    try:
+        choose(page, "mug", "cup")
+        wait_for(lambda: s.stage.object_name == "cup", timeout=20, what="the cup")
+        page.get_by_text("Annotate", exact=True).click()
+        page.get_by_text("Annotation mode").click()
+        wait_for(lambda: a.draft is not None, timeout=10, what="annotation mode")
+        front0, up0 = a.draft.front.copy(), a.draft.up.copy()
+        page.get_by_text("Turn up and front (handle)").click()
+        c = s.stage.T_obj[:3, 3]
+        set_camera(page, s, tuple(c + np.array([0.0, -0.05, 0.6])), tuple(c))  # from above
+        arcs = wait_for(lambda: [p for p in _line_points(page, "/annotate/axes")
+                                 if np.ptp(p[:, 2]) < 1e-3 and np.ptp(p[:, 0]) > 0.02], timeout=10,
+                        what="the handle's arc about the vertical")
+        arc = arcs[0]
+        p0, p1 = arc[len(arc) // 3], arc[2 * len(arc) // 3]
+        drag(page, p0, p0 + 2.0 * (p1 - p0), steps=16)
+        wait_for(lambda: abs(float(np.dot(a.draft.front, front0))) < 0.95, timeout=20, what="front turned")
+        assert np.allclose(a.draft.up, up0, atol=0.05)  # turned about the vertical: up stays
+        front = a.draft.front.copy()
+        page.get_by_text("Keep upright", exact=True).click()
+        wait_for(lambda: not a.draft.keep_upright, timeout=10, what="keep upright off")
+        box = (page.locator("label", has_text="Mass [kg]").first
+               .locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]").locator("input").first)
+        box.fill("0.42")
+        box.press("Enter")
+        wait_for(lambda: abs(a.draft.mass - 0.42) < 1e-9, timeout=10, what="the mass")
+        extent = float(np.max(a.draft.mesh.extents))
+        choose_in(page, "Units of the mesh", "cm")  # a mesh modelled in cm: 100× smaller in metres
+        wait_for(lambda: a.draft.units == "cm", timeout=10, what="the units")
+        assert float(np.max(a.draft.mesh.extents)) == pytest.approx(extent / 100)
+        choose_in(page, "Units of the mesh", "m")
+        wait_for(lambda: a.draft.units == "m", timeout=10, what="the units back")
+        page.get_by_role("button", name="Save object.yaml to the workspace").click()
+        path = tmp_path / "ws" / "objects" / "cup" / "object.yaml"
+        wait_for(lambda: path.is_file(), timeout=20, what="the saved object.yaml")
+        doc = yaml.safe_load(path.read_text())
+        assert doc["mass"] == pytest.approx(0.42) and doc["etiquette"]["keep_upright"] is False
+        assert np.allclose(doc["axes"]["front"], front, atol=1e-6) and doc["units"] == "m"
     finally:
         page.close()

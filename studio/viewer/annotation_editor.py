@@ -211,7 +211,8 @@ class AnnotationEditor:
         if self.cb_axes.value:
             Ro = np.column_stack([self.draft.front, np.cross(self.draft.up, self.draft.front), self.draft.up])
             axes = sc.add_transform_controls("/annotate/axes", scale=0.15, position=T[:3, 3],
-                                             wxyz=wxyz(T[:3, :3] @ Ro), disable_axes=True, depth_test=False)
+                                             wxyz=wxyz(T[:3, :3] @ Ro), disable_axes=True, disable_sliders=True,
+                                             depth_test=False)
             axes.on_update(lambda ev: self.ctx.guard(lambda: self._turned(axes)) if _ended(ev) else None)
             self._nodes.append(axes)
         self._say()
