@@ -630,3 +630,13 @@ def test_annotation_axes_upright_mass_and_units_are_set_in_the_browser(studio, b
         assert np.allclose(doc["axes"]["front"], front, atol=1e-6) and doc["units"] == "m"
     finally:
         page.close()
+
+
+def test_long_messages_are_cut_at_a_word_not_mid_word():
+    from studio.viewer.context import shorten
+
+    text = "no mid-air pose has a compatible pair of grasps for left -> right " * 20
+    out = shorten(text, 600)
+    assert len(out) <= 600 and out.endswith("…") and text.startswith(out[:-1])
+    assert text[len(out) - 1] == " "  # the cut is at a word's end
+    assert shorten("short", 600) == "short"

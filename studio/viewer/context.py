@@ -44,7 +44,7 @@ class SessionContext:
             self.last_error = str(exc)
             self.notify("Not possible", str(exc), error=True)
         except Exception as exc:  # noqa: BLE001 - a bug: say so, keep the session alive
-            self.notify("Internal error", f"{type(exc).__name__}: {exc}"[:400], error=True)
+            self.notify("Internal error", shorten(f"{type(exc).__name__}: {exc}", 400), error=True)
             raise
 
     def on(self, fn: Callable[[], object]) -> Callable[[object], None]:
@@ -52,4 +52,13 @@ class SessionContext:
         return lambda _event: self.guard(fn)
 
     def notify(self, title: str, body: str, error: bool = False) -> None:
-        self.client.add_notification(title, body[:600], color="red" if error else "blue", auto_close_seconds=8.0)
+        self.client.add_notification(title, shorten(body, 600), color="red" if error else "blue",
+                                     auto_close_seconds=8.0)
+
+
+def shorten(text: str, limit: int) -> str:
+    """``text`` cut to ``limit`` characters at a word's end, with an ellipsis (never mid-word)."""
+    if len(text) <= limit:
+        return text
+    cut = text[:limit - 1].rsplit(" ", 1)[0]
+    return cut.rstrip(",;:") + "…"
