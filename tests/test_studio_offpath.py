@@ -145,7 +145,8 @@ def test_a_stored_plan_is_listed_in_an_open_tab_and_reopens_there_with_its_objec
         label = wait_for(lambda: next((o for o in b.plans.dd_stored.options if o.endswith(jid[:6])), None),
                          timeout=10, what="tab A's plan in tab B's list")
         assert label.startswith(f"mug · humanoid · {doc.mode} ok · ") and " s) · " in label
-        choose(pb, b.plans.dd_stored.value, label)
+        choose_in(pb, "Stored plans", label)
+        wait_for(lambda: b.plans.dd_stored.value == label, timeout=10, what="the plan chosen in tab B")
         pb.get_by_role("button", name="Open stored plan").click()
         wait_for(lambda: b.timeline.doc is not None, timeout=30, what="the stored plan in tab B")
         assert b.stage.object_name == "mug" and np.allclose(b.stage.T_obj, doc.object.T_world_object_initial)
