@@ -7,6 +7,7 @@ Used by the REST API and the 3D studio alike; it knows nothing about HTTP.
 
 from __future__ import annotations
 
+import logging
 import math
 import multiprocessing as mp
 import os
@@ -21,6 +22,7 @@ from .errors import StudioError
 from .store import DataStore, Zone
 
 STATES = ("queued", "running", "done", "error")
+log = logging.getLogger(__name__)
 
 
 class QueueFull(StudioError):
@@ -117,6 +119,10 @@ class PlanJobs:
         self._closed = False
         self._pool = self._new_pool()
         if resume:
+            ws = os.environ.get("HSTUDIO_WORKSPACE")
+            gone = store.clean_stale(extra=tuple(Path(ws) / d for d in ("robots", "scenes")) if ws else ())
+            if gone:
+                log.info("removed %d stale temporaries a killed run left: %s", len(gone), ", ".join(gone[:10]))
             self._resume()
 
     def _new_pool(self) -> ProcessPoolExecutor:

@@ -299,8 +299,39 @@ class DataStore:
             raise NotFoundError(f"no plan job {job_id!r}")
         rec = json.loads(p.read_text())
         if rec.get("state") != "done" and self.plan_path(job_id).is_file():
-            rec["state"] = "done"  # the worker wrote the plan; the record had not caught up
+            # the worker wrote the plan and the server died before the record caught up: the plan says
+            # how it ended, so the record does too (never "done" with no status)
+            try:
+                plan = json.loads(self.plan_path(job_id).read_text())
+                rec.update(state="done", status=plan.get("status"), reason=plan.get("reason"), mode=plan.get("mode"),
+                           robot=(plan.get("robot") or {}).get("name"), object=(plan.get("object") or {}).get("name"))
+            except (OSError, ValueError):
+                rec["state"] = "done"
         return rec
+
+    def clean_stale(self, older_than: float = 30.0, extra: tuple = ()) -> list[str]:
+        """Remove the temporaries a killed process left — ``.*.tmp`` files and folders (atomic writes,
+        uploads being unpacked) and ``.check-*.yaml`` — older than ``older_than`` [s], in the data
+        folder's objects/ (and each object's folder), zones/, plans/, jobs/ and the folders in
+        ``extra`` (a workspace's robots/ and scenes/). Returns what was removed (names)."""
+        import shutil
+
+        cutoff, gone = time.time() - older_than, []
+        folders = [self.root / d for d in ("objects", "zones", "plans", "jobs")] + [Path(e) for e in extra]
+        folders += [p for p in (self.root / "objects").iterdir() if p.is_dir() and not p.name.startswith(".")]
+        for folder in folders:
+            if not folder.is_dir():
+                continue
+            for p in folder.iterdir():
+                stale = p.name.startswith(".") and (p.name.endswith(".tmp") or p.name.startswith(".check-"))
+                try:
+                    if not stale or p.lstat().st_mtime > cutoff:
+                        continue
+                    shutil.rmtree(p) if p.is_dir() and not p.is_symlink() else p.unlink()
+                    gone.append(str(p.relative_to(self.root)) if p.is_relative_to(self.root) else p.name)
+                except OSError:
+                    continue
+        return gone
 
     def jobs(self) -> list[dict]:
         out = []

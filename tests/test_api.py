@@ -281,3 +281,48 @@ def test_settings_from_environment_and_cors(monkeypatch, tmp_path):
         assert ok.headers.get("access-control-allow-origin") == "http://localhost:3000"
         other = c.get(f"{API}/health", headers={"origin": "http://evil.example"})
         assert "access-control-allow-origin" not in other.headers
+
+
+def test_a_restart_cleans_what_a_killed_run_left_and_its_records_say_how_jobs_ended(tmp_path, monkeypatch):
+    """What SIGKILL leaves — half-written temporaries, an upload being unpacked, a job record still
+    'running' whose plan was written — is cleaned or completed when a server starts on the folder:
+    stale temporaries go (fresh ones and real files stay), and the record takes the plan's status."""
+    import os
+    import time
+
+    from studio.store import DataStore
+
+    data = tmp_path / "data"
+    store = DataStore(data)
+    ws_robots = tmp_path / "ws" / "robots"
+    ws_robots.mkdir(parents=True)
+    old = time.time() - 3600
+    files = [data / "jobs" / ".x.json.abc.tmp", data / "plans" / ".y.json.def.tmp"]  # atomic writes cut short
+    folders = [data / "objects" / ".cup.123.tmp", ws_robots / ".upload-1-2.tmp"]  # uploads being unpacked
+    for p in files:
+        p.write_text("half")
+    for p in folders:
+        p.mkdir()
+        (p / "mesh.stl").write_bytes(b"x")
+    stale = files + folders
+    for p in stale:
+        os.utime(p, (old, old))
+    fresh = data / "jobs" / ".z.json.ghi.tmp"
+    fresh.write_text("being written")
+    keep = data / "zones" / "mug.json"
+    keep.write_text("[]")
+    os.utime(keep, (old, old))
+    jid = "a" * 32
+    store.write_job(jid, {"id": jid, "state": "running", "request": {"object": "mug"}, "created": old})
+    from studio.planner import plan_handover
+    from studio.planner.plan_json import write_plan
+
+    write_plan(store.plan_path(jid), plan_handover("mug", mode="direct", seed=0))  # the worker got this far
+    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
+    with TestClient(create_app(Settings(data_dir=data, workers=1, queue_size=2))) as c:
+        assert not [p for p in stale if p.exists()], [str(p) for p in stale if p.exists()]
+        assert fresh.exists() and keep.exists()
+        rec = c.get(f"{API}/plans/{jid}").json()
+        assert rec["state"] == "done" and rec["status"] == "ok" and rec["mode"] == "direct"
+        listed = next(r for r in c.get(f"{API}/plans").json() if r["id"] == jid)
+        assert listed["status"] == "ok"
