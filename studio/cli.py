@@ -175,6 +175,8 @@ def plan(
     mode: str = typer.Option("auto", help="auto | direct | h2g2"),
     seed: int = typer.Option(0, help="random seed (plans are deterministic per seed)"),
     out: Optional[Path] = typer.Option(None, "-o", "--out", help="write the plan JSON here"),
+    timing: bool = typer.Option(False, "--timing", help="put how long each stage took into the written JSON "
+                                "(without: the same bytes for the same inputs and seed)"),
     at: Optional[str] = typer.Option(None, "--at", metavar="X Y [YAW]",
                                      help="put the object on the table at world X Y [m], turned YAW [deg] from its "
                                           "resting pose (also X,Y[,YAW])"),
@@ -223,7 +225,7 @@ def plan(
         console.print(f"[yellow]failures met:[/] {len(p.failures)}; the reported one first: {p.failures[0].message}")
     console.print("timing: " + ", ".join(f"{k} {v:.3f} s" for k, v in p.timing.items()))
     if out:
-        write_plan(out, p)
+        write_plan(out, p, include_timing=timing)  # without: the same bytes for the same inputs and seed
         console.print(f"wrote {out}")
     if not p.ok:
         raise typer.Exit(1)

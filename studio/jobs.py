@@ -84,6 +84,15 @@ def plan_request(store: DataStore, request: dict):
                          human_zones=[z.as_part() for z in zones], seed=int(request.get("seed", 0)))
 
 
+def plan_timing(plan) -> dict:
+    """The wall-clock part of a plan, kept out of its document: {'timing': {stage: s}, 'funnel':
+    [{'time': s, 'pair_search_time': s} per funnel stage, in order]} (``plan_json.with_timing`` puts
+    it back)."""
+    funnel = [{k: round(float(getattr(f, k)), 6) for k in ("time", "pair_search_time") if getattr(f, k, None) is not None}
+              for f in plan.funnel]
+    return {"timing": {k: round(float(v), 6) for k, v in plan.timing.items()}, "funnel": funnel}
+
+
 def run_plan_job(root: str, job_id: str, request: dict) -> dict:
     """In a worker process: plan ``request`` and write plans/<job_id>.json atomically. Returns a
     summary; bad input (a StudioError) is returned as {'error': message}, not raised."""
@@ -94,9 +103,12 @@ def run_plan_job(root: str, job_id: str, request: dict) -> dict:
     store.write_job(job_id, {**rec, "state": "running", "started": time.time()})
     try:
         plan = plan_request(store, request)
-        write_plan(store.plan_path(job_id), plan)
+        # the document is the same bytes for the same request and seed, in any process; how long it
+        # took goes beside it, in the job record (export adds it back when asked: ?timing=true)
+        write_plan(store.plan_path(job_id), plan, include_timing=False)
         return {"status": plan.status, "reason": plan.reason, "mode": plan.mode, "robot": plan.robot_name,
-                "object": plan.object_name, "planning_time": round(float(plan.timing.get("total", 0.0)), 3)}
+                "object": plan.object_name, "planning_time": round(float(plan.timing.get("total", 0.0)), 3),
+                "timing": plan_timing(plan)}
     except StudioError as exc:
         return {"error": str(exc)[:2000]}
 

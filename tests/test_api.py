@@ -326,3 +326,31 @@ def test_a_restart_cleans_what_a_killed_run_left_and_its_records_say_how_jobs_en
         assert rec["state"] == "done" and rec["status"] == "ok" and rec["mode"] == "direct"
         listed = next(r for r in c.get(f"{API}/plans").json() if r["id"] == jid)
         assert listed["status"] == "ok"
+
+
+def test_the_same_plan_request_exports_the_same_bytes_on_two_servers(tmp_path):
+    """Two servers (each its own worker processes) plan the same request: their exports are
+    byte-identical (before, timings inside the document made 10 of 10 differ). The timings are in
+    the job record, and ``?timing=true`` puts them back into the export."""
+    import json
+    import time
+
+    exports, records = [], []
+    for k in range(2):
+        with TestClient(create_app(Settings(data_dir=tmp_path / f"d{k}", workers=1, queue_size=2))) as c:
+            jid = c.post(f"{API}/plans", json={"object": "mug", "mode": "h2g2", "seed": 4}).json()["id"]
+            t_end = time.monotonic() + 180
+            while (rec := c.get(f"{API}/plans/{jid}").json())["state"] not in ("done", "error"):
+                assert time.monotonic() < t_end
+                time.sleep(0.1)
+            exports.append(c.get(f"{API}/plans/{jid}/export").content)
+            records.append(rec)
+            timed = json.loads(c.get(f"{API}/plans/{jid}/export?timing=true").content)
+    assert exports[0] == exports[1]
+    doc = json.loads(exports[0])
+    assert doc["timing"] == {} and all(f.get("time") is None and f.get("pair_search_time") is None for f in doc["funnel"])
+    assert records[0]["timing"]["timing"]["total"] > 0
+    assert timed["timing"]["total"] == records[1]["timing"]["timing"]["total"]
+    assert any(f.get("time") is not None for f in timed["funnel"])
+    assert {k: v for k, v in timed.items() if k not in ("timing", "funnel")} == \
+        {k: v for k, v in doc.items() if k not in ("timing", "funnel")}

@@ -155,6 +155,8 @@ class JobOut(Strict):
     reason: Optional[str] = None
     mode: Optional[str] = None
     error: Optional[str] = None
+    timing: Optional[dict[str, Any]] = Field(None, description="how long the stages took [s]: kept here, "
+                                             "not in the plan document (export ?timing=true adds them)")
     links: dict[str, str] = {}
     plan: Optional[PlanDoc] = None
 

@@ -225,6 +225,17 @@ def plan_document(plan, include_timing: bool = True) -> PlanDoc:
         versions=versions())
 
 
+def with_timing(text: str, timing: dict) -> str:
+    """A plan document (JSON text written without timing) with the wall-clock part a job recorded
+    (``jobs.plan_timing``) put back: its ``timing`` and each funnel stage's ``time`` and
+    ``pair_search_time``."""
+    doc = PlanDoc.model_validate_json(text)
+    stages = list(timing.get("funnel", []))
+    stages += [{}] * (len(doc.funnel) - len(stages))
+    funnel = [f.model_copy(update=t) for f, t in zip(doc.funnel, stages)]
+    return doc.model_copy(update={"timing": dict(timing.get("timing", {})), "funnel": funnel}).model_dump_json(indent=1) + "\n"
+
+
 def plan_json(plan, include_timing: bool = True) -> str:
     return plan_document(plan, include_timing).model_dump_json(indent=1)
 

@@ -17,7 +17,7 @@ from ..schemas import JobOut, PlanRequest, PlanSchema
 from . import PREFIX, require_known
 
 router = APIRouter(tags=["plans"])
-RECORD = ("state", "created", "finished", "request", "status", "reason", "mode", "error")
+RECORD = ("state", "created", "finished", "request", "status", "reason", "mode", "error", "timing")
 PLAN_FILE = {200: {"content": {"application/json": {}}, "description": "the plan JSON document"}}
 
 
@@ -60,13 +60,20 @@ def get_plan(plan_id: str, store: StoreDep) -> JobOut:
     return job_out(store, store.read_job(plan_id), with_plan=True)
 
 
-@router.get("/plans/{plan_id}/export", response_model=PlanDoc, responses={**PLAN_FILE, **responses(404, 409, 500)})
-def export_plan(plan_id: str, store: StoreDep) -> Response:
-    """The plan JSON as a download (what ``hstudio validate`` and ``POST /plans/import`` read)."""
+@router.get("/plans/{plan_id}/export", response_model=PlanDoc, responses={**PLAN_FILE, **responses(404, 409, 422, 500)})
+def export_plan(plan_id: str, store: StoreDep, timing: bool = False) -> Response:
+    """The plan JSON as a download (what ``hstudio validate`` and ``POST /plans/import`` read): the
+    same bytes for the same request and seed on any server. ``?timing=true`` adds how long each
+    stage took (kept in the job record, not in the document)."""
+    from ...planner.plan_json import with_timing
+
     rec = store.read_job(plan_id)
     if rec["state"] != "done":
         raise ApiError(409, f"plan {plan_id} is {rec['state']}: export works once it is done")
-    return Response(store.plan_text(plan_id), media_type="application/json",
+    text = store.plan_text(plan_id)
+    if timing and rec.get("timing"):
+        text = with_timing(text, rec["timing"])
+    return Response(text, media_type="application/json",
                     headers={"Content-Disposition": f'attachment; filename="plan-{plan_id}.json"'})
 
 
