@@ -176,6 +176,9 @@ class HandoverConfig(Strict):  # PlannerConfig.handover
 class Limits(Strict):
     max_faces: int = Field(500_000, ge=1)  # [faces] of a mesh
     max_file_bytes: int = Field(200_000_000, ge=1)  # [bytes] of a mesh file
+    min_extent: float = Field(0.005, gt=0)  # [m] an object's largest extent, at least (a hand-held object)…
+    max_extent: float = Field(2.0, gt=0)  # […and at most]
+    min_thickness: float = Field(0.0005, gt=0)  # [m] its thinnest extent (oriented box): flat meshes are refused
 
 
 class PlannerConfig(Strict):

@@ -207,7 +207,7 @@ def _parse_annotated(path: Path, config: PlannerConfig) -> ObjectModel:
     mesh_path = folder / ann.mesh
     mesh, refused = read_mesh_file(mesh_path, folder, max_faces=config.limits.max_faces,
                                    max_bytes=config.limits.max_file_bytes)
-    mesh = _scaled(mesh, ann.units, ann.mesh)
+    mesh = _scaled(mesh, ann.units, ann.mesh, config.limits)
     roles: dict[str, set] = {}
     for p in ann.parts:  # a part may be several boxes (a round cavity): repeat its name, same role
         roles.setdefault(p.name, set()).add(p.role)
@@ -230,19 +230,36 @@ def _load_bare(path: Path, config: PlannerConfig, units: str) -> ObjectModel:
     folder = path.parent.resolve()
     mesh, refused = read_mesh_file(path.resolve(), folder, max_faces=config.limits.max_faces,
                                    max_bytes=config.limits.max_file_bytes)
-    mesh = _scaled(mesh, units, path.name)
+    mesh = _scaled(mesh, units, path.name, config.limits)
     return ObjectModel(name=path.stem, mesh=mesh, mass=_estimate_mass(mesh), up=np.array([0.0, 0, 1]),
                        front=np.array([1.0, 0, 0]), folder=folder, mesh_file=path.name, units=units,
                        warnings=tuple(f"ignored reference outside the model folder: {r}" for r in refused))
 
 
-def _scaled(mesh: trimesh.Trimesh, units: str, source: str) -> trimesh.Trimesh:
+def _scaled(mesh: trimesh.Trimesh, units: str, source: str, limits=None) -> trimesh.Trimesh:
+    """The mesh in metres, refused unless it can be a hand-held object: at least 4 faces, its
+    largest extent within ``limits.min_extent``..``max_extent``, its thinnest (oriented box) at
+    least ``limits.min_thickness`` — a single triangle, a flat sheet or a 10 m sphere is not one
+    (and a flat mesh would stall the resting-pose search)."""
+    from .config import Limits
+
+    limits = limits or Limits()
     if UNITS[units] != 1.0:
         mesh.apply_scale(UNITS[units])
+    if len(mesh.faces) < 4:
+        raise MeshError(f"{source}: {len(mesh.faces)} faces: an object needs at least 4 (a closed surface)")
     extent = float(np.max(mesh.extents))
-    if not 1e-3 <= extent <= 10.0:
-        raise MeshError(f"{source}: largest extent {extent:.4g} m is outside 1 mm..10 m for a hand-held "
-                        f"object; check 'units' (valid: {', '.join(UNITS)})")
+    if not limits.min_extent <= extent <= limits.max_extent:
+        raise MeshError(f"{source}: largest extent {extent:.4g} m is outside {limits.min_extent * 1000:g} mm.."
+                        f"{limits.max_extent:g} m for a hand-held object; check 'units' (valid: {', '.join(UNITS)}) "
+                        "or limits.min_extent/max_extent")
+    try:
+        thin = float(np.min(mesh.bounding_box_oriented.primitive.extents))
+    except Exception:  # noqa: BLE001 - qhull gives up on a flat point set: flat
+        thin = 0.0
+    if thin < limits.min_thickness:
+        raise MeshError(f"{source}: it is flat ({thin * 1000:.3g} mm thick at its thinnest; at least "
+                        f"{limits.min_thickness * 1000:g} mm): a surface, not a solid object to hand over")
     return mesh
 
 

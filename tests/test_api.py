@@ -354,3 +354,20 @@ def test_the_same_plan_request_exports_the_same_bytes_on_two_servers(tmp_path):
     assert any(f.get("time") is not None for f in timed["funnel"])
     assert {k: v for k, v in timed.items() if k not in ("timing", "funnel")} == \
         {k: v for k, v in doc.items() if k not in ("timing", "funnel")}
+
+
+@pytest.mark.parametrize("name, mesh, words", [
+    ("tri.stl", lambda: trimesh.Trimesh([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]], [[0, 1, 2]], process=False),
+     "at least 4"),
+    ("sheet.stl", lambda: trimesh.creation.box([0.2, 0.1, 0.1]).apply_scale([1, 1, 0]), "flat"),
+    ("ball.stl", lambda: trimesh.creation.icosphere(radius=5.0), "outside 5 mm..2 m"),
+])
+def test_degenerate_uploads_get_a_422_at_upload_and_nothing_is_stored(client, data_dir, name, mesh, words):
+    """A single triangle, a zero-thickness box, a 10 m sphere: refused when uploaded (not a job that
+    fails or hangs later), with the reason; nothing is kept."""
+    body = trimesh.exchange.stl.export_stl(mesh())
+    r = client.post(f"{API}/objects", files={"mesh": (name, body, "application/octet-stream")})
+    assert_problem(r, 422)
+    assert words in r.json()["detail"], r.json()
+    assert name.split(".")[0] not in [o["name"] for o in client.get(f"{API}/objects").json()]
+    assert not list((data_dir / "objects").iterdir())

@@ -184,3 +184,28 @@ def test_zones_are_saved_into_the_annotation_and_read_back(tmp_path):
     np.testing.assert_allclose(z.center, [0.0, -0.041, 0.05])
     with pytest.raises(AnnotationError, match="unique"):
         save_annotation(again, [zone])
+
+
+@pytest.mark.parametrize("mesh, words", [
+    (trimesh.Trimesh([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]], [[0, 1, 2]], process=False), "at least 4"),
+    (trimesh.creation.box([0.1, 0.1, 0.1]).apply_scale([1, 1, 0]), "flat"),  # a box squashed to zero thickness
+    (trimesh.creation.box([0.2, 0.1, 1e-5]), "flat"),
+    (trimesh.creation.icosphere(radius=5.0), "outside 5 mm..2 m"),  # a 10 m sphere
+    (trimesh.creation.box([5.0, 0.01, 0.01]), "outside 5 mm..2 m"),  # a 5 m needle
+    (trimesh.creation.box([0.002, 0.002, 0.002]), "outside 5 mm..2 m"),
+])
+def test_degenerate_geometry_is_refused_with_what_is_wrong(tmp_path, mesh, words):
+    """A single triangle, a flat mesh, a 10 m sphere, a 5 m needle, a 2 mm crumb: none is a hand-held
+    object; each is refused with the reason (a flat one would stall the resting-pose search)."""
+    path = tmp_path / "thing.stl"
+    mesh.export(path)
+    with pytest.raises(MeshError, match=words):
+        load_object(path)
+
+
+def test_the_geometry_limits_are_configurable(tmp_path):
+    path = tmp_path / "long.stl"
+    trimesh.creation.box([2.5, 0.05, 0.05]).export(path)  # a 2.5 m pole
+    base = load_planner_config()
+    wider = load_planner_config(limits={**base.limits.model_dump(), "max_extent": 3.0})
+    assert max(load_object(path, config=wider).mesh.extents) == pytest.approx(2.5)
