@@ -11,7 +11,7 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 import trimesh
@@ -28,12 +28,22 @@ from .schema import Pos, Strict, Vec3
 ROLES = ("receiver", "hazard", "functional", "robot")
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
+MAX_PART = 10.0  # [m] a part's centre coordinates and sizes, at most (an object is at most 2 m)
+
+
 class PartSpec(Strict):
     name: str = Field(min_length=1)
     role: Literal["receiver", "hazard", "functional", "robot"]
     center: Vec3
     size: tuple[Pos, Pos, Pos]
     rpy: Vec3 = (0.0, 0.0, 0.0)
+
+    @field_validator("center", "size")
+    @classmethod
+    def _in_range(cls, v):
+        if max(abs(float(c)) for c in v) > MAX_PART:
+            raise ValueError(f"must be within ±{MAX_PART:g} m (the object frame is in metres)")
+        return v
 
 
 class AxesSpec(Strict):
@@ -43,6 +53,8 @@ class AxesSpec(Strict):
     @field_validator("up", "front")
     @classmethod
     def _nonzero(cls, v):
+        if max(abs(float(c)) for c in v) > 1e3:
+            raise ValueError("axis components must be within ±1000 (a direction: its length does not matter)")
         if np.linalg.norm(v) < 1e-9:
             raise ValueError("axis must be a non-zero vector")
         return v
@@ -59,7 +71,8 @@ class Annotation(Strict):
     name: str = Field(min_length=1)
     mesh: str = Field(min_length=1)
     units: Literal["m", "cm", "mm"] = "m"
-    mass: Pos | None = None  # [kg]; estimated from the volume when absent
+    # [kg], a number (not true/false) up to 1000; estimated from the volume when absent
+    mass: Annotated[float, Field(gt=0, le=1000, strict=True, allow_inf_nan=False)] | None = None
     axes: AxesSpec = AxesSpec()
     etiquette: EtiquetteSpec = EtiquetteSpec()
     parts: list[PartSpec] = []

@@ -118,6 +118,8 @@ def _annotation_mapping(text: str) -> dict:
         data = yaml_load(text)
     except yaml.YAMLError as e:
         raise AnnotationError(f"object.yaml: not valid YAML: {str(e)[:300]}") from None
+    except ValueError as e:  # e.g. an integer of thousands of digits
+        raise AnnotationError(f"object.yaml: a value cannot be read: {str(e)[:200]}") from None
     if not isinstance(data, dict):
         raise AnnotationError("object.yaml: the document must be a mapping (name, mesh, parts…)")
     return data
@@ -358,7 +360,12 @@ class DataStore:
         from .planner.referee import STATUS, referee
 
         _check_plan_version(doc.get("schema_version"))
-        parsed = load_plan(json.dumps(doc, allow_nan=False))
+        try:
+            text = json.dumps(doc, allow_nan=False)
+        except ValueError:
+            raise ConfigError("the document holds NaN or infinity (or a number too large for a double): every "
+                              "number in a plan must be finite") from None
+        parsed = load_plan(text)
         verdict = referee(parsed, self.config, objects=self.load)
         problems = [c.message for c in verdict.failed if c.name != STATUS or parsed.status == "ok"]
         if problems:

@@ -371,3 +371,31 @@ def test_degenerate_uploads_get_a_422_at_upload_and_nothing_is_stored(client, da
     assert words in r.json()["detail"], r.json()
     assert name.split(".")[0] not in [o["name"] for o in client.get(f"{API}/objects").json()]
     assert not list((data_dir / "objects").iterdir())
+
+
+def test_numbers_out_of_range_get_a_422_never_a_500(client):
+    """What used to be a 500 (or a job that failed later): NaN, infinity or 1e309 in an imported plan;
+    an object.yaml with a mass of 5,000 digits, ``mass: true``, a part centre of 1e308, an up axis
+    of 1e308s; a pose override that is not a rigid transform or 1e308 away."""
+    jid = client.post(f"{API}/plans", json={"object": "mug", "mode": "direct"}).json()["id"]
+    assert wait_done(client, jid)["state"] == "done"
+    text = client.get(f"{API}/plans/{jid}/export").text
+    for bad in (text.replace('"seed": 0', '"seed": NaN'), text.replace('"seed": 0', '"seed": Infinity'),
+                text.replace('"seed": 0', '"seed": 1e309')):
+        r = client.post(f"{API}/plans/import", content=bad, headers={"content-type": "application/json"})
+        assert_problem(r, 422)
+    box = box_stl()
+    for k, (yaml_text, words) in enumerate([
+            (b"mass: " + b"9" * 5000, "cannot be read"),
+            (b"mass: true", "mass"),
+            (b"parts: [{name: a, role: receiver, center: [1e308, 0, 0], size: [0.01, 0.01, 0.01]}]", "within"),
+            (b"axes: {up: [1e308, 1e308, 0]}", "axes.up")]):
+        ann = b"name: odd%d\nmesh: m.stl\n" % k + yaml_text + b"\n"
+        r = client.post(f"{API}/objects", files={"mesh": (f"m{k}.stl", box, "application/octet-stream"),
+                                                 "annotation": ("object.yaml", ann, "text/yaml")})
+        assert_problem(r, 422)
+        assert words in r.json()["detail"], r.json()
+    far = [[1, 0, 0, 1e308], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+    sheared = [[1, 0.5, 0, 0.4], [0, 1, 0, 0], [0, 0, 1, 0.8], [0, 0, 0, 1]]
+    for T in (far, sheared):
+        assert_problem(client.post(f"{API}/plans", json={"object": "mug", "T_world_object": T}), 422)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Optional, Union
 
-from pydantic import ConfigDict, Field
+from pydantic import ConfigDict, Field, field_validator
 
 from ..planner.plan_json import PlanDoc
 from ..schema import F, Strict
@@ -88,6 +88,22 @@ class PlanRequest(Body):
     T_world_object: Optional[Mat4] = Field(
         None, description="where the object is (4x4, metres); default: its scene pose or the default spot")
     human: Optional[HumanPose] = Field(None, description="move the receiver (default: the scene's)")
+
+    @field_validator("T_world_object")
+    @classmethod
+    def _a_pose(cls, T):
+        """A rigid pose within 20 m of the origin (as the person's), refused at submit, not in the job."""
+        if T is None:
+            return T
+        import numpy as np
+
+        M = np.asarray(T, float)
+        if np.abs(M[:3, 3]).max() > 20:
+            raise ValueError("its translation must be within ±20 m")
+        if not (np.allclose(M[3], [0, 0, 0, 1]) and np.allclose(M[:3, :3] @ M[:3, :3].T, np.eye(3), atol=1e-4)
+                and np.linalg.det(M[:3, :3]) > 0):
+            raise ValueError("it must be a rigid transform: a rotation (orthonormal, det +1) and a last row 0 0 0 1")
+        return T
 
     def job_request(self) -> dict:
         """The request as a plan job stores it (``studio.jobs.plan_request`` reads it): zones as dicts."""
