@@ -45,12 +45,14 @@ def edited(obj: ObjectModel, *, parts=None, up=None, front=None, keep_upright=No
     return new
 
 
-def part(name: str, role: str, center, size, rpy=(0.0, 0.0, 0.0)) -> Part:
-    """A part box checked by the format (name, a role of receiver/hazard/functional/robot, size > 0)."""
+def part(name: str, role: str, center, size, rpy=(0.0, 0.0, 0.0), R=None) -> Part:
+    """A part box checked by the format (name, a role of receiver/hazard/functional/robot, size > 0),
+    turned by ``rpy`` or by the rotation matrix ``R`` (3, 3)."""
     spec = validate_model(PartSpec, {"name": name, "role": role, "center": list(map(float, center)),
                                      "size": list(map(float, size)), "rpy": list(map(float, rpy))},
                           f"part {name!r}", error=AnnotationError)
-    return Part(spec.name, spec.role, np.array(spec.center, float), np.array(spec.size, float), rpy_to_matrix(spec.rpy))
+    return Part(spec.name, spec.role, np.array(spec.center, float), np.array(spec.size, float),
+                rpy_to_matrix(spec.rpy) if R is None else np.asarray(R, float))
 
 
 def part_effects(obj: ObjectModel, cands, scored) -> dict[str, tuple[int, str]]:

@@ -34,6 +34,7 @@ from .config import PlannerConfig, read_yaml_mapping
 from .errors import ConfigError, PathEscapeError, StudioError, UnknownNameError
 from .meshio import read_mesh_file
 from .paths import inside, named, workspace_dir
+from .scene import is_path
 from .store import ConflictError, check_name, guard_archive
 
 MESH_SUFFIXES = ("stl", "dae", "obj", "ply", "off", "glb", "gltf")
@@ -190,10 +191,9 @@ def _check_refs(kind: str, raw: dict, folder: Path, source: str) -> None:
                 refs.append(arm["gripper"])
     else:
         robot = (raw.get("robot") or {}).get("name") if isinstance(raw.get("robot"), dict) else None
-        refs += [robot if robot and Path(str(robot)).suffix else None]
+        refs += [robot if robot and is_path(str(robot)) else None]
         refs += [o.get("mesh") for o in raw.get("obstacles") or () if isinstance(o, dict)]
-        refs += [o.get("object") for o in raw.get("objects") or ()
-                 if isinstance(o, dict) and ("/" in str(o.get("object")) or Path(str(o.get("object"))).suffix)]
+        refs += [o.get("object") for o in raw.get("objects") or () if isinstance(o, dict) and is_path(str(o.get("object")))]
     for ref in refs:
         if ref is None:
             continue

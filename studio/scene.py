@@ -263,7 +263,7 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Sc
     objects = []
     for os_ in spec.objects:
         ref = os_.object  # a library name, or a path relative to the scene file's folder
-        obj = load_object(ref if Path(ref).is_absolute() or not _is_path(ref) else Path(folder) / ref)
+        obj = load_object(ref if Path(ref).is_absolute() or not is_path(ref) else Path(folder) / ref)
         name = os_.name or obj.name
         if name in names:
             raise ConfigError(f"scene {spec.name}: duplicate name {name!r} (give objects distinct 'name's)")
@@ -287,7 +287,8 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Sc
     return Scene(spec.name, spec.description, robot, table, tuple(obstacles), meshes, tuple(objects), human, source)
 
 
-def _is_path(ref: str) -> bool:
+def is_path(ref: str) -> bool:
+    """Whether a scene's ``object`` (or robot) reference is a path (else a library or workspace name)."""
     return "/" in ref or "\\" in ref or Path(ref).suffix != ""
 
 

@@ -17,7 +17,7 @@ from .errors import ConfigError, StudioError
 from .geometry import make_T, matrix_to_rpy
 from .objects import atomic_write_text
 from .paths import named, workspace_dir
-from .scene import Scene
+from .scene import Scene, is_path
 from .scene_spec import SceneSpec
 from .store import check_name
 
@@ -132,7 +132,7 @@ def save_scene(spec: SceneSpec, folder: Path, name: str, overwrite: bool = False
                 shutil.copyfile(src, dst)
     for o in data.get("objects", []):
         ref = o["object"]
-        if ("/" in ref or Path(ref).suffix) and not Path(ref).is_absolute():
+        if is_path(ref) and not Path(ref).is_absolute():
             o["object"] = str((Path(folder) / ref).resolve())
     atomic_write_text(target / "scene.yaml", "# saved by the studio's scene editor (docs/scenes.md)\n"
                       + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110))

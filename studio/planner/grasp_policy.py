@@ -77,7 +77,15 @@ def arm_grasps(scene, object_name: str, arm: str, *, zones=(), config: PlannerCo
     so = scene.object(object_name)
     gripper = scene.robot.arm_info(arm).gripper
     cands = cached_grasps(so.model, gripper, table_plane(scene, so.model, so.T_world_object), config, seed)
-    ori = orientations(so.model, toward_person(scene))[0]
-    scored = score_grasps(so.model, cands, direction=ori.direction_obj, up=ori.up_obj, zones=list(zones),
-                          config=config, weights=weights)
+    scored, ori = first_presentation_scores(scene, so.model, cands, zones=zones, config=config, weights=weights)
     return ArmGrasps(arm, cands, scored, ori.label)
+
+
+def first_presentation_scores(scene, model, cands, *, zones=(), config: PlannerConfig | None = None,
+                              weights=None):
+    """(ScoredGrasps, the orientation): ``cands`` of ``model`` scored with GC5 at the first
+    presentation orientation toward the scene's person (``arm_grasps``; the studio rescoring the
+    same candidates against an annotation being edited)."""
+    ori = orientations(model, toward_person(scene))[0]
+    return score_grasps(model, cands, direction=ori.direction_obj, up=ori.up_obj, zones=list(zones),
+                        config=config or load_planner_config(), weights=weights), ori

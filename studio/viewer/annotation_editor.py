@@ -8,12 +8,11 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-import viser.transforms as vtf
 
 from .. import annotate
 from ..errors import StudioError
 from ..objects import ROLES, UNITS
-from .context import SessionContext, wxyz
+from .context import SessionContext, fresh_name, handle_T, wxyz
 from .stage import Stage
 
 ROLE_COLOURS = {"receiver": (40, 200, 90), "hazard": (230, 60, 50), "functional": (240, 180, 30),
@@ -30,6 +29,7 @@ class AnnotationEditor:
         self.ctx, self.stage = ctx, stage
         self._effects, self.on_changed, self.on_saved = effects, on_changed, on_saved
         self.draft = None
+        self._quiet = False  # widgets being set from the draft: their callbacks do nothing
         self._nodes: list = []
         gui, on = ctx.gui, ctx.on
         with gui.add_folder("Annotate", expand_by_default=False):
@@ -84,7 +84,7 @@ class AnnotationEditor:
 
     def change(self, **edit) -> None:
         """The draft with ``edit`` (``annotate.edited``'s keywords): checked, drawn, scored."""
-        if self.draft is None or getattr(self, "_quiet", False):
+        if self.draft is None or self._quiet:
             return
         self.draft = annotate.edited(self.draft, **edit)
         self.on_changed(self.draft)
@@ -118,11 +118,8 @@ class AnnotationEditor:
         if self.draft is None:
             raise StudioError("turn on annotation mode first")
         lo, hi = self.draft.mesh.bounds
-        names = {p.name for p in self.draft.parts}
         role = self.dd_role.value
-        name, k = role, 2
-        while name in names:
-            name, k = f"{role}{k}", k + 1
+        name = fresh_name(role, {p.name for p in self.draft.parts})
         self.change(parts=self._parts() + [annotate.part(name, role, (lo + hi) / 2, (hi - lo) / 3)])
         self._list(name)
 
@@ -138,12 +135,9 @@ class AnnotationEditor:
             raise StudioError("no part could be read from this shape: add them by hand")
         names, parts, said = {p.name for p in self.draft.parts}, self._parts(), []
         for sg in found:
-            name, k = sg.name, 2
-            while name in names:
-                name, k = f"{sg.name}{k}", k + 1
+            name = fresh_name(sg.name, names)
             names.add(name)
-            checked = annotate.part(name, sg.role, sg.center, sg.size)
-            parts.append(annotate.Part(checked.name, checked.role, checked.center, checked.size, sg.R))
+            parts.append(annotate.part(name, sg.role, sg.center, sg.size, R=sg.R))
             said.append(f"{name} ({sg.role}): {sg.why}")
         self.change(parts=parts)
         self._list(parts[-len(found)].name)
@@ -162,13 +156,12 @@ class AnnotationEditor:
         """Part ``k`` with ``fields`` (name, role, center, size, R) changed, checked by the format."""
         p = self.draft.parts[k]
         f = {"name": p.name, "role": p.role, "center": p.center, "size": p.size, "R": p.R, **fields}
-        checked = annotate.part(f["name"], f["role"], f["center"], f["size"])
         parts = self._parts()
-        parts[k] = annotate.Part(checked.name, checked.role, checked.center, checked.size, np.asarray(f["R"], float))
+        parts[k] = annotate.part(f["name"], f["role"], f["center"], f["size"], R=f["R"])
         self.change(parts=parts)
 
     def _rename(self) -> None:
-        k = None if self.draft is None or getattr(self, "_quiet", False) else self._index()
+        k = None if self.draft is None or self._quiet else self._index()
         name = self.tx_name.value.strip()
         if k is None or not name or name == self.draft.parts[k].name:
             return
@@ -176,7 +169,7 @@ class AnnotationEditor:
         self._list(name)
 
     def _set_role(self) -> None:
-        k = None if self.draft is None or getattr(self, "_quiet", False) else self._index()
+        k = None if self.draft is None or self._quiet else self._index()
         if k is not None and self.dd_role.value != self.draft.parts[k].role:
             self._replace(k, role=self.dd_role.value)
 
@@ -219,9 +212,8 @@ class AnnotationEditor:
 
     def _in_object(self, h) -> tuple[np.ndarray, np.ndarray]:
         """A handle's pose in the object frame: (position (3,), rotation (3, 3))."""
-        T = self.stage.T_obj
-        R = vtf.SO3(np.asarray(h.wxyz, float)).as_matrix()
-        return T[:3, :3].T @ (np.asarray(h.position, float) - T[:3, 3]), T[:3, :3].T @ R
+        T_obj_h = np.linalg.inv(self.stage.T_obj) @ handle_T(h)
+        return T_obj_h[:3, 3], T_obj_h[:3, :3]
 
     def _moved(self, k: int, h) -> None:
         c, R = self._in_object(h)

@@ -56,6 +56,22 @@ class SessionContext:
                                      auto_close_seconds=8.0)
 
 
+def fresh_name(base: str, taken, sep: str = "") -> str:
+    """``base``, or ``base{sep}2``, ``base{sep}3``… : the first not in ``taken``."""
+    name, k = base, 2
+    while name in taken:
+        name, k = f"{base}{sep}{k}", k + 1
+    return name
+
+
+def handle_T(h) -> np.ndarray:
+    """(4, 4) the world pose of a transform-control handle (its position and wxyz)."""
+    T = np.eye(4)
+    T[:3, :3] = vtf.SO3(np.asarray(h.wxyz, float)).as_matrix()
+    T[:3, 3] = np.asarray(h.position, float)
+    return T
+
+
 def shorten(text: str, limit: int) -> str:
     """``text`` cut to ``limit`` characters at a word's end, with an ellipsis (never mid-word)."""
     if len(text) <= limit:

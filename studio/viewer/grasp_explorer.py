@@ -87,15 +87,13 @@ class GraspExplorer:
     def rescore(self, obj) -> None:
         """The same candidates scored against ``obj`` (an annotation being edited), as ``compute``
         scores them: at the first presentation orientation toward the person."""
-        from ..gc5 import score_grasps
-        from ..planner.grasp_policy import orientations, toward_person
+        from ..planner.grasp_policy import first_presentation_scores
 
         if self.cands is None:
             return
-        ori = orientations(obj, toward_person(self.stage.planning_scene()))[0]
-        self.scored = score_grasps(obj, self.cands, direction=ori.direction_obj, up=ori.up_obj,
-                                   zones=[z.as_part() for z in self._zones()], config=self.stage.store.config,
-                                   weights=self.weights())
+        self.scored, _ = first_presentation_scores(self.stage.planning_scene(), obj, self.cands,
+                                                   zones=[z.as_part() for z in self._zones()],
+                                                   config=self.stage.store.config, weights=self.weights())
         self.unselect()
         self.draw()
 

@@ -9,12 +9,10 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-import viser.transforms as vtf
 
 from .. import scene_edit
 from ..errors import StudioError
-from ..geometry import make_T
-from .context import SessionContext, wxyz
+from .context import SessionContext, fresh_name, handle_T, wxyz
 from .stage import Stage
 
 NONE = "(none)"
@@ -74,10 +72,7 @@ class SceneEditor:
         spec, folder = self._spec()
         model = self.stage.store.load(object_name)
         T = scene_edit.free_spot(self.stage.base_scene, model)
-        names = {o.name for o in self.stage.base_scene.objects}
-        inst, k = object_name, 2
-        while inst in names:
-            inst, k = f"{object_name}_{k}", k + 1
+        inst = fresh_name(object_name, {o.name for o in self.stage.base_scene.objects}, "_")
         ref = (str(self.stage.store.object_ref(object_name)) if self.stage.store.is_uploaded(object_name)
                else object_name)
         self._apply(scene_edit.with_object(spec, self._names(), inst, ref, T), folder)
@@ -114,9 +109,8 @@ class SceneEditor:
         self._handle = h
 
     def _dragged(self, name: str, h) -> None:
-        T = make_T(vtf.SO3(np.asarray(h.wxyz, float)).as_matrix(), np.asarray(h.position, float))
         try:
-            self.move(name, T)
+            self.move(name, handle_T(h))
         except StudioError:
             self._move_toggle()  # the handle back where the object still is
             raise

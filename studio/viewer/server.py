@@ -61,6 +61,8 @@ class Studio:
             key = (name, 0)
         with self._cache_lock:
             if key not in self._scenes:
+                for old in [k for k in self._scenes if k[0] == name]:  # the file's earlier content
+                    del self._scenes[old]
                 self._scenes[key] = load_scene(name)
             return self._scenes[key]
 

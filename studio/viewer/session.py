@@ -66,8 +66,9 @@ class Session:
         self.editor = SceneEditor(self.ctx, self.stage, on_changed=self.scene.object_set,
                                   on_saved=lambda name: self._scene_saved(studio, name))
         self.camera = CameraControls(self.ctx, self.stage, studio.robot_meshes, selected_tcp=self.grasps.selected_tcp)
-        self.camera.frame_all()
-        studio.set_reset_view(*self.camera.framing())
+        framing = self.camera.framing()
+        self.camera.look(*framing)
+        studio.set_reset_view(*framing)
         self.scene.object_set()
         self.view.robot.draw(self.stage.robot, self.stage.robot.home())
 

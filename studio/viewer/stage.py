@@ -13,6 +13,7 @@ import numpy as np
 from ..objects import ObjectModel
 from ..scene import Human, Scene, SceneObject, scene_with, scene_with_robot
 from ..store import DataStore, Zone
+from .context import fresh_name
 
 
 class Stage:
@@ -107,8 +108,4 @@ class Stage:
         base = re.sub(r"[^a-z0-9_-]", "_", filename.rsplit(".", 1)[0].lower())[:50].strip("_-") or "upload"
         if not base[0].isalnum():
             base = "u" + base
-        names = set(self.store.object_names())
-        name, k = base, 2
-        while name in names:
-            name, k = f"{base}_{k}", k + 1
-        return name
+        return fresh_name(base, set(self.store.object_names()), "_")
