@@ -27,7 +27,8 @@ def init(urdf: Path = typer.Argument(..., help="the robot's URDF"),
     """Write a draft robot.yaml for URDF, load it, and say what it could not decide."""
     from .paths import workspace_dir
     from .robots import load_robot
-    from .robots.draft import draft_robot, hand_tcp, rest_pose, stand_on_floor, write_draft
+    from .robots.draft import draft_robot, write_draft
+    from .robots.draft_fit import hand_tcp, rest_pose, stand_on_floor
 
     try:
         dirs = {}
