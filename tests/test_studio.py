@@ -434,6 +434,13 @@ def test_upload_a_mesh_and_its_annotation_from_the_browser(studio, browser, tmp_
     page.close()
 
 
+def unchanged_for(value, seconds: float) -> bool:
+    """Whether ``value()`` is the same now and ``seconds`` later."""
+    before = value()
+    time.sleep(seconds)
+    return np.allclose(before, value())
+
+
 def drag(page, p_from, p_to, steps=12):
     """Press the mouse on world point ``p_from``, move it to ``p_to`` in steps, release."""
     x0, y0 = screen_xy(page, p_from)
@@ -491,6 +498,8 @@ def test_dragging_the_person_and_the_object_replans_from_there(studio, browser):
                     distance=0.10)
     wait_for(lambda: st.human_xy is not None and np.linalg.norm(np.subtract(st.human_xy, human_before[:2])) > 0.05,
              timeout=10, what="the person to move")
+    wait_for(lambda: unchanged_for(lambda: list(st.human_xy), 0.5), timeout=10,
+             what="the drag's last update")  # (the browser sends several; the plan takes the last)
     stepped = np.subtract(st.human_xy, human_before[:2])
     assert np.linalg.norm(stepped - 0.10 * v[:2]) < 0.015, stepped
     T_dragged, human_xy = st.T_obj.copy(), list(st.human_xy)
