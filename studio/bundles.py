@@ -32,7 +32,7 @@ import yaml
 
 from .config import PlannerConfig, read_yaml_mapping
 from .errors import ConfigError, PathEscapeError, StudioError, UnknownNameError
-from .meshio import read_mesh_file
+from .meshio import parse_slot, read_mesh_file
 from .paths import inside, named, workspace_dir
 from .scene import is_path
 from .store import ConflictError, check_name, guard_archive
@@ -111,7 +111,14 @@ def unpack(data: bytes, filename: str, kind: str, name: str | None, config: Plan
            workspace: Path | None = None) -> Bundle:
     """Check an uploaded robot or scene (``kind`` 'robots' or 'scenes'; see the module docstring)
     and keep it in the workspace under ``name`` (default: the name in its robot.yaml or scene file).
-    Raises StudioError subclasses saying what is wrong; ConflictError when the name is taken."""
+    Raises StudioError subclasses saying what is wrong; ConflictError when the name is taken. One of
+    the server's ``meshio.PARSE_SLOTS`` is held throughout (memory)."""
+    with parse_slot():
+        return _unpack(data, filename, kind, name, config, workspace)
+
+
+def _unpack(data: bytes, filename: str, kind: str, name: str | None, config: PlannerConfig,
+            workspace: Path | None) -> Bundle:
     source = Path(str(filename or "upload")).name[:80]
     ws = workspace or workspace_dir()
     if ws is None:

@@ -283,10 +283,16 @@ def _figure(x) -> str:
     return "—" if x is None else x if isinstance(x, str) else f"{x:.4g}"
 
 
-def _settings(**flags):
-    """API settings from the flags that were given (the rest from HSTUDIO_* or the defaults)."""
-    from .api import Settings
+JOB_TIMEOUT_HELP = "seconds one plan job may run before its worker is stopped (default 120, or HSTUDIO_JOB_TIMEOUT)"
 
+
+def _settings(**flags):
+    """API settings from the flags that were given (the rest from HSTUDIO_* or the defaults); a
+    server process also gives large freed blocks back to the system (``studio.memory``)."""
+    from .api import Settings
+    from .memory import give_back_freed_memory
+
+    give_back_freed_memory()
     try:
         settings = Settings(**{k: v for k, v in flags.items() if v is not None})
     except Exception as exc:  # noqa: BLE001 - pydantic's message names the bad setting
@@ -303,13 +309,14 @@ def _settings(**flags):
 def api(host: Optional[str] = typer.Option(None, help="interface (default 127.0.0.1, or HSTUDIO_HOST)"),
         port: Optional[int] = typer.Option(None, help="port (default 8000, or HSTUDIO_PORT)"),
         data_dir: Optional[Path] = typer.Option(None, help="data folder (default ./hstudio-data, or HSTUDIO_DATA_DIR)"),
-        workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)")) -> None:
+        workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)"),
+        job_timeout: Optional[float] = typer.Option(None, help=JOB_TIMEOUT_HELP)) -> None:
     """Serve the REST API alone (uvicorn). Settings also come from HSTUDIO_* variables (docs/api.md)."""
     import uvicorn
 
     from .api import create_app
 
-    settings = _settings(host=host, port=port, data_dir=data_dir, workers=workers)
+    settings = _settings(host=host, port=port, data_dir=data_dir, workers=workers, job_timeout=job_timeout)
     console.print(f"Handover Studio API on [bold]http://{settings.host}:{settings.port}/api/v1[/] "
                   f"(docs: http://{settings.host}:{settings.port}/docs; data: {settings.data_dir.resolve()}; "
                   f"workspace: {os.environ['HSTUDIO_WORKSPACE']})")
@@ -321,14 +328,15 @@ def serve(host: Optional[str] = typer.Option(None, help="interface for both serv
           port: int = typer.Option(8080, help="3D studio port"),
           api_port: Optional[int] = typer.Option(None, help="REST API and web pages port (default 8000)"),
           data_dir: Optional[Path] = typer.Option(None, help="data folder (default ./hstudio-data)"),
-          workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)")) -> None:
+          workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)"),
+          job_timeout: Optional[float] = typer.Option(None, help=JOB_TIMEOUT_HELP)) -> None:
     """Start the 3D studio and the REST API in one process (default robot, scene and objects)."""
     import signal
     import time
 
     from .launch import launch
 
-    settings = _settings(host=host, port=api_port, data_dir=data_dir, workers=workers)
+    settings = _settings(host=host, port=api_port, data_dir=data_dir, workers=workers, job_timeout=job_timeout)
     try:
         running = launch(settings, studio_port=port)
     except (StudioError, RuntimeError, OSError) as exc:

@@ -42,6 +42,15 @@ class PathEscapeError(StudioError, PermissionError):
     """A file reference that points outside the folder it must stay in."""
 
 
+class Busy(StudioError):
+    """The server is at a bound it keeps (uploads being checked, the planner shutting down): retry
+    after ``retry_after`` seconds. Not the request's fault (the API answers 503)."""
+
+    def __init__(self, message: str, retry_after: int = 5):
+        self.retry_after = retry_after
+        super().__init__(message)
+
+
 MAX_ERROR_LINES = 12
 
 

@@ -1,6 +1,8 @@
 """Plan jobs: planning runs in a pool of worker processes behind a bounded queue, and every job and
 its finished plan are kept in the data folder (``studio.store``), so a client that disconnects or a
-server that restarts loses nothing: jobs found unfinished at start-up are run again.
+server that restarts loses nothing: jobs found unfinished at start-up are run again (once: a job
+that was started ``MAX_ATTEMPTS`` times and never finished is not). A job past its wall-clock limit
+has its worker killed and replaced, and ends with status 'timeout' and the stage it was in.
 
 Used by the REST API and the 3D studio alike; it knows nothing about HTTP.
 """
@@ -14,14 +16,16 @@ import os
 import threading
 import time
 import uuid
-from concurrent.futures import Future, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
+from concurrent.futures import CancelledError, Future
 from pathlib import Path
 
-from .errors import StudioError
+from . import progress
+from .errors import Busy, StudioError
 from .store import DataStore, Zone
+from .workers import TaskTimeout, WorkerDied, WorkerPool
 
 STATES = ("queued", "running", "done", "error")
+MAX_ATTEMPTS = 2  # a job started this often without finishing (each time its server stopped) is not run again
 log = logging.getLogger(__name__)
 
 
@@ -34,8 +38,8 @@ class QueueFull(StudioError):
                          f"retry in about {retry_after} s")
 
 
-class PoolUnavailable(StudioError):
-    """The worker pool is shutting down or broken."""
+class PoolUnavailable(Busy):
+    """The worker pool is shutting down."""
 
 
 def _warm(workspace: str | None = None) -> None:
@@ -67,6 +71,7 @@ def plan_request(store: DataStore, request: dict):
     from .planner import plan_handover
     from .scene import load_scene, scene_with
 
+    progress.stage("loading the object and the scene")
     name = request["object"]
     ref = store.object_ref(name)
     zones = request.get("human_zones")
@@ -100,7 +105,8 @@ def run_plan_job(root: str, job_id: str, request: dict) -> dict:
 
     store = DataStore(Path(root))
     rec = store.read_job(job_id)
-    store.write_job(job_id, {**rec, "state": "running", "started": time.time()})
+    store.write_job(job_id, {**rec, "state": "running", "started": time.time(),
+                             "attempts": int(rec.get("attempts", 0)) + 1})
     try:
         plan = plan_request(store, request)
         # the document is the same bytes for the same request and seed, in any process; how long it
@@ -121,8 +127,9 @@ class PlanJobs:
     """
 
     def __init__(self, store: DataStore, workers: int = 2, queue_size: int = 16, start_method: str | None = None,
-                 resume: bool = True):
+                 resume: bool = True, timeout: float | None = 120.0):
         self.store, self.workers, self.queue_size = store, max(1, int(workers)), max(0, int(queue_size))
+        self.timeout = float(timeout) if timeout else None  # [s] wall-clock limit per job (None: none)
         method = start_method or ("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
         self._ctx = mp.get_context(method)
         self._lock = threading.Lock()
@@ -137,9 +144,9 @@ class PlanJobs:
                 log.info("removed %d stale temporaries a killed run left: %s", len(gone), ", ".join(gone[:10]))
             self._resume()
 
-    def _new_pool(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(self.workers, mp_context=self._ctx, initializer=_warm,
-                                   initargs=(os.environ.get("HSTUDIO_WORKSPACE") or None,))
+    def _new_pool(self) -> WorkerPool:
+        return WorkerPool(self.workers, self._ctx, initializer=_warm,
+                          initargs=(os.environ.get("HSTUDIO_WORKSPACE") or None,))
 
     @property
     def limit(self) -> int:
@@ -170,18 +177,29 @@ class PlanJobs:
 
     def _start(self, job_id: str, request: dict) -> None:
         t0 = time.perf_counter()
-        try:
-            fut = self._pool.submit(run_plan_job, str(self.store.root), job_id, request)
-        except (BrokenProcessPool, RuntimeError):
-            self._pool = self._new_pool()  # a worker died (OOM, kill): a fresh pool, the job is not lost
-            fut = self._pool.submit(run_plan_job, str(self.store.root), job_id, request)
+        fut = self._pool.submit(run_plan_job, str(self.store.root), job_id, request, timeout=self.timeout,
+                                on_stage=lambda name, j=job_id: self._stage(j, name))
         self._active[job_id] = fut
         fut.add_done_callback(lambda f, j=job_id, r=request, t=t0: self._done(j, r, f, t))
+
+    def _stage(self, job_id: str, name: str) -> None:
+        """A running job's stage, kept in its record (GET /plans/{id} shows where it is)."""
+        try:
+            self.store.write_job(job_id, {**self.store.read_job(job_id), "stage": name})
+        except (StudioError, OSError, ValueError):
+            pass
 
     def _done(self, job_id: str, request: dict, fut: Future, t0: float) -> None:
         try:
             out = fut.result()
-        except BrokenProcessPool:
+        except TaskTimeout as exc:
+            out = {"status": "timeout", "stage": exc.stage,
+                   "error": f"planning {exc} (the server's job_timeout; its worker was replaced)"}
+        except (WorkerDied, CancelledError):
+            if self._closed:  # the server stops: the record stays queued/running, the next server resumes it
+                with self._lock:
+                    self._active.pop(job_id, None)
+                return
             out = {"error": "the worker process died while planning (out of memory or killed)"}
         except Exception as exc:  # noqa: BLE001 - a bug in the planner: the job records it, the server lives
             out = {"error": f"internal error while planning: {type(exc).__name__}"}
@@ -190,15 +208,24 @@ class PlanJobs:
         except Exception:  # noqa: BLE001
             rec = {"id": job_id, "request": request}
         state = "error" if "error" in out else "done"
+        if state == "done":
+            rec.pop("stage", None)
         self.store.write_job(job_id, {**rec, **out, "state": state, "finished": time.time()})
         with self._lock:
             self._active.pop(job_id, None)
             self._durations.append(time.perf_counter() - t0)
 
     def _resume(self) -> None:
-        """Run again the jobs a previous server left queued or running."""
+        """Run again the jobs a previous server left queued or running, unless one was started
+        ``MAX_ATTEMPTS`` times already (a job that stops its server must not do so forever)."""
         for rec in self.store.jobs():
             if rec.get("state") in ("queued", "running") and "request" in rec:
+                if int(rec.get("attempts", 0)) >= MAX_ATTEMPTS:
+                    self.store.write_job(rec["id"], {**rec, "state": "error", "finished": time.time(), "error": (
+                        f"started {rec['attempts']} times and never finished (each time the server stopped "
+                        f"while it ran, last in stage {rec.get('stage') or 'unknown'!r}); not run again: "
+                        "submit it anew")})
+                    continue
                 with self._lock:
                     self._start(rec["id"], rec["request"])
 
@@ -224,13 +251,4 @@ class PlanJobs:
         outlives the server, not even one on a job that would never end."""
         with self._lock:
             self._closed = True
-        procs = list((getattr(self._pool, "_processes", None) or {}).values())
-        self._pool.shutdown(wait=wait, cancel_futures=not wait)
-        if not wait:
-            for p in procs:
-                if p.is_alive():
-                    p.terminate()
-            for p in procs:
-                p.join(2.0)
-                if p.is_alive():
-                    p.kill()
+        self._pool.shutdown(wait=wait)

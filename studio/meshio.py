@@ -7,14 +7,19 @@ dropped, validated, and only then processed.
 
 from __future__ import annotations
 
+import gc
 import io
+import re
+import threading
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 import trimesh
 from trimesh.resolvers import Resolver
 
-from .errors import MeshError, PathEscapeError
+from .errors import Busy, MeshError, PathEscapeError
 from .paths import inside
 
 MESH_SUFFIXES = ("stl", "obj", "ply", "off", "glb", "gltf", "dae", "3mf")
@@ -58,6 +63,25 @@ class FolderResolver(Resolver):
         return (str(p.relative_to(self.root)) for p in self.root.rglob("*") if p.is_file())
 
 
+PARSE_SLOTS = 2  # uploads checked at once by one server; each takes up to ~40x its file in memory while parsed
+PARSE_WAIT = 120.0  # [s] an upload waits this long for a slot, then gets 503 (Retry-After)
+_parsing = threading.BoundedSemaphore(PARSE_SLOTS)
+
+
+@contextmanager
+def parse_slot(wait: float = PARSE_WAIT) -> Iterator[None]:
+    """Hold one of the server's PARSE_SLOTS while an upload is checked (parsed, loaded): N uploads at
+    once take the memory of PARSE_SLOTS, the others wait their turn (then Busy). The memory a check
+    used is freed when it ends (a full garbage collection, ~0.1 s)."""
+    if not _parsing.acquire(timeout=wait):
+        raise Busy(f"{PARSE_SLOTS} uploads are being checked and this one waited {wait:g} s; retry shortly", 10)
+    try:
+        yield
+    finally:
+        gc.collect()  # a parsed mesh's arrays sit in reference cycles (trimesh's caches): free them now
+        _parsing.release()
+
+
 def mesh_from_bytes(data: bytes, file_type: str, *, resolver: Resolver | None = None,
                     max_faces: int = 500_000, source: str = "mesh") -> trimesh.Trimesh:
     """Parse mesh bytes of ``file_type`` into a validated, processed ``Trimesh``.
@@ -78,6 +102,10 @@ def mesh_from_bytes(data: bytes, file_type: str, *, resolver: Resolver | None = 
     vertices, faces = _arrays(loaded, source)
     if ft == "ply":
         _check_ply_counts(data, len(vertices), len(faces), source)
+    elif ft == "off":
+        _check_off_counts(data, len(vertices), len(faces), source)
+    elif ft == "obj":
+        _check_obj_faces(data, source)
     return validate_arrays(vertices, faces, max_faces=max_faces, source=source)
 
 
@@ -94,6 +122,41 @@ def _check_ply_counts(data: bytes, n_vertices: int, n_faces: int, source: str) -
         if what in declared and got < declared[what]:  # (more faces is fine: quads are split in two)
             raise MeshError(f"{source}: the PLY header declares {declared[what]} {what} elements but the file "
                             f"holds {got}; the file is truncated or corrupt")
+
+
+def _check_off_counts(data: bytes, n_vertices: int, n_faces: int, source: str) -> None:
+    """An OFF file's first line after the keyword declares its vertex and face counts; fewer in the
+    file is a truncated or forged one (trimesh loads what is there)."""
+    tokens = []
+    for line in data[:4096].decode("ascii", errors="replace").splitlines():
+        line = line.split("#", 1)[0].split()
+        tokens += line
+        if len(tokens) >= 3:
+            break
+    if not tokens or not tokens[0].upper().endswith("OFF"):
+        return
+    counts = tokens[1:3]
+    if len(counts) < 2 or not all(t.isdigit() for t in counts):
+        raise MeshError(f"{source}: the OFF header has no vertex and face counts after {tokens[0]!r}")
+    nv, nf = (int(t) for t in counts)
+    if n_vertices < nv or n_faces < nf:  # (more faces is fine: polygons are split into triangles)
+        raise MeshError(f"{source}: the OFF header declares {nv} vertices and {nf} faces but the file holds "
+                        f"{n_vertices} and {n_faces}; the file is truncated or corrupt")
+
+
+_OBJ_INDEX_0 = re.compile(rb"(?m)^f[ \t](?:[^\n]*?[ \t])?[-+]?0+(?=[/ \t\r]|$)")
+_OBJ_SHORT_FACE = re.compile(rb"(?m)^f(?:[ \t]+[^ \t\r\n]+){0,2}[ \t]*\r?$")
+
+
+def _check_obj_faces(data: bytes, source: str) -> None:
+    """OBJ vertex indices count from 1 (negative: from the end), so 0 is invalid; a face names at
+    least 3 vertices (fewer: a file cut off in mid-line, or corrupt). trimesh takes either quietly."""
+    for pattern, what in ((_OBJ_INDEX_0, "vertex index 0 (OBJ indices count from 1)"),
+                          (_OBJ_SHORT_FACE, "fewer than 3 vertices (a truncated or corrupt file)")):
+        m = pattern.search(data)
+        if m:
+            line = data.count(b"\n", 0, m.start()) + 1
+            raise MeshError(f"{source}: line {line} is a face with {what}: {m.group(0)[:60].decode('ascii', 'replace')!r}")
 
 
 def _arrays(loaded, source: str) -> tuple[np.ndarray, np.ndarray]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Literal
@@ -166,11 +167,12 @@ def list_objects(root: Path | None = None) -> list[str]:
 
 
 def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig | None = None,
-                units: str = "m") -> ObjectModel:
+                units: str = "m", cache: bool = True) -> ObjectModel:
     """Load an object by library name, ``object.yaml`` path or bare mesh path.
 
-    ``units`` applies to bare meshes only (an object.yaml says its own). Raises a ``StudioError``
-    subclass on bad input, with a message that says what is valid.
+    ``units`` applies to bare meshes only (an object.yaml says its own). ``cache``: keep the loaded
+    object.yaml's model for the next call (False: a one-off check, e.g. of an upload's temporary
+    copy). Raises a ``StudioError`` subclass on bad input, with a message that says what is valid.
     """
     if isinstance(x, ObjectModel):
         return x
@@ -179,7 +181,7 @@ def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig |
     p = Path(s)
     suffix = p.suffix.lower().lstrip(".")
     if suffix in ("yaml", "yml"):
-        return _load_annotated(p, config)
+        return _load_annotated(p, config) if cache else _parse_annotated(p, config)
     if suffix in MESH_SUFFIXES:
         return _load_bare(p, config, units)
     if suffix == "" and "/" not in s and "\\" not in s:
@@ -193,22 +195,30 @@ def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig |
                       f"an object.yaml, or a mesh file ({', '.join(MESH_SUFFIXES)})")
 
 
-_OBJECT_CACHE: dict = {}
+_OBJECT_CACHE: "OrderedDict[tuple, ObjectModel]" = OrderedDict()
+CACHE_FACES = 2_000_000  # the loaded objects one process keeps, least recently used first out (~120 16k-face scans)
 
 
 def _load_annotated(path: Path, config: PlannerConfig) -> ObjectModel:
     """Parse an object.yaml once per modification time (of it and of its folder's files): the
-    ObjectModel's caches (normals, BVH, samples) then serve every later plan in the process."""
+    ObjectModel's caches (normals, BVH, samples) then serve every later plan in the process. The
+    cache holds at most CACHE_FACES faces (and one version of a file)."""
     if not path.is_file():
         raise AnnotationError(f"annotation file not found: {path}")
     folder = path.parent
     stamp = tuple(sorted((f.name, f.stat().st_mtime_ns) for f in folder.iterdir() if f.is_file()))
     key = (str(path.resolve()), stamp, config.limits)
     hit = _OBJECT_CACHE.get(key)
-    if hit is None:
-        hit = _OBJECT_CACHE[key] = _parse_annotated(path, config)
-        if len(_OBJECT_CACHE) > 256:
-            _OBJECT_CACHE.pop(next(iter(_OBJECT_CACHE)))
+    if hit is not None:
+        _OBJECT_CACHE.move_to_end(key)
+        return hit
+    hit = _parse_annotated(path, config)
+    for old in [k for k in _OBJECT_CACHE if k[0] == key[0]]:  # the file's earlier versions
+        del _OBJECT_CACHE[old]
+    _OBJECT_CACHE[key] = hit
+    total = sum(len(o.mesh.faces) for o in _OBJECT_CACHE.values())
+    while total > CACHE_FACES and len(_OBJECT_CACHE) > 1:
+        total -= len(_OBJECT_CACHE.popitem(last=False)[1].mesh.faces)
     return hit
 
 
@@ -251,7 +261,7 @@ def _load_bare(path: Path, config: PlannerConfig, units: str) -> ObjectModel:
 
 def _scaled(mesh: trimesh.Trimesh, units: str, source: str, limits=None) -> trimesh.Trimesh:
     """The mesh in metres, refused unless it can be a hand-held object: at least 4 faces, its
-    largest extent within ``limits.min_extent``..``max_extent``, its thinnest (oriented box) at
+    largest extent within ``limits.min_extent``..``max_extent``, its thinnest (``_thinnest``) at
     least ``limits.min_thickness`` — a single triangle, a flat sheet or a 10 m sphere is not one
     (and a flat mesh would stall the resting-pose search)."""
     from .config import Limits
@@ -266,14 +276,20 @@ def _scaled(mesh: trimesh.Trimesh, units: str, source: str, limits=None) -> trim
         raise MeshError(f"{source}: largest extent {extent:.4g} m is outside {limits.min_extent * 1000:g} mm.."
                         f"{limits.max_extent:g} m for a hand-held object; check 'units' (valid: {', '.join(UNITS)}) "
                         "or limits.min_extent/max_extent")
-    try:
-        thin = float(np.min(mesh.bounding_box_oriented.primitive.extents))
-    except Exception:  # noqa: BLE001 - qhull gives up on a flat point set: flat
-        thin = 0.0
+    thin = _thinnest(mesh)
     if thin < limits.min_thickness:
         raise MeshError(f"{source}: it is flat ({thin * 1000:.3g} mm thick at its thinnest; at least "
                         f"{limits.min_thickness * 1000:g} mm): a surface, not a solid object to hand over")
     return mesh
+
+
+def _thinnest(mesh: trimesh.Trimesh) -> float:
+    """[m] the mesh's extent along its axis of least spread (principal axes of its vertices): 0 for a
+    flat mesh, never less than its width in its thinnest direction; linear in the vertices (an
+    oriented box loops over the hull's faces: 11 s for a 327k-face sphere)."""
+    v = mesh.vertices - mesh.vertices.mean(axis=0)
+    _, axes = np.linalg.eigh(v.T @ v)
+    return float(np.ptp(v @ axes[:, 0]))
 
 
 def _estimate_mass(mesh: trimesh.Trimesh, density: float = 700.0) -> float:

@@ -33,6 +33,7 @@ from .objects import Annotation, ObjectModel, Part, atomic_write_text, list_obje
 
 NAME_RE = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")  # fullmatch: "mug\n" is not "mug"
 JOB_ID_RE = re.compile(r"^[0-9a-f]{32}$")
+RECORD_LAG = 5.0  # [s] a plan file this old whose job record still says running: its server died in between
 UPLOAD_SUFFIXES = ("stl", "obj", "ply", "off", "glb", "gltf", "3mf")
 ZONE_SHAPES = ("box", "sphere")
 MAX_INFLATE_RATIO = 200  # archive bombs: refuse a zip whose content is > 200x its size…
@@ -170,7 +171,7 @@ class DataStore:
                       name: str | None = None, units: str = "m") -> ObjectModel:
         """Validate and store an uploaded mesh (plus optional object.yaml text). Nothing is written
         unless the object loads; returns the loaded object."""
-        from .meshio import mesh_from_bytes
+        from .meshio import parse_slot
 
         suffix = Path(filename or "").suffix.lower().lstrip(".")
         if suffix not in UPLOAD_SUFFIXES:
@@ -179,6 +180,13 @@ class DataStore:
         if len(mesh_bytes) > self.config.limits.max_file_bytes:
             raise MeshError(f"{filename}: {len(mesh_bytes)} bytes is over the limit of {self.config.limits.max_file_bytes}")
         guard_archive(mesh_bytes, suffix, filename)
+        with parse_slot():  # N uploads at once parse PARSE_SLOTS at a time (memory)
+            return self._upload_checked(mesh_bytes, suffix, filename, annotation_text, name, units)
+
+    def _upload_checked(self, mesh_bytes: bytes, suffix: str, filename: str, annotation_text: str | None,
+                        name: str | None, units: str) -> ObjectModel:
+        from .meshio import mesh_from_bytes
+
         mesh_from_bytes(mesh_bytes, suffix, resolver=None, max_faces=self.config.limits.max_faces,
                         source=filename)  # validates; raises MeshError
         if annotation_text is not None:
@@ -200,7 +208,7 @@ class DataStore:
         try:
             (tmp / data["mesh"]).write_bytes(mesh_bytes)
             (tmp / "object.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
-            load_object(tmp / "object.yaml", config=self.config)  # the full check: scale, parts
+            load_object(tmp / "object.yaml", config=self.config, cache=False)  # the full check: scale, parts
             tmp.rename(folder)
         except BaseException:
             for f in tmp.glob("*"):
@@ -226,7 +234,7 @@ class DataStore:
         check = folder / f".check-{time.time_ns()}.yaml"
         try:
             check.write_text(yaml.safe_dump(data, sort_keys=False))
-            load_object(check, config=self.config)
+            load_object(check, config=self.config, cache=False)
         finally:
             check.unlink(missing_ok=True)
         if new != name:
@@ -300,9 +308,11 @@ class DataStore:
         if not p.is_file():
             raise NotFoundError(f"no plan job {job_id!r}")
         rec = json.loads(p.read_text())
-        if rec.get("state") != "done" and self.plan_path(job_id).is_file():
+        plan_path = self.plan_path(job_id)
+        if rec.get("state") != "done" and plan_path.is_file() and time.time() - plan_path.stat().st_mtime > RECORD_LAG:
             # the worker wrote the plan and the server died before the record caught up: the plan says
-            # how it ended, so the record does too (never "done" with no status)
+            # how it ended, so the record does too (never "done" with no status). A fresh plan is
+            # left to the server, whose record (with the timing) follows within milliseconds.
             try:
                 plan = json.loads(self.plan_path(job_id).read_text())
                 rec.update(state="done", status=plan.get("status"), reason=plan.get("reason"), mode=plan.get("mode"),

@@ -317,7 +317,8 @@ def test_a_restart_cleans_what_a_killed_run_left_and_its_records_say_how_jobs_en
     from studio.planner import plan_handover
     from studio.planner.plan_json import write_plan
 
-    write_plan(store.plan_path(jid), plan_handover("mug", mode="direct", seed=0))  # the worker got this far
+    write_plan(store.plan_path(jid), plan_handover("mug", mode="direct", seed=0))  # the worker got this far…
+    os.utime(store.plan_path(jid), (old, old))  # …an hour ago, when its server was killed
     monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
     with TestClient(create_app(Settings(data_dir=data, workers=1, queue_size=2))) as c:
         assert not [p for p in stale if p.exists()], [str(p) for p in stale if p.exists()]
@@ -371,6 +372,42 @@ def test_degenerate_uploads_get_a_422_at_upload_and_nothing_is_stored(client, da
     assert words in r.json()["detail"], r.json()
     assert name.split(".")[0] not in [o["name"] for o in client.get(f"{API}/objects").json()]
     assert not list((data_dir / "objects").iterdir())
+
+
+def _box_file(file_type: str) -> bytes:
+    out = trimesh.creation.box([0.05, 0.06, 0.07]).export(file_type=file_type)
+    return out if isinstance(out, bytes) else out.encode()
+
+
+def _off_forged() -> bytes:
+    lines = _box_file("off").decode().splitlines()
+    return ("OFF\n8 1000000000 0\n" + "\n".join(lines[2:]) + "\n").encode()
+
+
+@pytest.mark.parametrize("name, body, words", [
+    ("forged.off", _off_forged, "declares 8 vertices and 1000000000 faces but the file holds 8 and 12"),
+    ("cut.off", lambda: _box_file("off")[: int(len(_box_file("off")) * 0.9)], "truncated or corrupt"),
+    ("cut.ply", lambda: _box_file("ply")[: int(len(_box_file("ply")) * 0.9)], "could not parse as PLY"),
+    ("cut.glb", lambda: _box_file("glb")[: int(len(_box_file("glb")) * 0.9)], "could not parse as GLB"),
+    ("cut.obj", lambda: _box_file("obj").rstrip()[:-2], "fewer than 3 vertices"),
+    ("zero.obj", lambda: _box_file("obj").replace(b"\nf 1 ", b"\nf 0 ", 1), "vertex index 0"),
+    ("far.obj", lambda: _box_file("obj").replace(b"\nf 1 ", b"\nf 99 ", 1), "out of bounds"),
+])
+def test_files_their_own_data_does_not_fill_get_a_422(client, data_dir, name, body, words):
+    """A header that declares more than the file holds, a file cut short, an OBJ face index 0 or
+    past the vertices: refused at upload with what is wrong (trimesh alone loads what is there)."""
+    r = client.post(f"{API}/objects", files={"mesh": (name, body(), "application/octet-stream")})
+    assert_problem(r, 422)
+    assert words in r.json()["detail"], r.json()
+    assert not list((data_dir / "objects").iterdir())
+
+
+def test_a_3mf_upload_loads(client):
+    """3MF is offered, so it must work (its reader needs lxml, a dependency now)."""
+    r = client.post(f"{API}/objects", files={"mesh": ("crate.3mf", _box_file("3mf"), "application/octet-stream")})
+    assert r.status_code == 201, r.text
+    doc = client.get(f"{API}/objects/crate").json()
+    assert doc["faces"] == 12 and sorted(round(e, 3) for e in doc["extents"]) == [0.05, 0.06, 0.07]
 
 
 def test_numbers_out_of_range_get_a_422_never_a_500(client):

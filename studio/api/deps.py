@@ -29,7 +29,8 @@ class JobPool:
         with self._lock:
             if self._jobs is None:
                 self._jobs = self.app_state.jobs = PlanJobs(self.store, self.settings.workers,
-                                                            self.settings.queue_size)
+                                                            self.settings.queue_size,
+                                                            timeout=self.settings.job_timeout)
             return self._jobs
 
     def started(self) -> Optional[PlanJobs]:

@@ -101,13 +101,14 @@ def install(app: FastAPI) -> None:
 
     @app.exception_handler(StudioError)
     async def _studio(request: Request, exc: StudioError):
-        from ..jobs import PoolUnavailable, QueueFull
+        from ..errors import Busy
+        from ..jobs import QueueFull
         from ..store import ConflictError, NotFoundError
 
         if isinstance(exc, QueueFull):
             return problem(429, str(exc), headers={"Retry-After": str(exc.retry_after)}, instance=request.url.path)
-        if isinstance(exc, PoolUnavailable):
-            return problem(503, str(exc), headers={"Retry-After": "5"}, instance=request.url.path)
+        if isinstance(exc, Busy):
+            return problem(503, str(exc), headers={"Retry-After": str(exc.retry_after)}, instance=request.url.path)
         if isinstance(exc, NotFoundError):
             return problem(404, str(exc), instance=request.url.path[:200])
         if isinstance(exc, ConflictError):

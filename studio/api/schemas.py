@@ -171,6 +171,8 @@ class JobOut(Strict):
     reason: Optional[str] = None
     mode: Optional[str] = None
     error: Optional[str] = None
+    stage: Optional[str] = Field(None, description="where a running job is; where a job stopped at its time "
+                                 "limit was (status 'timeout')")
     timing: Optional[dict[str, Any]] = Field(None, description="how long the stages took [s]: kept here, "
                                              "not in the plan document (export ?timing=true adds them)")
     links: dict[str, str] = {}

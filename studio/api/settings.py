@@ -21,5 +21,7 @@ class Settings(BaseSettings):
     max_faces: int = Field(500_000, ge=1, description="uploaded meshes with more faces are refused")
     workers: int = Field(2, ge=1, le=64, description="planner worker processes")
     queue_size: int = Field(16, ge=0, description="plan jobs waiting beyond the running ones; then 429")
+    job_timeout: float = Field(120.0, gt=0, le=86_400, description="[s] wall-clock limit of one plan job: past it "
+                               "the worker is killed and the job ends with status 'timeout' and its stage")
     cors_origins: list[str] = Field(default_factory=list, description="origins allowed by CORS (none by default)")
     max_grasp_rows: int = Field(2000, ge=1, description="most grasp candidates returned by POST /grasps")

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import progress
 from ..config import PlannerConfig, load_planner_config
 from ..gc5 import ScoredGrasps, score_grasps
 from ..geometry import unit
@@ -46,6 +47,7 @@ def cached_grasps(obj, gripper, plane, config: PlannerConfig, seed: int, timing:
     key_plane = None if plane is None else (tuple(np.round(plane[0], 9)), round(float(plane[1]), 9))
     key = ("plan_grasps", gripper, key_plane, config, seed)
     if key not in obj.cache:
+        progress.stage(f"grasp candidates ({getattr(gripper, 'name', gripper)})")
         t0 = time.perf_counter()
         obj.cache[key] = compute_grasps(obj, gripper, config=config, support=plane, seed=seed)
         if timing is not None:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import progress
 from ..config import PlannerConfig, load_planner_config
 from ..errors import StudioError
 from ..geometry import make_T
@@ -97,6 +98,7 @@ def run_passes(ctx: PlanContext, search, name: str) -> Outcome:
     out = None
     for k, budget in enumerate(b.budgets):
         b.iters, b.exhausted = budget, False
+        progress.stage(f"{name} search ({budget} RRT-Connect iterations)")
         t0 = time.perf_counter()
         out = search(ctx)
         if out.ok or not b.exhausted or k == len(b.budgets) - 1:
@@ -123,6 +125,7 @@ def _place(obj, sc, config):
         return sc, so.name, so.model, so.T_world_object
     model = load_object(obj, config=config)
     name = model.name if not any(o.name == model.name for o in sc.objects) else f"{model.name}_planned"
+    progress.stage("resting pose on the table")
     T_obj = default_pose(sc, model, config)
     return scene_with(sc, object_name=name, object_model=model, T_world_object=T_obj), name, model, T_obj
 

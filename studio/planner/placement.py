@@ -10,6 +10,7 @@ the most (counted with the planner's own grasp candidates and reach pre-test).
 from __future__ import annotations
 
 import numpy as np
+import trimesh
 
 from ..config import PlannerConfig, load_planner_config
 from ..errors import StudioError
@@ -19,6 +20,7 @@ from ..objects import ObjectModel
 GRID_STEP = 0.03  # [m] candidate spots on the table top
 KEEP_BASE = 0.8  # the near-half centre is kept while its worst arm reaches this share of the best spot's grasps
 NEAR_BEST = 0.95  # else: the spot nearest it where the worst arm reaches this share of the best
+MAX_HULL_FACES = 4000  # the resting-pose search takes a coarser hull past this (cost bound; real scans: < 3700)
 YAWS_DEG = (0.0, 90.0)  # [deg] the resting rotation as it is, and turned a quarter about the vertical
 
 
@@ -134,12 +136,30 @@ def _resting_at(obj: ObjectModel, R: np.ndarray, xy: np.ndarray, top: float) -> 
     return make_T(R, p)
 
 
+def coarse_hull(hull, max_faces: int = MAX_HULL_FACES):
+    """A convex hull of at most ``max_faces`` faces: the hull of one of ``hull``'s vertices per cell
+    of a grid made coarser until it fits (inside the true hull, within a cell of it)."""
+    n = 64
+    while len(hull.faces) > max_faces and n >= 4:
+        v = hull.vertices
+        cell = float(np.ptp(v, axis=0).max()) / n
+        _, first = np.unique(np.floor((v - v.min(axis=0)) / cell).astype(np.int64), axis=0, return_index=True)
+        hull = trimesh.convex.convex_hull(v[np.sort(first)])
+        n //= 2
+    return hull
+
+
 def resting_rotation(obj: ObjectModel) -> np.ndarray:
-    """(3, 3) the object's most stable resting rotation (trimesh's topple graph, ~0.2 s: computed
-    once per object), or the identity when there is none."""
+    """(3, 3) the object's most stable resting rotation (trimesh's topple graph over its convex hull,
+    ~0.2 s, bounded by ``coarse_hull``: computed once per object), or the identity when there is none."""
     if "stable_R" not in obj.cache:
         try:
-            poses, probs = obj.mesh.compute_stable_poses(n_samples=1, threshold=0.0)
+            if len(obj.mesh.convex_hull.faces) <= MAX_HULL_FACES:
+                poses, probs = obj.mesh.compute_stable_poses(n_samples=1, threshold=0.0)
+            else:  # a finely tessellated round thing: the topple graph costs ~0.07 ms a hull face
+                poses, probs = trimesh.poses.compute_stable_poses(coarse_hull(obj.mesh.convex_hull),
+                                                                  center_mass=obj.mesh.center_mass,
+                                                                  n_samples=1, threshold=0.0)
             obj.cache["stable_R"] = poses[int(np.argmax(probs))][:3, :3] if len(poses) else np.eye(3)
         except Exception:  # noqa: BLE001 - keep the modelled pose
             obj.cache["stable_R"] = np.eye(3)

@@ -17,7 +17,7 @@ from ..schemas import JobOut, PlanRequest, PlanSchema
 from . import PREFIX, require_known
 
 router = APIRouter(tags=["plans"])
-RECORD = ("state", "created", "finished", "request", "status", "reason", "mode", "error", "timing")
+RECORD = ("state", "created", "finished", "request", "status", "reason", "mode", "error", "timing", "stage")
 PLAN_FILE = {200: {"content": {"application/json": {}}, "description": "the plan JSON document"}}
 
 

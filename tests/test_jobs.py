@@ -1,0 +1,116 @@
+"""Bounded plan jobs: a task past its wall-clock limit has its worker killed and replaced and fails
+with the stage it was in, while the other workers go on; a job that never finished is not run
+again and again by each restarted server."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+
+import pytest
+
+from studio import progress
+from studio.jobs import MAX_ATTEMPTS, PlanJobs
+from studio.store import DataStore
+from studio.workers import TaskTimeout, WorkerDied, WorkerPool
+
+
+def _hang(seconds: float) -> int:
+    progress.stage("about to hang")
+    time.sleep(seconds)
+    return os.getpid()
+
+
+def _pid() -> int:
+    progress.stage("asked for its pid")
+    return os.getpid()
+
+
+def _fail() -> None:
+    raise ValueError("bad input 42")
+
+
+@pytest.fixture
+def pool():
+    p = WorkerPool(2, mp.get_context("forkserver"))
+    yield p
+    p.shutdown()
+
+
+def test_a_task_past_its_limit_is_stopped_and_only_it_fails(pool):
+    seen = []
+    hung = pool.submit(_hang, 600.0, timeout=1.0, on_stage=seen.append)
+    time.sleep(0.2)
+    others = [pool.submit(_pid, timeout=30.0) for _ in range(4)]  # served by the other worker meanwhile
+    t0 = time.monotonic()
+    with pytest.raises(TaskTimeout) as err:
+        hung.result(timeout=60)
+    assert time.monotonic() - t0 < 10  # (stopped at its limit, not after its 600 s)
+    assert err.value.stage == "about to hang" and err.value.limit == 1.0
+    assert "time limit of 1 s" in str(err.value) and "'about to hang'" in str(err.value)
+    assert seen == ["about to hang"]
+    pids = {f.result(timeout=60) for f in others}
+    assert len(pids) == 1  # one worker took them all while the other hung
+    assert {p.pid for p in pool.processes()} == pids  # the hung worker's process is gone
+    # the killed worker was replaced: both slots serve again, one of them by a new process
+    runs = [pool.submit(_hang, 0.5, timeout=30.0) for _ in range(4)]
+    after = {f.result(timeout=60) for f in runs}
+    assert len(after) == 2 and pids < after
+    assert {p.pid for p in pool.processes()} == after
+
+
+def test_an_exception_in_a_task_is_its_result_and_the_worker_lives(pool):
+    with pytest.raises(ValueError, match="bad input 42"):
+        pool.submit(_fail).result(timeout=60)
+    pid = pool.submit(_pid).result(timeout=60)
+    assert pid in {p.pid for p in pool.processes()}
+
+
+def test_shutdown_stops_a_hung_worker_at_once(pool):
+    fut = pool.submit(_hang, 600.0)
+    while not pool.processes() or fut.running() is False:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    procs = pool.processes()
+    t0 = time.monotonic()
+    pool.shutdown()
+    assert time.monotonic() - t0 < 5
+    assert not any(p.is_alive() for p in procs)
+    with pytest.raises(WorkerDied):
+        fut.result(timeout=10)
+
+
+def test_a_plan_job_past_the_limit_ends_as_timeout_with_its_stage(tmp_path):
+    store = DataStore(tmp_path)
+    jobs = PlanJobs(store, workers=1, queue_size=2, timeout=0.05)
+    try:
+        jid = jobs.submit({"object": "mug", "mode": "h2g2", "seed": 0})
+        rec = jobs.wait(jid, 120)
+        assert rec["state"] == "error" and rec["status"] == "timeout"
+        assert isinstance(rec["stage"], str) and rec["stage"]
+        assert "time limit of 0.05 s" in rec["error"] and rec["stage"] in rec["error"]
+        assert not store.plan_path(jid).exists()
+        jobs.timeout = 120.0  # the replaced worker plans the next job
+        ok = jobs.wait(jobs.submit({"object": "mug", "mode": "direct", "seed": 0}), 120)
+        assert ok["state"] == "done" and ok["status"] == "ok" and "stage" not in ok
+    finally:
+        jobs.shutdown()
+
+
+def test_a_job_interrupted_twice_is_not_run_a_third_time(tmp_path):
+    store = DataStore(tmp_path)
+    now = time.time()
+    twice, once = "a" * 32, "b" * 32
+    store.write_job(twice, {"id": twice, "state": "running", "attempts": MAX_ATTEMPTS, "stage": "resting pose on the table",
+                            "request": {"object": "mug", "mode": "direct", "seed": 0}, "created": now})
+    store.write_job(once, {"id": once, "state": "running", "attempts": 1,
+                           "request": {"object": "mug", "mode": "direct", "seed": 0}, "created": now - 1})
+    jobs = PlanJobs(store, workers=1, queue_size=2, timeout=120)
+    try:
+        rec = store.read_job(twice)
+        assert rec["state"] == "error" and "not run again" in rec["error"] and "resting pose" in rec["error"]
+        again = jobs.wait(once, 120)
+        assert again["state"] == "done" and again["attempts"] == 2
+    finally:
+        jobs.shutdown()
