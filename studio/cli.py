@@ -320,7 +320,10 @@ def api(host: Optional[str] = typer.Option(None, help="interface (default 127.0.
     console.print(f"Handover Studio API on [bold]http://{settings.host}:{settings.port}/api/v1[/] "
                   f"(docs: http://{settings.host}:{settings.port}/docs; data: {settings.data_dir.resolve()}; "
                   f"workspace: {os.environ['HSTUDIO_WORKSPACE']})")
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning")
+    from .api.http import ProblemH11Protocol
+
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning",
+                http=ProblemH11Protocol)
 
 
 @app.command()

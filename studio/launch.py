@@ -10,6 +10,7 @@ import time
 from dataclasses import dataclass
 
 from .api import Settings, create_app
+from .api.http import ProblemH11Protocol
 from .viewer.server import Studio
 
 
@@ -49,7 +50,7 @@ def _start_api(app, host: str, port: int, timeout: float = 30.0):
     """uvicorn serving ``app`` in a daemon thread, once it listens: (server, thread, its URL)."""
     import uvicorn
 
-    server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="warning"))
+    server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="warning", http=ProblemH11Protocol))
     thread = threading.Thread(target=server.run, daemon=True, name="api")
     thread.start()
     t_end = time.monotonic() + timeout

@@ -234,6 +234,14 @@ def _parse_annotated(path: Path, config: PlannerConfig) -> ObjectModel:
     roles: dict[str, set] = {}
     for p in ann.parts:  # a part may be several boxes (a round cavity): repeat its name, same role
         roles.setdefault(p.name, set()).add(p.role)
+    lo, hi = mesh.bounds
+    reach = 0.25 * float(np.max(hi - lo))  # a part box must meet the mesh's bounding box grown by this
+    far = [p.name for p in ann.parts if np.any(np.abs(np.asarray(p.center) - (lo + hi) / 2)
+                                               > (hi - lo) / 2 + reach + np.linalg.norm(p.size) / 2)]
+    if far:
+        raise AnnotationError(f"{path}: part(s) {', '.join(sorted(set(far)))} lie outside the object (their boxes do "
+                              f"not come near its mesh, which spans {np.round(lo, 3).tolist()}..{np.round(hi, 3).tolist()} m "
+                              "in its frame); part boxes are in metres in the mesh's frame")
     mixed = sorted(n for n, r in roles.items() if len(r) > 1)
     if mixed:
         raise AnnotationError(f"{path}: boxes sharing a part name must share its role; "

@@ -208,8 +208,18 @@ class DataStore:
         try:
             (tmp / data["mesh"]).write_bytes(mesh_bytes)
             (tmp / "object.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
-            load_object(tmp / "object.yaml", config=self.config, cache=False)  # the full check: scale, parts
-            tmp.rename(folder)
+            try:
+                load_object(tmp / "object.yaml", config=self.config, cache=False)  # the full check: scale, parts
+            except StudioError as exc:  # (named as the client knows it, not by the server's folder)
+                msg = str(exc).replace(f"{tmp.resolve()}/", "").replace(f"{tmp}/", "")
+                raise (MeshError if isinstance(exc, MeshError) else AnnotationError)(msg) from None
+            try:
+                tmp.rename(folder)
+            except OSError:  # another upload of the name got there first
+                if folder.exists():
+                    raise ConflictError(f"an uploaded object named {data['name']!r} exists already (uploaded "
+                                        "a moment ago); delete it first or choose another name") from None
+                raise
         except BaseException:
             for f in tmp.glob("*"):
                 f.unlink()

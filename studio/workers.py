@@ -49,7 +49,10 @@ def _worker_main(conn, initializer, initargs) -> None:
 
     if initializer is not None:
         initializer(*initargs)
-    conn.send(("ready", None))
+    try:
+        conn.send(("ready", None))
+    except OSError:  # the pool shut down while this worker warmed up
+        return
     while True:
         try:
             msg = conn.recv()

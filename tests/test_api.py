@@ -436,3 +436,29 @@ def test_numbers_out_of_range_get_a_422_never_a_500(client):
     sheared = [[1, 0.5, 0, 0.4], [0, 1, 0, 0], [0, 0, 1, 0.8], [0, 0, 0, 1]]
     for T in (far, sheared):
         assert_problem(client.post(f"{API}/plans", json={"object": "mug", "T_world_object": T}), 422)
+
+
+@pytest.mark.parametrize("body, ctype", [(b"garbage", "multipart/form-data; boundary=xyz"),
+                                         (b"x", "multipart/form-data")])
+def test_a_broken_multipart_body_is_a_documented_422(client, body, ctype):
+    """Starlette's 'Invalid multipart data' / 'Missing boundary' 400s were undocumented: now the
+    422 every upload route documents, saying how to send a file."""
+    r = client.post(f"{API}/objects", content=body, headers={"content-type": ctype})
+    assert_problem(r, 422)
+    assert "not valid multipart/form-data" in r.json()["detail"] and "-F mesh=@" in r.json()["detail"]
+
+
+def test_an_upload_refused_after_its_check_names_no_server_folder(client, data_dir):
+    """The full check loads the upload from a temporary folder in the data folder: its refusal
+    used to begin with that folder's absolute path. A part box far from the mesh is refused too."""
+    stl = trimesh.creation.box([0.05, 0.06, 0.07]).export(file_type="stl")
+    mixed = (b"name: twin\nmesh: m.stl\nparts:\n  - {name: p, role: receiver, center: [0, 0, 0], size: [0.01, 0.01, 0.01]}\n"
+             b"  - {name: p, role: hazard, center: [0, 0, 0.01], size: [0.01, 0.01, 0.01]}\n")
+    far = b"name: twin\nmesh: m.stl\nparts:\n  - {name: grip, role: receiver, center: [5, 5, 5], size: [0.01, 0.01, 0.01]}\n"
+    for ann, words in ((mixed, "object.yaml: boxes sharing a part name must share its role"),
+                       (far, "object.yaml: part(s) grip lie outside the object")):
+        r = client.post(f"{API}/objects", files={"mesh": ("m.stl", stl), "annotation": ("object.yaml", ann)})
+        assert_problem(r, 422)
+        assert r.json()["detail"].startswith(words), r.json()
+        assert str(data_dir) not in r.text and str(data_dir.resolve()) not in r.text
+    assert "twin" not in [o["name"] for o in client.get(f"{API}/objects").json()]

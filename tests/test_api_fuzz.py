@@ -235,3 +235,52 @@ def test_path_escapes_open_no_outside_file(client, tmp_path):
     leaked = [p for p in _OPENED if "secret" in p]
     assert not leaked, leaked
     assert results["obj-mtllib-abs"] == 201  # geometry is fine; the material reference is ignored
+
+
+def test_no_request_opens_a_server_file_by_a_name_it_gives(client, tmp_path):
+    """Robots, scenes, objects and grippers named by a request or an imported plan resolve by name in
+    the library and the workspace only: a path to a real file (a canary with a secret key) is
+    never opened, and no answer shows its content, the server's folders or an existence oracle
+    (the same 404/422 for a path that exists and one that does not)."""
+    from pathlib import Path
+    from urllib.parse import quote
+
+    from studio.planner import plan_handover
+    from studio.planner.plan_json import plan_json
+
+    canary = tmp_path / "robot.yaml"
+    canary.write_text("SECRET_CANARY_KEY: 1\nname: humanoid\n")
+    missing = tmp_path / "nothing.yaml"
+    doc = json.loads(plan_json(plan_handover("mug", mode="direct", seed=0), include_timing=False))
+    repo = str(Path(__file__).resolve().parents[1])
+    data = str(Path(client.app.state.settings.data_dir).resolve())
+
+    def requests(path: str):
+        yield "import robot", lambda: client.post(f"{API}/plans/import", json={**doc, "robot": {**doc["robot"], "name": path}})
+        yield "import scene", lambda: client.post(f"{API}/plans/import", json={**doc, "scene": {**doc["scene"], "name": path}})
+        yield "import object", lambda: client.post(f"{API}/plans/import", json={**doc, "object": {**doc["object"], "name": path}})
+        yield "plan robot", lambda: client.post(f"{API}/plans", json={"object": "mug", "robot": path[-64:]})
+        yield "plan scene", lambda: client.post(f"{API}/plans", json={"object": "mug", "scene": path[-64:]})
+        yield "plan object", lambda: client.post(f"{API}/plans", json={"object": path[-64:]})
+        yield "grasps gripper", lambda: client.post(f"{API}/grasps", json={"object": "mug", "gripper": path[-64:]})
+        yield "get robot", lambda: client.get(f"{API}/robots/{quote(path, safe='')}")
+        yield "get scene", lambda: client.get(f"{API}/scenes/{quote(path, safe='')}")
+        yield "get object", lambda: client.get(f"{API}/objects/{quote(path, safe='')}")
+
+    answers = {}
+    _OPENED.clear()
+    _AUDIT["on"] = True
+    try:
+        for path in (str(canary), str(missing)):
+            for label, send in requests(path):
+                r = send()
+                answers[(label, path)] = r.status_code
+                assert 400 <= r.status_code < 500, (label, r.status_code, r.text[:300])
+                assert "SECRET_CANARY_KEY" not in r.text, (label, r.text)
+                for folder in (data, repo):  # (the name sent may be echoed, whole or cut short)
+                    assert folder not in r.text, (label, r.text[:300])
+    finally:
+        _AUDIT["on"] = False
+    assert not [p for p in _OPENED if str(tmp_path) in p], _OPENED
+    for label, _ in requests(str(canary)):  # no oracle: a file that exists answers as one that does not
+        assert answers[(label, str(canary))] == answers[(label, str(missing))], label

@@ -15,6 +15,7 @@ import pytest
 import uvicorn
 
 from studio.api import Settings, create_app
+from studio.api.http import ProblemH11Protocol
 
 API = "/api/v1"
 WORKERS = 2
@@ -27,12 +28,17 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _boom():
+    raise RuntimeError("a bug")
+
+
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
     port = _free_port()
     app = create_app(Settings(data_dir=tmp_path_factory.mktemp("srv"), workers=WORKERS, queue_size=4 * WORKERS,
                               max_body_bytes=LIMIT))
-    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    app.add_api_route("/boom", _boom)  # a bug in a route: the one way left to a 500
+    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", http=ProblemH11Protocol))
     th = threading.Thread(target=srv.run, daemon=True)
     th.start()
     t_end = time.monotonic() + 30
@@ -180,3 +186,78 @@ def test_sigterm_stops_the_server_and_every_worker(tmp_path, command):
     finally:
         if proc.poll() is None:
             os.kill(proc.pid, signal.SIGKILL)
+
+
+def _exchange(sock, request: bytes) -> tuple[int, dict, bytes]:
+    """Send one HTTP/1.1 request on ``sock`` and read exactly its response: (status, headers, body)."""
+    sock.sendall(request)
+    buf = b""
+    while b"\r\n\r\n" not in buf:
+        chunk = sock.recv(65536)
+        assert chunk, f"the server closed the connection; got {buf[:200]!r}"
+        buf += chunk
+    head, body = buf.split(b"\r\n\r\n", 1)
+    lines = head.decode("latin-1").split("\r\n")
+    headers = {k.strip().lower(): v.strip() for k, v in (line.split(":", 1) for line in lines[1:])}
+    while len(body) < int(headers.get("content-length", 0)):
+        chunk = sock.recv(65536)
+        assert chunk, "the server closed the connection mid-body"
+        body += chunk
+    return int(lines[0].split()[1]), headers, body
+
+
+def test_error_responses_keep_the_connection_alive(server):
+    """404, 422, 409 and even a 500 (a bug in a route) are answered as problem+json on a connection
+    that then serves the next request (before, after a 500 uvicorn closed it)."""
+    import json
+    import socket as so
+
+    host, port = server.removeprefix("http://").split(":")
+    with so.create_connection((host, int(port)), timeout=30) as s:
+        def req(method, path, body=b"", ctype="application/json"):
+            return (f"{method} {path} HTTP/1.1\r\nHost: {host}\r\nContent-Type: {ctype}\r\n"
+                    f"Content-Length: {len(body)}\r\n\r\n").encode() + body
+
+        for request, status in ((req("GET", f"{API}/objects/nope"), 404),
+                                (req("POST", f"{API}/grasps", b'{"object": "mug", "top": -1}'), 422),
+                                (req("DELETE", f"{API}/objects/mug"), 409),
+                                (req("GET", "/boom"), 500)):
+            got, headers, body = _exchange(s, request)
+            assert got == status, body
+            assert headers["content-type"].startswith("application/problem+json")
+            assert json.loads(body)["detail"] and headers.get("connection") != "close"
+            assert _exchange(s, req("GET", f"{API}/health"))[0] == 200  # the same connection, still open
+
+
+def test_malformed_framing_is_answered_as_problem_json(server):
+    import json
+    import socket as so
+
+    host, port = server.removeprefix("http://").split(":")
+    for bad in (b"POST /api/v1/grasps HTTP/1.1\r\nHost: x\r\nContent-Length: ten\r\n\r\n",
+                b"POST /api/v1/grasps HTTP/1.1\r\nHost: x\r\nContent-Length: 5\r\nContent-Length: 7\r\n\r\nabcde",
+                b"GARBAGE\x00 / HTTP/9\r\n\r\n"):
+        with so.create_connection((host, int(port)), timeout=30) as s:
+            status, headers, body = _exchange(s, bad)
+        assert status == 400 and headers["content-type"] == "application/problem+json", (bad, headers, body)
+        assert "malformed HTTP request" in json.loads(body)["detail"]
+
+
+def test_concurrent_uploads_of_one_name_store_one_and_refuse_the_rest(server):
+    """12 uploads of the same name at once: one 201, eleven 409 (before: a 500 'Directory not
+    empty' from the race of renames), and the stored object loads."""
+    import trimesh
+
+    body = trimesh.creation.box([0.05, 0.06, 0.07]).export(file_type="stl")
+
+    def up(_):
+        return httpx.post(f"{server}{API}/objects", files={"mesh": ("crate.stl", body)}, data={"name": "twin"},
+                          timeout=120)
+
+    with ThreadPoolExecutor(12) as ex:
+        rs = list(ex.map(up, range(12)))
+    codes = sorted(r.status_code for r in rs)
+    assert codes == [201] + [409] * 11, [(r.status_code, r.text[:120]) for r in rs]
+    assert all(r.headers["content-type"].startswith("application/problem+json") for r in rs if r.status_code == 409)
+    assert httpx.get(f"{server}{API}/objects/twin").json()["faces"] == 12
+    assert httpx.delete(f"{server}{API}/objects/twin").status_code == 204

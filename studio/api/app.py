@@ -9,6 +9,7 @@ JSON and the core's functions; nothing here plans. Errors are RFC 9457 problem+j
 
 from __future__ import annotations
 
+import os
 import threading
 from contextlib import asynccontextmanager
 
@@ -19,7 +20,7 @@ from .. import __version__
 from ..config import load_planner_config
 from ..store import DataStore
 from .deps import JobPool
-from .problems import PROBLEM, BodyLimit, install
+from .problems import PROBLEM, BodyLimit, CatchAll, hide_folders, install
 from .routes import PREFIX, catalog, grasps, health, objects, pages, plans, zones
 from .settings import Settings
 
@@ -49,10 +50,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app = FastAPI(title="Handover Studio API", version=__version__, lifespan=lifespan, docs_url=None,
                   description=DESCRIPTION)
     install(app)
+    app.add_middleware(CatchAll)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"], allow_headers=["*"])
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
     app.state.settings, app.state.store = settings, _store(settings)
+    hide_folders(data=settings.data_dir, workspace=os.environ.get("HSTUDIO_WORKSPACE"))
     app.state.jobs_factory = JobPool(app.state.store, settings, app.state)
     app.state.grasp_lock = threading.Lock()  # object caches (BVHs, samples) are built by one thread at a time
     for module in API_ROUTERS:

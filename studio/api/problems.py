@@ -32,10 +32,39 @@ class Problem(BaseModel):
     errors: list[dict] | None = None
 
 
+_ROOTS: dict[str, str] = {}  # server folders an answer must not show -> what it says instead
+
+
+def hide_folders(**folders) -> None:
+    """Register the server's folders (label=path): every problem's detail shows ``<label>`` in
+    their place, so that no message of the core (which names files in full for the CLI's user)
+    tells a client where the server keeps its data. The package, the Python prefix, the home and
+    temporary folders are always hidden."""
+    import os
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    defaults = {"install": Path(__file__).resolve().parents[2], "python": sys.prefix, "tmp": tempfile.gettempdir(),
+                "home": os.path.expanduser("~")}
+    for label, folder in {**defaults, **folders}.items():
+        if folder and len(str(folder)) > 1:
+            _ROOTS[str(Path(folder).resolve())] = f"<{label}>"
+            _ROOTS[str(folder)] = f"<{label}>"
+
+
+def hidden(text: str) -> str:
+    """``text`` with the registered server folders replaced (longest first)."""
+    for root in sorted(_ROOTS, key=len, reverse=True):
+        if root in text:
+            text = text.replace(root, _ROOTS[root])
+    return text
+
+
 def problem(status: int, detail: str, *, title: str | None = None, headers: dict | None = None,
             instance: str | None = None, errors: list | None = None) -> JSONResponse:
     body = {"type": "about:blank", "title": title or TITLES.get(status, "Error"), "status": status,
-            "detail": detail[:2000]}
+            "detail": hidden(detail)[:2000]}
     if instance:
         body["instance"] = instance
     if errors is not None:
@@ -67,6 +96,9 @@ def install(app: FastAPI) -> None:
         if exc.status_code == 400 and exc.detail == "There was an error parsing the body":
             return problem(422, "the body could not be parsed: send UTF-8 JSON (or multipart/form-data for uploads)",
                            instance=request.url.path[:200])
+        if exc.status_code == 400 and "multipart" in str(exc.detail).lower():  # Starlette's form parser
+            return problem(422, f"the body is not valid multipart/form-data ({str(exc.detail).rstrip('.')}): send "
+                           "the file as a form field, e.g. curl -F mesh=@mug.stl", instance=request.url.path[:200])
         detail = exc.detail if isinstance(exc.detail, str) else TITLES.get(exc.status_code, "error")
         headers = getattr(exc, "headers", None)
         if exc.status_code == 404 and detail == "Not Found":
@@ -118,8 +150,37 @@ def install(app: FastAPI) -> None:
     @app.exception_handler(Exception)
     async def _internal(request: Request, exc: Exception):
         log.exception("unhandled error on %s", request.url.path)
-        return problem(500, "the server hit an unexpected error; it is logged on the server",
-                       instance=request.url.path[:200])
+        return problem(500, INTERNAL, instance=request.url.path[:200])
+
+
+INTERNAL = "the server hit an unexpected error; it is logged on the server"
+
+
+class CatchAll:
+    """ASGI middleware (inside Starlette's ServerErrorMiddleware): an unhandled exception becomes the
+    500 problem here and is logged. ServerErrorMiddleware would answer too, but then re-raise to
+    uvicorn, which closes the connection: a keep-alive client's next request would fail."""
+
+    def __init__(self, app):
+        self.app = app
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        started = False
+
+        async def _send(message):
+            nonlocal started
+            started = started or message["type"] == "http.response.start"
+            await send(message)
+
+        try:
+            await self.app(scope, receive, _send)
+        except Exception:
+            if started:  # half a response is out: nothing valid can follow on this connection
+                raise
+            log.exception("unhandled error on %s", scope.get("path", "")[:200])
+            await problem(500, INTERNAL, instance=scope.get("path", "")[:200])(scope, receive, send)
 
 
 class BodyLimit:

@@ -22,7 +22,9 @@ Vec3 = Annotated[list[F], Field(min_length=3, max_length=3)]
 Mat3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
 Mat4 = Annotated[list[Annotated[list[F], Field(min_length=4, max_length=4)]], Field(min_length=4, max_length=4)]
 Label = Annotated[str, Field(min_length=1, max_length=64)]  # a name in a request (checked where it is used)
-Extent = Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)]  # [m]
+Extent = Annotated[float, Field(ge=1e-4, le=10, allow_inf_nan=False)]  # [m]
+Coord = Annotated[float, Field(ge=-10, le=10, allow_inf_nan=False)]  # [m] in an object's frame
+Angle = Annotated[float, Field(ge=-7, le=7, allow_inf_nan=False)]  # [rad]
 Weight = Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)]
 
 
@@ -38,10 +40,10 @@ class ZoneIn(Body):
 
     name: Label
     shape: Literal["box", "sphere"] = "box"
-    center: Vec3
+    center: Annotated[list[Coord], Field(min_length=3, max_length=3)]
     size: Optional[Annotated[list[Extent], Field(min_length=3, max_length=3)]] = None
     radius: Optional[Extent] = None
-    rpy: Vec3 = [0.0, 0.0, 0.0]
+    rpy: Annotated[list[Angle], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
 
     def zone(self) -> Zone:
         return Zone.from_dict(self.model_dump(exclude_none=True))

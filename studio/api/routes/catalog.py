@@ -18,7 +18,7 @@ from ..problems import responses
 from . import PREFIX, require_known
 
 router = APIRouter()
-UPLOAD_ERRORS = responses(409, 413, 415, 422, 500)
+UPLOAD_ERRORS = responses(409, 413, 415, 422, 500, 503)
 
 
 @router.get("/robots", tags=["robots"], responses=responses(500))

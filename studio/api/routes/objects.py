@@ -65,7 +65,7 @@ def _text(upload: Optional[UploadFile]) -> Optional[str]:
         raise ApiError(422, "object.yaml must be UTF-8 text") from None
 
 
-@router.post("/objects", status_code=201, dependencies=MULTIPART, responses=responses(409, 413, 415, 422, 500))
+@router.post("/objects", status_code=201, dependencies=MULTIPART, responses=responses(409, 413, 415, 422, 500, 503))
 def upload_object(store: StoreDep,
                   mesh: Annotated[UploadFile, File(description=f"mesh file: {', '.join(UPLOAD_SUFFIXES)}")],
                   annotation: Annotated[Optional[UploadFile], File(description="optional object.yaml")] = None,
