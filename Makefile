@@ -51,6 +51,7 @@ bench: $(FULL)
 	$(BIN)/python bench/robots.py
 	$(BIN)/python bench/suggest.py
 	$(BIN)/python bench/first_render.py
+	$(BIN)/python bench/reliability.py
 
 objects: $(STAMP)
 	$(BIN)/python objects/generate.py

@@ -462,3 +462,20 @@ def test_an_upload_refused_after_its_check_names_no_server_folder(client, data_d
         assert r.json()["detail"].startswith(words), r.json()
         assert str(data_dir) not in r.text and str(data_dir.resolve()) not in r.text
     assert "twin" not in [o["name"] for o in client.get(f"{API}/objects").json()]
+
+
+def test_zones_of_a_library_object_are_the_data_folders_copy(client, tmp_path):
+    """PUT zones of a library object: kept in this data folder, the library's files untouched, a
+    server on another data folder unaffected; ``[]`` clears the copy."""
+    from studio.objects import load_object
+
+    lib = load_object("mug").annotation_path
+    before = {p.name: p.read_bytes() for p in lib.parent.iterdir() if p.is_file()}
+    zone = {"name": "rim", "shape": "box", "center": [0.0, 0.0, 0.05], "size": [0.05, 0.05, 0.02]}
+    r = client.put(f"{API}/objects/mug/zones", json={"zones": [zone]})
+    assert r.status_code == 200 and "copy for the library object" in r.json()["stored"]
+    assert client.get(f"{API}/objects/mug/zones").json()["zones"][0]["name"] == "rim"
+    assert {p.name: p.read_bytes() for p in lib.parent.iterdir() if p.is_file()} == before
+    with TestClient(create_app(Settings(data_dir=tmp_path / "other", workers=1))) as other:
+        assert other.get(f"{API}/objects/mug/zones").json()["zones"] == []
+    assert client.put(f"{API}/objects/mug/zones", json={"zones": []}).json()["zones"] == []

@@ -641,3 +641,26 @@ def test_long_messages_are_cut_at_a_word_not_mid_word():
     assert len(out) <= 600 and out.endswith("…") and text.startswith(out[:-1])
     assert text[len(out) - 1] == " "  # the cut is at a word's end
     assert shorten("short", 600) == "short"
+
+
+def test_a_plan_past_the_job_limit_says_timeout_and_its_stage(launched, studio, browser):
+    """The studio's pool under a tiny job limit: Plan ends with the timeout, the stage it was in and
+    the limit in the panel (not a bare 'error'), the Plan button usable again; with the limit back
+    the next plan draws."""
+    jobs = launched.app.state.jobs_factory()
+    old = jobs.timeout
+    page, s = open_page(studio, browser)
+    try:
+        jobs.timeout = 0.05
+        page.get_by_role("button", name="Plan", exact=True).click()
+        wait_for(lambda: "**timeout**" in s.plans.md_plan.content, timeout=120, what="the timeout in the panel")
+        text = s.plans.md_plan.content
+        assert "time limit of 0.05 s" in text and "in stage '" in text, text
+        assert page.get_by_text("time limit of 0.05 s").first.is_visible()
+        wait_for(lambda: enabled(page, "Plan"), timeout=10, what="Plan usable again")
+        jobs.timeout = old
+        plan_here(page, s)
+        assert s.timeline.doc is not None and s.timeline.doc.status == "ok"
+    finally:
+        jobs.timeout = old
+        page.close()

@@ -159,6 +159,8 @@ def zones_out(zones: list[Zone]) -> list[dict]:
 class ZonesOut(Strict):
     object: str
     zones: list[ZoneOut]
+    stored: str = Field("", description="where these zones are kept: always the server's data folder, never "
+                        "a library object's files (a library object's zones are the data folder's own copy)")
 
 
 class JobOut(Strict):

@@ -68,18 +68,21 @@ class PlanPanel:
         threading.Thread(target=self._follow, args=(self.job_id,), daemon=True).start()
 
     def _follow(self, job_id: str) -> None:
-        store, t0 = self.stage.store, time.monotonic()
+        store, t0, stage = self.stage.store, time.monotonic(), None
         while (rec := store.read_job(job_id))["state"] not in ("done", "error"):
             if self.ctx.closed():
                 return  # the browser left; the job goes on and its plan is stored
             self.pb.value = min(95.0, 5 + 90 * (1 - np.exp(-(time.monotonic() - t0) / 4)))
+            if rec.get("stage") and rec["stage"] != stage:  # where the planner is (studio.progress)
+                stage = rec["stage"]
+                self.md_plan.content = f"planning ({self.dd_mode.value})… job `{job_id[:8]}`: {stage}"
             time.sleep(0.1)
         with self.ctx.lock:
             self.pb.visible = False
             self.bt_plan.disabled = False
             self.status = "ready"
             if rec["state"] == "error":
-                self.md_plan.content = f"**error**: {rec.get('error')}"
+                self.md_plan.content = f"**{'timeout' if rec.get('status') == 'timeout' else 'error'}**: {rec.get('error')}"
                 return
             self.refresh_stored()
             self.load_plan_text(store.plan_text(job_id))

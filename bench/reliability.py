@@ -1,0 +1,228 @@
+#!/usr/bin/env python
+"""Reliability figures behind docs/reliability.md, against real servers on loopback. Prints; asserts
+nothing.
+
+- **Planning cost by face count**: icospheres of 5k..327k faces (a 7 x 11 cm egg) planned direct on
+  the default scene in a fresh process each: seconds in all and in setup (load, resting pose,
+  grasp candidates). The face cap (500k) must keep a plan far inside the job limit (120 s).
+- **Uploads at once**: N concurrent uploads of one large OBJ (327k faces) to a fresh `hstudio api`:
+  the server's peak and idle RSS (sampled every 50 ms) and the time to answer them all.
+- **Job limit**: the 327k-face egg (~8.5 s to plan) on a fresh `hstudio api --job-timeout 3`: when
+  it is reported as timeout (from submit), in which stage, and that the next job plans.
+- **SIGTERM**: `hstudio api` with a job running: seconds until the server and all its workers are gone.
+
+    .venv/bin/python bench/reliability.py [--uploads 8] [--faces 5120,20480,81920,327680]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import httpx
+from rich.console import Console
+from rich.progress import track
+from rich.table import Table
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+from studio.robots.bench import machine_speed  # noqa: E402
+
+API = "/api/v1"
+PLAN_ONE = """
+import json, sys, time
+t = time.perf_counter()
+from studio.planner import plan_handover
+p = plan_handover(sys.argv[1], mode="direct")
+print(json.dumps({"status": p.status, "total": time.perf_counter() - t, "setup": p.timing.get("setup", 0.0)}))
+"""
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _egg(folder: Path, subdivisions: int) -> tuple[Path, int]:
+    import trimesh
+
+    m = trimesh.creation.icosphere(subdivisions=subdivisions, radius=0.035)
+    m.apply_scale([1, 1, 1.6])
+    folder.mkdir(parents=True, exist_ok=True)
+    m.export(folder / "mesh.stl")
+    (folder / "object.yaml").write_text(f"name: egg{len(m.faces)}\nmesh: mesh.stl\nunits: m\n")
+    return folder / "object.yaml", len(m.faces)
+
+
+def planning_cost(faces: list[int], tmp: Path) -> list[dict]:
+    sub = {20 * 4 ** k: k for k in range(9)}
+    rows = []
+    for n in track(faces, description="planning by face count"):
+        path, got = _egg(tmp / f"egg{n}", sub[n])
+        out = subprocess.run([sys.executable, "-c", PLAN_ONE, str(path)], capture_output=True, text=True, cwd=ROOT,
+                             env={**os.environ, "OMP_NUM_THREADS": "1"})
+        rows.append({"faces": got, **json.loads(out.stdout.strip().splitlines()[-1])})
+    return rows
+
+
+class Server:
+    """A fresh `hstudio api` on a free port and a new data folder."""
+
+    def __init__(self, *flags: str):
+        self.port, self.data = _free_port(), tempfile.mkdtemp(prefix="hstudio-rel-")
+        env = {k: v for k, v in os.environ.items() if k != "HSTUDIO_WORKSPACE"}
+        self.proc = subprocess.Popen([sys.executable, "-m", "studio.cli", "api", "--port", str(self.port),
+                                      "--data-dir", self.data, *flags], cwd=ROOT, env=env,
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        self.url = f"http://127.0.0.1:{self.port}{API}"
+        t_end = time.monotonic() + 60
+        while True:
+            try:
+                httpx.get(f"{self.url}/health", timeout=1)
+                return
+            except httpx.HTTPError:
+                if time.monotonic() > t_end:
+                    raise RuntimeError("the API did not start")
+                time.sleep(0.1)
+
+    def rss_mb(self) -> float:
+        for line in open(f"/proc/{self.proc.pid}/status"):
+            if line.startswith("VmRSS"):
+                return int(line.split()[1]) / 1024
+        return 0.0
+
+    def stop(self) -> None:
+        self.proc.terminate()
+        self.proc.wait(30)
+
+
+def uploads_at_once(n: int, tmp: Path) -> dict:
+    import numpy as np
+    import trimesh
+
+    m = trimesh.creation.icosphere(subdivisions=7, radius=0.05)
+    lines = ["v %.17f %.17f %.17f" % tuple(p) for p in m.vertices + 1e-9]
+    lines += ["vn %.17f %.17f %.17f" % tuple(p) for p in m.vertex_normals]
+    lines += ["f %d//%d %d//%d %d//%d" % (a, a, b, b, c, c) for a, b, c in np.asarray(m.faces) + 1]
+    data = ("\n".join(lines) + "\n").encode()
+    srv = Server()
+    try:
+        idle, peak, codes, stop = srv.rss_mb(), [0.0], [], threading.Event()
+
+        def sample():
+            while not stop.is_set():
+                peak.append(srv.rss_mb())
+                time.sleep(0.05)
+
+        def up(i):
+            r = httpx.post(f"{srv.url}/objects", files={"mesh": (f"ball{i}.obj", data)}, data={"name": f"ball{i}"},
+                           timeout=600)
+            codes.append(r.status_code)
+
+        sampler = threading.Thread(target=sample)
+        sampler.start()
+        t0 = time.perf_counter()
+        threads = [threading.Thread(target=up, args=(i,)) for i in range(n)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        wall = time.perf_counter() - t0
+        stop.set()
+        sampler.join()
+        time.sleep(1.0)
+        return {"n": n, "mb": len(data) / 1e6, "faces": len(m.faces), "idle": idle, "peak": max(peak),
+                "after": srv.rss_mb(), "wall": wall, "codes": sorted(codes)}
+    finally:
+        srv.stop()
+
+
+def job_limit(tmp: Path, limit: float = 3.0) -> dict:
+    """A plan that takes longer than ``limit`` (the 327k-face egg, ~8.5 s) on a server with that
+    job limit, then an ordinary one on the same server (served by the replaced worker)."""
+    srv = Server("--job-timeout", str(limit), "--workers", "1")
+    try:
+        path, _ = _egg(tmp / "slow", 7)
+        r = httpx.post(f"{srv.url}/objects", files={"mesh": ("slow.stl", (path.parent / "mesh.stl").read_bytes())},
+                       data={"name": "slow"}, timeout=300)
+        assert r.status_code == 201, r.text
+
+        def run(body):
+            t0 = time.perf_counter()
+            jid = httpx.post(f"{srv.url}/plans", json=body).json()["id"]
+            while (rec := httpx.get(f"{srv.url}/plans/{jid}").json())["state"] not in ("done", "error"):
+                time.sleep(0.02)
+            return rec, time.perf_counter() - t0
+
+        slow, t_slow = run({"object": "slow", "mode": "direct"})
+        nxt, t_next = run({"object": "book", "mode": "direct"})
+        return {"limit": limit, "status": slow.get("status"), "stage": slow.get("stage"), "stopped": t_slow,
+                "next": nxt.get("status") or nxt.get("error"), "next_s": t_next}
+    finally:
+        srv.stop()
+
+
+def _descendants(pid: int) -> set[int]:
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True).stdout.split()
+    kids = {int(p) for p in out}
+    for k in list(kids):
+        kids |= _descendants(k)
+    return kids
+
+
+def sigterm() -> dict:
+    srv = Server("--workers", "2")
+    httpx.post(f"{srv.url}/plans", json={"object": "mug", "mode": "h2g2"})
+    time.sleep(1.5)
+    procs = _descendants(srv.proc.pid) | {srv.proc.pid}
+    t0 = time.perf_counter()
+    srv.proc.terminate()
+    while any(Path(f"/proc/{p}").exists() and "zombie" not in Path(f"/proc/{p}/status").read_text().lower()
+              for p in procs if Path(f"/proc/{p}/status").exists()):
+        if time.perf_counter() - t0 > 30:
+            break
+        time.sleep(0.02)
+    gone = time.perf_counter() - t0
+    srv.proc.wait(5)
+    return {"processes": len(procs), "gone": gone}
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--uploads", type=int, default=8)
+    ap.add_argument("--faces", default="5120,20480,81920,327680")
+    args = ap.parse_args(argv)
+    console = Console(width=120)
+    console.print(f"{platform.node()}: {os.cpu_count()} cores, Python {platform.python_version()}; machine speed "
+                  f"{machine_speed():.3f} s for 3M Python additions (lower is faster)")
+    tmp = Path(tempfile.mkdtemp(prefix="hstudio-rel-"))
+    t = Table(title="planning cost by face count (direct, default scene, fresh process)")
+    for c in ("faces", "status", "total [s]", "setup [s]"):
+        t.add_column(c, justify="right")
+    for r in planning_cost([int(x) for x in args.faces.split(",")], tmp):
+        t.add_row(f"{r['faces']:,}", r["status"], f"{r['total']:.2f}", f"{r['setup']:.2f}")
+    console.print(t)
+    u = uploads_at_once(args.uploads, tmp)
+    console.print(f"[bold]{u['n']} uploads at once[/] of a {u['mb']:.0f} MB OBJ ({u['faces']:,} faces): answers "
+                  f"{u['codes']} in {u['wall']:.1f} s; server RSS idle {u['idle']:.0f} MB, peak {u['peak']:.0f} MB, "
+                  f"after {u['after']:.0f} MB")
+    j = job_limit(tmp)
+    console.print(f"[bold]job limit {j['limit']:g} s[/], a plan of ~8.5 s: status {j['status']!r} in stage {j['stage']!r}, reported "
+                  f"{j['stopped']:.2f} s after submit; the next job: {j['next']!r} in {j['next_s']:.2f} s")
+    s = sigterm()
+    console.print(f"[bold]SIGTERM[/] with a plan running: the server and its {s['processes'] - 1} child "
+                  f"processes (workers, forkserver) gone in {s['gone']:.2f} s")
+
+
+if __name__ == "__main__":
+    main()
