@@ -68,16 +68,29 @@ PARSE_WAIT = 120.0  # [s] an upload waits this long for a slot, then gets 503 (R
 _parsing = threading.BoundedSemaphore(PARSE_SLOTS)
 
 
+_held = threading.local()
+
+
 @contextmanager
 def parse_slot(wait: float = PARSE_WAIT) -> Iterator[None]:
-    """Hold one of the server's PARSE_SLOTS while an upload is checked (parsed, loaded): N uploads at
-    once take the memory of PARSE_SLOTS, the others wait their turn (then Busy). The memory a check
-    used is freed when it ends (a full garbage collection, ~0.1 s)."""
+    """Hold one of the server's PARSE_SLOTS while an upload is read and checked (parsed, loaded): N
+    uploads at once take the memory of PARSE_SLOTS, the others wait their turn on disk, where the
+    server spooled their bodies (then Busy). The memory a check used is freed when it ends (a full
+    garbage collection, ~0.1 s). Re-entrant within a thread."""
+    if getattr(_held, "depth", 0):
+        _held.depth += 1
+        try:
+            yield
+        finally:
+            _held.depth -= 1
+        return
     if not _parsing.acquire(timeout=wait):
         raise Busy(f"{PARSE_SLOTS} uploads are being checked and this one waited {wait:g} s; retry shortly", 10)
+    _held.depth = 1
     try:
         yield
     finally:
+        _held.depth = 0
         gc.collect()  # a parsed mesh's arrays sit in reference cycles (trimesh's caches): free them now
         _parsing.release()
 

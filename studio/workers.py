@@ -9,6 +9,7 @@ stage it was in (``studio.progress``). Workers keep their caches between tasks.
 
 from __future__ import annotations
 
+import logging
 import math
 import queue
 import threading
@@ -18,6 +19,8 @@ from dataclasses import dataclass
 from typing import Any, Callable, Optional
 
 from .errors import StudioError
+
+log = logging.getLogger(__name__)
 
 
 class TaskTimeout(StudioError):
@@ -129,7 +132,10 @@ class _Slot(threading.Thread):
                 if stage is not None:
                     stage.append(value)
                 if task is not None and task.on_stage is not None:
-                    task.on_stage(value)
+                    try:
+                        task.on_stage(value)
+                    except Exception:  # noqa: BLE001 - a listener's failure must not desynchronise the pipe
+                        log.exception("stage listener failed")
             elif kind == "raise":
                 raise value
             elif kind == want:

@@ -656,7 +656,7 @@ def test_a_plan_past_the_job_limit_says_timeout_and_its_stage(launched, studio, 
         wait_for(lambda: "**timeout**" in s.plans.md_plan.content, timeout=120, what="the timeout in the panel")
         text = s.plans.md_plan.content
         assert "time limit of 0.05 s" in text and "in stage '" in text, text
-        assert page.get_by_text("time limit of 0.05 s").first.is_visible()
+        page.get_by_text("time limit of 0.05 s").first.wait_for(state="visible", timeout=20_000)  # (the browser's copy)
         wait_for(lambda: enabled(page, "Plan"), timeout=10, what="Plan usable again")
         jobs.timeout = old
         plan_here(page, s)

@@ -9,6 +9,7 @@ from typing import Annotated, Optional
 from fastapi import APIRouter, File, Form, Response, UploadFile
 
 from ... import bundles
+from ...meshio import parse_slot
 from ...report import robot_document, scene_document
 from ...robots import load_robot, robot_names
 from ...scene import load_scene, scene_names
@@ -54,7 +55,8 @@ def upload_robot(store: StoreDep,
     every member and every path the robot.yaml names must stay inside it, meshes are parsed under
     the face cap, and the robot must load; only then is it kept, under ``name`` (default: its
     robot.yaml's)."""
-    b = bundles.unpack(archive.file.read(), archive.filename, "robots", name, store.config)
+    with parse_slot():  # (the body waits its turn spooled to disk, not in memory)
+        b = bundles.unpack(archive.file.read(), archive.filename, "robots", name, store.config)
     return RobotUploadOut(robot=RobotOut(**robot_document(load_robot(b.name))), files=list(b.kept),
                           skipped=list(b.skipped), links={"self": f"{PREFIX}/robots/{b.name}"})
 
@@ -67,7 +69,8 @@ def upload_scene(store: StoreDep,
     the zip's top) with the meshes of its obstacles, or the bare YAML. Checked as robots are; the
     scene must load (robot, objects, placements, overlaps) before it is kept under ``name``
     (default: its file's ``name:``)."""
-    b = bundles.unpack(archive.file.read(), archive.filename, "scenes", name, store.config)
+    with parse_slot():  # (the body waits its turn spooled to disk, not in memory)
+        b = bundles.unpack(archive.file.read(), archive.filename, "scenes", name, store.config)
     return SceneUploadOut(scene=SceneOut(**scene_document(load_scene(b.name))), files=list(b.kept),
                           skipped=list(b.skipped), links={"self": f"{PREFIX}/scenes/{b.name}"})
 

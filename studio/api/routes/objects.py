@@ -7,6 +7,7 @@ from typing import Annotated, Literal, Optional
 from fastapi import APIRouter, File, Form, Response, UploadFile
 from fastapi.responses import FileResponse
 
+from ...meshio import parse_slot
 from ...objects import ObjectModel, list_objects
 from ...report import object_document
 from ...store import UPLOAD_SUFFIXES
@@ -76,8 +77,8 @@ def upload_object(store: StoreDep,
     archive bomb) and kept in the data folder. The mesh's name in object.yaml is replaced by the
     stored file's."""
     _suffix(mesh.filename)
-    data = mesh.file.read()
-    obj = store.upload_object(data, mesh.filename, _text(annotation), name=name, units=units)
+    with parse_slot():  # (the body waits its turn spooled to disk, not in memory)
+        obj = store.upload_object(mesh.file.read(), mesh.filename, _text(annotation), name=name, units=units)
     return object_out(obj, "upload", [], {"self": f"{PREFIX}/objects/{obj.name}",
                                           "mesh": f"{PREFIX}/objects/{obj.name}/mesh"})
 
