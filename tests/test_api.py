@@ -479,3 +479,27 @@ def test_zones_of_a_library_object_are_the_data_folders_copy(client, tmp_path):
     with TestClient(create_app(Settings(data_dir=tmp_path / "other", workers=1))) as other:
         assert other.get(f"{API}/objects/mug/zones").json()["zones"] == []
     assert client.put(f"{API}/objects/mug/zones", json={"zones": []}).json()["zones"] == []
+
+
+def test_the_rest_of_the_probes_500s_and_silent_accepts_are_4xx(client):
+    """From the probe's list, each a request of its own: ragged ``q`` rows and ``segments: []`` in an
+    imported plan, all-zero GC5 weights, names of 300 characters, a 1e-320 pose override."""
+    from studio.planner import plan_handover
+    from studio.planner.plan_json import plan_json
+
+    doc = json.loads(plan_json(plan_handover("mug", mode="direct", seed=0), include_timing=False))
+    ragged = json.loads(json.dumps(doc))
+    ragged["segments"][0]["q"][1] = ragged["segments"][0]["q"][1][:-1]
+    zero = {k: 0.0 for k in ("shape", "collision", "functionality", "safety", "manners")}
+    T_tiny = [[1e-320, 0, 0, 0.5], [0, 1, 0, 0], [0, 0, 1, 0.8], [0, 0, 0, 1]]
+    for r, status, words in (
+            (client.post(f"{API}/plans/import", json=ragged), 422, "segment 0 (move)"),
+            (client.post(f"{API}/plans/import", json={**doc, "segments": []}), 422, "without segments"),
+            (client.post(f"{API}/grasps", json={"object": "mug", "weights": zero}), 422, "at least one GC5 weight"),
+            (client.post(f"{API}/plans", json={"object": "mug", "robot": "r" * 300}), 422, "at most 64 characters"),
+            (client.get(f"{API}/robots/{'r' * 300}"), 404, "unknown robot"),
+            (client.get(f"{API}/objects/{'o' * 300}"), 404, "unknown object"),
+            (client.get(f"{API}/scenes/{'s' * 300}"), 404, "unknown scene"),
+            (client.post(f"{API}/plans", json={"object": "mug", "T_world_object": T_tiny}), 422, "rigid transform")):
+        assert_problem(r, status)
+        assert words in r.json()["detail"], r.json()
