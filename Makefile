@@ -52,6 +52,7 @@ bench: $(FULL)
 	$(BIN)/python bench/suggest.py
 	$(BIN)/python bench/first_render.py
 	$(BIN)/python bench/reliability.py
+	$(BIN)/python bench/batch.py
 
 objects: $(STAMP)
 	$(BIN)/python objects/generate.py

@@ -409,6 +409,7 @@ def _placed(obj: str, robot: Optional[str], scene: str, at: str):
 
 from . import cli_library  # noqa: E402,F401  (registers objects, robots, scenes)
 from . import cli_robot  # noqa: E402,F401  (registers robot init)
+from . import cli_batch  # noqa: E402,F401  (registers batch)
 
 
 def main() -> None:
@@ -439,5 +440,7 @@ def _is_number(s: str) -> bool:
         return False
 
 
-if __name__ == "__main__":
-    main()
+if __name__ == "__main__":  # python -m studio.cli: run the imported module's app, which the
+    from studio.cli import main as _main  # cli_* modules registered their commands on
+
+    _main()

@@ -54,6 +54,22 @@ def report(plan_id: str, request: Request, store: StoreDep):
     return _page(request, "report.html", "text/html")
 
 
+@router.get("/batches/{name}")
+def batch_report(name: str, store: StoreDep):
+    """A batch's report (``hstudio batch``, default output ``<data folder>/batches/<name>``)."""
+    from ...store import check_name
+
+    try:
+        check_name(name, "batch name")
+    except Exception:  # noqa: BLE001 - the same 404 as an unknown batch
+        raise ApiError(404, f"no batch {name[:64]!r}") from None
+    path = store.root / "batches" / name / "report.html"
+    if not path.is_file():
+        raise ApiError(404, f"no batch report {name!r} in the data folder: hstudio batch … --out "
+                            f"<data folder>/batches/{name} writes one")
+    return FileResponse(path, media_type="text/html")
+
+
 @router.get("/studio")
 def studio_link(request: Request, store: StoreDep, object: str | None = None, plan: str | None = None):
     """To the 3D studio; ``?object=NAME`` or ``?plan=ID``: the tab it opens shows that object or plan."""

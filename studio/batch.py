@@ -1,0 +1,249 @@
+"""Batch planning: every object of a dataset (a folder of object.yaml files or meshes, or a
+manifest) x robots x scenes x modes x seeds, each result kept as it finishes.
+
+The output folder holds ``tasks.json`` (the whole task list), one ``rows/<id>.json`` per finished
+task (inputs, status, reason, chosen mode, times, the funnel's counts, the referee's checks) and,
+for a plan, ``plans/<id>.json``; each file is written atomically, so a killed run loses only the
+tasks in flight, and a rerun skips every task that has its row. ``index.jsonl`` and ``index.csv``
+gather the rows when a run ends. ``run_group`` is the one task function of every executor
+(``studio.batch_exec``): the tasks of one object, in one worker, so that its per-object caches
+(grasp candidates, BVHs, seed tables) pay off.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from . import progress
+from .errors import StudioError
+from .objects import MESH_SUFFIXES, atomic_write_text
+
+MODES = ("auto", "direct", "h2g2")
+MANIFEST_SUFFIXES = (".yaml", ".yml", ".json", ".csv")
+_WARM: set[str] = set()  # objects this process has planned already (their caches are warm)
+
+
+@dataclass(frozen=True)
+class Task:
+    """One plan of a batch: ``object`` a library name or a path to an object.yaml or mesh;
+    ``placement`` an optional 4x4 T_world_object (lists) or None (the scene's default spot)."""
+
+    object: str
+    robot: str = "humanoid"
+    scene: str = "default"
+    mode: str = "auto"
+    seed: int = 0
+    placement: tuple | None = None
+    cls: str = ""
+
+    @property
+    def id(self) -> str:
+        key = json.dumps([self.object, self.robot, self.scene, self.mode, self.seed, self.placement])
+        return hashlib.sha1(key.encode()).hexdigest()[:16]
+
+    def as_dict(self) -> dict:
+        return {**asdict(self), "id": self.id, "placement": None if self.placement is None else
+                [list(r) for r in self.placement]}
+
+
+def object_class(name: str) -> str:
+    """A dataset object's class for the report: the last word of its name (``large_clamp`` ->
+    'clamp', ``master_chef_can`` -> 'can'); a manifest may say ``class`` instead."""
+    return name.replace("-", "_").rstrip("_").split("_")[-1] or name
+
+
+def _objects_in(folder: Path) -> list[Path]:
+    """A folder's objects: every object.yaml below it, else every mesh (one object each)."""
+    yamls = sorted(p for p in folder.rglob("object.yaml") if not any(s.startswith(".") for s in p.parts))
+    if yamls:
+        return yamls
+    return sorted(p for p in folder.rglob("*") if p.is_file() and p.suffix.lower().lstrip(".") in MESH_SUFFIXES)
+
+
+def _manifest_rows(path: Path) -> list[dict]:
+    text = path.read_text()
+    if path.suffix == ".csv":
+        return [dict(r) for r in csv.DictReader(io.StringIO(text))]
+    if path.suffix == ".json":
+        data = json.loads(text)
+    else:
+        import yaml
+
+        data = yaml.safe_load(text)
+    rows = data.get("tasks") if isinstance(data, dict) else data
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        raise StudioError(f"{path.name}: a manifest is a list of tasks (or {{tasks: [...]}}), each a mapping with "
+                          "object and optionally robot, scene, mode, seed, placement, class")
+    return rows
+
+
+def tasks_from(source: str | Path, robots=("humanoid",), scenes=("default",), modes=("auto",), seeds=(0,)) -> list[Task]:
+    """The tasks of ``source``: a folder (its objects x robots x scenes x modes x seeds), a
+    manifest (.yaml/.json/.csv rows; a row's missing fields take the first of each list, a row
+    without ``robot`` is planned with every robot given, and so on), or library names
+    (comma-separated). Objects given by path are made absolute."""
+    for m in modes:
+        if m not in MODES:
+            raise StudioError(f"unknown mode {m!r}; valid: {', '.join(MODES)}")
+    src = Path(str(source))
+    out: list[Task] = []
+    if src.is_dir():
+        objs = [(str(p.resolve()), object_class(p.parent.name if p.name == "object.yaml" else p.stem))
+                for p in _objects_in(src)]
+        if not objs:
+            raise StudioError(f"{src}: no object.yaml or mesh ({', '.join(MESH_SUFFIXES)}) below it")
+        rows = [{"object": o, "class": c} for o, c in objs]
+    elif src.is_file() and src.suffix.lower() in MANIFEST_SUFFIXES:
+        rows = _manifest_rows(src)
+        for r in rows:
+            o = str(r.get("object", ""))
+            if not o:
+                raise StudioError(f"{src.name}: a task has no object: {r}")
+            if ("/" in o or Path(o).suffix) and not Path(o).is_absolute():
+                r["object"] = str((src.parent / o).resolve())
+    elif src.is_file():
+        rows = [{"object": str(src.resolve())}]
+    else:
+        rows = [{"object": n.strip()} for n in str(source).split(",") if n.strip()]
+    for r in rows:
+        name = Path(r["object"]).parent.name if r["object"].endswith("object.yaml") else Path(r["object"]).stem
+        cls = str(r.get("class") or object_class(name))
+        T = r.get("placement")
+        T = None if T in (None, "") else tuple(tuple(float(x) for x in row) for row in (json.loads(T) if isinstance(T, str) else T))
+        for robot in ([r["robot"]] if r.get("robot") else robots):
+            for scene in ([r["scene"]] if r.get("scene") else scenes):
+                for mode in ([r["mode"]] if r.get("mode") else modes):
+                    for seed in ([int(r["seed"])] if str(r.get("seed", "")) != "" else seeds):
+                        out.append(Task(r["object"], robot, scene, mode, int(seed), T, cls))
+    unique: dict[str, Task] = {}
+    for t in out:
+        unique.setdefault(t.id, t)  # (a task listed twice is planned once)
+    return list(unique.values())
+
+
+def by_object(tasks: list[Task]) -> list[list[Task]]:
+    """The tasks grouped by object, largest group first (the pool's long poles start early)."""
+    groups: dict[str, list[Task]] = {}
+    for t in tasks:
+        groups.setdefault(t.object, []).append(t)
+    return sorted(groups.values(), key=len, reverse=True)
+
+
+@dataclass
+class Output:
+    """The output folder of a batch (see the module docstring)."""
+
+    root: Path
+    rows: Path = field(init=False)
+    plans: Path = field(init=False)
+
+    def __post_init__(self):
+        self.root = Path(self.root)
+        self.rows, self.plans = self.root / "rows", self.root / "plans"
+        for d in (self.rows, self.plans):
+            d.mkdir(parents=True, exist_ok=True)
+
+    def done(self) -> set[str]:
+        return {p.stem for p in self.rows.glob("*.json")}
+
+    def read_rows(self, order: list[Task] | None = None) -> list[dict]:
+        rows = {}
+        for p in self.rows.glob("*.json"):
+            try:
+                rows[p.stem] = json.loads(p.read_text())
+            except ValueError:  # (an atomic write never leaves half a file; a hand-edited one may)
+                continue
+        if order is None:
+            return sorted(rows.values(), key=lambda r: (r["object"], r["robot"], r["scene"], r["mode_requested"], r["seed"]))
+        return [rows[t.id] for t in order if t.id in rows]
+
+    def write_index(self, tasks: list[Task]) -> list[dict]:
+        """index.jsonl and index.csv: one row per finished task, in the task list's order."""
+        rows = self.read_rows(tasks)
+        atomic_write_text(self.root / "index.jsonl", "".join(json.dumps(r, sort_keys=True) + "\n" for r in rows))
+        cols = ["id", "object", "class", "robot", "scene", "mode_requested", "seed", "status", "reason", "mode",
+                "candidates", "feasible", "plan_time", "cold", "checks_failed", "worker"]
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({**r, "reason": str(r.get("reason", ""))[:300]})
+        atomic_write_text(self.root / "index.csv", buf.getvalue())
+        return rows
+
+
+def _counts(plan) -> tuple[int | None, int | None]:
+    """(candidates, GC5-feasible) from the plan's funnel: the most candidates any stage took in,
+    and the first GC5-feasible count it reports."""
+    cand = max((s.entered for s in plan.funnel), default=None)
+    feas = next((c.n for s in plan.funnel for c in s.counts if "gc5" in c.id), None)
+    return cand, feas
+
+
+def run_task(task: Task, out: Output) -> dict:
+    """Plan one task; write its plan (if any) and then its row, atomically. A task that raises
+    is a row with status 'error' and the exception: the batch goes on."""
+    import os
+
+    from .planner import plan_handover
+    from .planner.plan_json import plan_json
+    from .planner.referee import referee
+
+    cold = task.object not in _WARM
+    t0 = time.perf_counter()
+    stem = Path(task.object).parent.name if task.object.endswith("object.yaml") else Path(task.object).stem
+    row = {**task.as_dict(), "class": task.cls or object_class(stem), "mode_requested": task.mode,
+           "worker": os.getpid(), "cold": cold}
+    row.pop("cls", None)
+    row.pop("mode", None)
+    try:
+        obj = task.object
+        scene = task.scene
+        if task.placement is not None:
+            from .objects import load_object
+            from .scene import load_scene, scene_with
+
+            model = load_object(obj)
+            scene = scene_with(load_scene(scene), object_name=model.name, object_model=model,
+                               T_world_object=[list(r) for r in task.placement])
+            obj = model.name
+        plan = plan_handover(obj, task.robot, scene, mode=task.mode, seed=task.seed)
+        text = plan_json(plan, include_timing=False)
+        from .planner.plan_json import PlanDoc
+
+        verdict = referee(PlanDoc.model_validate_json(text))
+        cand, feas = _counts(plan)
+        atomic_write_text(out.plans / f"{task.id}.json", text + "\n")
+        row.update(status=plan.status, reason=plan.reason, mode=plan.mode, candidates=cand, feasible=feas,
+                   plan_time=round(time.perf_counter() - t0, 3),
+                   checks={c.name: {"ok": c.ok, "figure": c.figure} for c in verdict.checks},
+                   checks_failed=sum(not c.ok for c in verdict.checks))
+    except Exception as exc:  # noqa: BLE001 - recorded with its error; the batch goes on
+        row.update(status="error", reason=f"{type(exc).__name__}: {str(exc)[:500]}", mode=None, candidates=None,
+                   feasible=None, plan_time=round(time.perf_counter() - t0, 3), checks={}, checks_failed=None)
+    _WARM.add(task.object)
+    atomic_write_text(out.rows / f"{task.id}.json", json.dumps(row, sort_keys=True, default=str))
+    return row
+
+
+def run_group(tasks: list[dict], root: str) -> list[str]:
+    """In a worker (any executor): the tasks (``Task.as_dict``) of one object, in order, each
+    announced as done (``progress.stage('done <id>')``); tasks with a row already are skipped.
+    Returns the ids it ran."""
+    out = Output(Path(root))
+    done, ran = out.done(), []
+    for d in tasks:
+        t = Task(d["object"], d["robot"], d["scene"], d["mode"], int(d["seed"]),
+                 None if d.get("placement") is None else tuple(tuple(r) for r in d["placement"]), d.get("cls", ""))
+        if t.id in done:
+            continue
+        run_task(t, out)
+        ran.append(t.id)
+        progress.stage(f"done {t.id}")
+    return ran
