@@ -47,6 +47,11 @@ class Task:
         key = json.dumps([self.object, self.robot, self.scene, self.mode, self.seed, self.placement])
         return hashlib.sha1(key.encode()).hexdigest()[:16]
 
+    @staticmethod
+    def from_dict(d: dict) -> "Task":
+        return Task(d["object"], d["robot"], d["scene"], d["mode"], int(d["seed"]),
+                    None if d.get("placement") is None else tuple(tuple(r) for r in d["placement"]), d.get("cls", ""))
+
     def as_dict(self) -> dict:
         return {**asdict(self), "id": self.id, "placement": None if self.placement is None else
                 [list(r) for r in self.placement]}
@@ -109,6 +114,9 @@ def tasks_from(source: str | Path, robots=("humanoid",), scenes=("default",), mo
                 r["object"] = str((src.parent / o).resolve())
     elif src.is_file():
         rows = [{"object": str(src.resolve())}]
+    elif "/" in str(source) or src.suffix:
+        raise StudioError(f"{source}: no such folder or file; give a folder of object.yaml files or meshes, a manifest "
+                          f"({', '.join(MANIFEST_SUFFIXES)}) or library names (mug,book)")
     else:
         rows = [{"object": n.strip()} for n in str(source).split(",") if n.strip()]
     for r in rows:
@@ -197,11 +205,7 @@ def run_task(task: Task, out: Output) -> dict:
 
     cold = task.object not in _WARM
     t0 = time.perf_counter()
-    stem = Path(task.object).parent.name if task.object.endswith("object.yaml") else Path(task.object).stem
-    row = {**task.as_dict(), "class": task.cls or object_class(stem), "mode_requested": task.mode,
-           "worker": os.getpid(), "cold": cold}
-    row.pop("cls", None)
-    row.pop("mode", None)
+    row = _row(task, worker=os.getpid(), cold=cold)
     try:
         obj = task.object
         scene = task.scene
@@ -232,6 +236,21 @@ def run_task(task: Task, out: Output) -> dict:
     return row
 
 
+def _row(task: Task, **extra) -> dict:
+    stem = Path(task.object).parent.name if task.object.endswith("object.yaml") else Path(task.object).stem
+    row = {**task.as_dict(), "class": task.cls or object_class(stem), "mode_requested": task.mode, **extra}
+    row.pop("cls", None)
+    row.pop("mode", None)
+    return row
+
+
+def record_stopped(out: Output, task: Task, reason: str) -> None:
+    """The row of a task whose worker was stopped at a time limit: status 'timeout'."""
+    row = _row(task, worker=None, cold=None, status="timeout", reason=reason, mode=None, candidates=None,
+               feasible=None, plan_time=None, checks={}, checks_failed=None)
+    atomic_write_text(out.rows / f"{task.id}.json", json.dumps(row, sort_keys=True, default=str))
+
+
 def run_group(tasks: list[dict], root: str) -> list[str]:
     """In a worker (any executor): the tasks (``Task.as_dict``) of one object, in order, each
     announced as done (``progress.stage('done <id>')``); tasks with a row already are skipped.
@@ -239,8 +258,7 @@ def run_group(tasks: list[dict], root: str) -> list[str]:
     out = Output(Path(root))
     done, ran = out.done(), []
     for d in tasks:
-        t = Task(d["object"], d["robot"], d["scene"], d["mode"], int(d["seed"]),
-                 None if d.get("placement") is None else tuple(tuple(r) for r in d["placement"]), d.get("cls", ""))
+        t = Task.from_dict(d)
         if t.id in done:
             continue
         run_task(t, out)

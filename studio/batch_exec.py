@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from . import progress
-from .batch import Output, Task, by_object, run_group
+from .batch import Output, Task, by_object, record_stopped, run_group
 from .errors import StudioError
 from .objects import atomic_write_text
 
@@ -27,9 +27,11 @@ def ray_available() -> bool:
 
 
 def run_batch(tasks: list[Task], root: str | Path, *, executor: str = "local", workers: int = 2,
-              address: Optional[str] = None, on_done: Optional[Callable[[str], None]] = None) -> dict:
+              address: Optional[str] = None, on_done: Optional[Callable[[str], None]] = None,
+              task_timeout: Optional[float] = 300.0) -> dict:
     """Run the tasks that have no row yet in ``root``; then write the index. ``on_done(id)`` is
-    called as each task finishes (for a progress bar). Returns a summary: tasks, skipped (done
+    called as each task finishes (for a progress bar). ``task_timeout`` [s] bounds a task on the
+    local pool (its row says 'timeout'; Ray's tasks are not bounded here). Returns a summary: tasks, skipped (done
     before), ran, failed groups (a worker that died: their remaining tasks are left for a rerun),
     wall time [s], executor."""
     if executor not in EXECUTORS:
@@ -53,7 +55,7 @@ def run_batch(tasks: list[Task], root: str | Path, *, executor: str = "local", w
             for g in groups:
                 run_group(g, str(out.root))
     elif executor == "local":
-        failed = _local(groups, out, workers, stage)
+        failed = _local(groups, out, workers, stage, task_timeout)
     else:
         failed = _ray(groups, out, workers, address, stage)
     rows = out.write_index(tasks)
@@ -62,20 +64,39 @@ def run_batch(tasks: list[Task], root: str | Path, *, executor: str = "local", w
             "workers": 1 if executor == "serial" else workers}
 
 
-def _local(groups: list[list[dict]], out: Output, workers: int, stage) -> list[str]:
+def _local(groups: list[list[dict]], out: Output, workers: int, stage, task_timeout: float | None) -> list[str]:
+    """On the worker pool. A group past ``task_timeout`` x its tasks has its worker stopped: the task
+    in flight gets a row with status 'timeout' (so no rerun repeats it) and the rest of the group
+    goes back to the pool."""
     from .jobs import _warm
-    from .workers import WorkerPool
+    from .workers import TaskTimeout, WorkerPool
 
     ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
     pool = WorkerPool(max(1, workers), ctx, initializer=_warm)
     failed = []
+
+    def submit(g):
+        return g, pool.submit(run_group, g, str(out.root), on_stage=stage,
+                              timeout=task_timeout * len(g) if task_timeout else None)
+
     try:
-        futures = [(g[0]["object"], pool.submit(run_group, g, str(out.root), on_stage=stage)) for g in groups]
-        for obj, fut in futures:
+        futures = [submit(g) for g in groups]
+        k = 0
+        while k < len(futures):
+            g, fut = futures[k]
+            k += 1
             try:
                 fut.result()
+            except TaskTimeout as exc:
+                done = out.done()
+                left = [t for t in g if Task.from_dict(t).id not in done]
+                if left:
+                    record_stopped(out, Task.from_dict(left[0]), f"stopped at the batch's time limit ({exc})")
+                    stage(f"done {Task.from_dict(left[0]).id}")
+                    if left[1:]:
+                        futures.append(submit(left[1:]))
             except Exception as exc:  # noqa: BLE001 - a worker that died; its rows so far are kept
-                failed.append(f"{obj}: {exc}")
+                failed.append(f"{g[0]['object']}: {exc}")
     finally:
         pool.shutdown()
     return failed

@@ -84,8 +84,8 @@ def per_object(rows: list[dict]) -> list[dict]:
         groups[r["object"]].append(r)
     out = []
     for obj, rs in sorted(groups.items()):
-        cold = [r["plan_time"] for r in rs if r.get("cold")]
-        warm = [r["plan_time"] for r in rs if not r.get("cold")]
+        cold = [r["plan_time"] for r in rs if r.get("cold") and r.get("plan_time") is not None]
+        warm = [r["plan_time"] for r in rs if not r.get("cold") and r.get("plan_time") is not None]
         out.append({"object": Path(obj).parent.name if obj.endswith("object.yaml") else Path(obj).stem if "/" in obj else obj,
                     "class": rs[0].get("class", ""), "tasks": len(rs), "ok": sum(r["status"] == "ok" for r in rs),
                     "candidates": max((r["candidates"] or 0) for r in rs), "feasible": max((r["feasible"] or 0) for r in rs),
@@ -128,8 +128,8 @@ def render(rows: list[dict], title: str, previous: list[dict] | None = None) -> 
              f"<h1>{_e(title)}</h1><p id='summary'>{len(rows)} tasks, {len(objs)} objects: "
              + ", ".join(f"<b>{_e(s)}</b> {n}" for s, n in statuses.most_common()) + "</p>",
              "<div class='plots'>", _bars("success by object class", sorted((c, v[0], v[1]) for c, v in by_class.items())),
-             _histogram("plan time [s]", [r["plan_time"] for r in rows if r.get("cold")],
-                        [r["plan_time"] for r in rows if not r.get("cold")]), "</div>"]
+             _histogram("plan time [s]", [r["plan_time"] for r in rows if r.get("cold") and r.get("plan_time") is not None],
+                        [r["plan_time"] for r in rows if not r.get("cold") and r.get("plan_time") is not None]), "</div>"]
     if previous is not None:
         d = diff(rows, previous)
         n = Counter(x["kind"] for x in d)
@@ -150,7 +150,8 @@ def render(rows: list[dict], title: str, previous: list[dict] | None = None) -> 
                          "cold", "checks failed"],
                         [[Path(r["object"]).stem if "/" in r["object"] else r["object"], r["robot"], r["scene"],
                           r["mode_requested"], r["seed"], r["status"], r.get("mode") or "", r.get("reason", ""),
-                          float(r["plan_time"]), "yes" if r.get("cold") else "", r.get("checks_failed") or 0]
+                          float(r["plan_time"]) if r.get("plan_time") is not None else "", "yes" if r.get("cold") else "",
+                          r.get("checks_failed") or 0]
                          for r in rows]))
     parts.append(f"<script>{SORT_JS}</script></body></html>")
     return "\n".join(parts)

@@ -27,6 +27,8 @@ def batch(source: str = typer.Argument(..., help="a folder of object.yaml files 
           modes: str = typer.Option("auto", help="modes (auto, direct, h2g2), comma-separated"),
           seeds: str = typer.Option("0", help="seeds, comma-separated"),
           workers: int = typer.Option(2, min=1, help="worker processes (or Ray actors)"),
+          task_timeout: float = typer.Option(300.0, min=0.0, help="seconds a task may take on the local pool (0: no "
+                                             "limit); past it its row says timeout and its object's next task goes on"),
           serial: bool = typer.Option(False, help="plan in this process, one task after another"),
           ray: bool = typer.Option(False, "--ray", help="run on Ray (a local one, or --address)"),
           address: Optional[str] = typer.Option(None, help="an existing Ray cluster (implies --ray)"),
@@ -63,7 +65,8 @@ def batch(source: str = typer.Argument(..., help="a folder of object.yaml files 
             bar.update(job, advance=1, rate=f"{rate:.1f} plans/min")
 
         try:
-            summary = run_batch(tasks, root, executor=executor, workers=workers, address=address, on_done=on_done)
+            summary = run_batch(tasks, root, executor=executor, workers=workers, address=address, on_done=on_done,
+                                task_timeout=task_timeout or None)
         except StudioError as exc:
             _fail(exc)
     rows = [r for r in (root / "index.jsonl").read_text().splitlines() if r]

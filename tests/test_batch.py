@@ -52,6 +52,8 @@ def test_tasks_of_a_folder_a_manifest_and_names(tmp_path):
     assert [t.object for t in tasks_from("mug, book")] == ["mug", "book"]
     with pytest.raises(Exception, match="unknown mode 'fast'"):
         tasks_from("mug", modes=("fast",))
+    with pytest.raises(Exception, match="no such folder or file"):
+        tasks_from(tmp_path / "typo_scans")
 
 
 def test_a_task_that_raises_is_recorded_and_the_batch_goes_on(tmp_path):
@@ -101,6 +103,21 @@ def test_a_killed_batch_loses_nothing_and_its_rerun_finishes_it(tmp_path):
     assert len(rows) == 12 and len({x["id"] for x in rows}) == 12
     assert all(x["status"] != "error" for x in rows), [x["reason"] for x in rows if x["status"] == "error"]
     assert {f.name: f.read_bytes() for f in (out / "rows").glob("*.json") if f.name in first} == first  # kept as they were
+
+
+def test_a_task_past_the_time_limit_is_a_timeout_row_and_the_rest_of_its_object_goes_on(tmp_path):
+    """On the local pool with a tiny per-task limit: the task in flight gets a 'timeout' row (a rerun
+    does not repeat it), the object's other tasks go back to the pool, and every task has a row."""
+    from studio.batch_report import write_report
+
+    tasks = tasks_from("mug", modes=("direct", "h2g2", "auto"))
+    s = run_batch(tasks, tmp_path / "out", executor="local", workers=1, task_timeout=0.01)
+    rows = Output(tmp_path / "out").read_rows(tasks)
+    assert len(rows) == 3 and not s["failed_groups"]
+    assert all(r["status"] == "timeout" and "time limit" in r["reason"] for r in rows), rows
+    again = run_batch(tasks, tmp_path / "out", executor="local", workers=1)
+    assert again["skipped"] == 3 and again["ran"] == 0
+    assert "timeout 3" in write_report(tmp_path / "out").read_text()
 
 
 @pytest.mark.skipif(not ray_available(), reason="Ray is not installed (the 'test' extra installs it)")
