@@ -83,13 +83,13 @@ def test_shutdown_stops_a_hung_worker_at_once(pool):
 
 def test_a_plan_job_past_the_limit_ends_as_timeout_with_its_stage(tmp_path):
     store = DataStore(tmp_path)
-    jobs = PlanJobs(store, workers=1, queue_size=2, timeout=0.05)
+    jobs = PlanJobs(store, workers=1, queue_size=2, timeout=0.5)  # (an H2G2 mug takes over a second)
     try:
         jid = jobs.submit({"object": "mug", "mode": "h2g2", "seed": 0})
         rec = jobs.wait(jid, 120)
         assert rec["state"] == "error" and rec["status"] == "timeout"
         assert isinstance(rec["stage"], str) and rec["stage"]
-        assert "time limit of 0.05 s" in rec["error"] and rec["stage"] in rec["error"]
+        assert "time limit of 0.5 s" in rec["error"] and rec["stage"] in rec["error"]
         assert not store.plan_path(jid).exists()
         jobs.timeout = 120.0  # the replaced worker plans the next job
         ok = jobs.wait(jobs.submit({"object": "mug", "mode": "direct", "seed": 0}), 120)

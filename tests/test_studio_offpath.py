@@ -651,14 +651,18 @@ def test_a_plan_past_the_job_limit_says_timeout_and_its_stage(launched, studio, 
     old = jobs.timeout
     page, s = open_page(studio, browser)
     try:
-        jobs.timeout = 0.05
+        jobs.timeout = 0.5  # (an H2G2 mug takes over a second: it stops in a stage it announced)
+        with s.ctx.lock:  # (the mode is not what this tests: set on the server)
+            s.plans.dd_mode.value = "h2g2"
         page.get_by_role("button", name="Plan", exact=True).click()
         wait_for(lambda: "**timeout**" in s.plans.md_plan.content, timeout=120, what="the timeout in the panel")
         text = s.plans.md_plan.content
-        assert "time limit of 0.05 s" in text and "in stage '" in text, text
-        page.get_by_text("time limit of 0.05 s").first.wait_for(state="visible", timeout=20_000)  # (the browser's copy)
+        assert "time limit of 0.5 s" in text and "in stage '" in text, text
+        page.get_by_text("time limit of 0.5 s").first.wait_for(state="visible", timeout=20_000)  # (the browser's copy)
         wait_for(lambda: enabled(page, "Plan"), timeout=10, what="Plan usable again")
         jobs.timeout = old
+        with s.ctx.lock:
+            s.plans.dd_mode.value = "auto"
         plan_here(page, s)
         assert s.timeline.doc is not None and s.timeline.doc.status == "ok"
     finally:
