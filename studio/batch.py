@@ -253,7 +253,8 @@ def record_stopped(out: Output, task: Task, reason: str) -> None:
 
 def run_group(tasks: list[dict], root: str) -> list[str]:
     """In a worker (any executor): the tasks (``Task.as_dict``) of one object, in order, each
-    announced as done (``progress.stage('done <id>')``); tasks with a row already are skipped.
+    announced as it starts and when done (``progress.stage('start <id>')``, ``'done <id>'``); tasks
+    with a row already are skipped.
     Returns the ids it ran."""
     out = Output(Path(root))
     done, ran = out.done(), []
@@ -261,6 +262,7 @@ def run_group(tasks: list[dict], root: str) -> list[str]:
         t = Task.from_dict(d)
         if t.id in done:
             continue
+        progress.stage(f"start {t.id}")
         run_task(t, out)
         ran.append(t.id)
         progress.stage(f"done {t.id}")

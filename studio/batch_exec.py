@@ -65,9 +65,9 @@ def run_batch(tasks: list[Task], root: str | Path, *, executor: str = "local", w
 
 
 def _local(groups: list[list[dict]], out: Output, workers: int, stage, task_timeout: float | None) -> list[str]:
-    """On the worker pool. A group past ``task_timeout`` x its tasks has its worker stopped: the task
-    in flight gets a row with status 'timeout' (so no rerun repeats it) and the rest of the group
-    goes back to the pool."""
+    """On the worker pool. A task past ``task_timeout`` has its worker stopped: that task (the one
+    its worker announced last) gets a row with status 'timeout' (so no rerun repeats it) and the
+    rest of its object's tasks go back to the pool."""
     from .jobs import _warm
     from .workers import TaskTimeout, WorkerPool
 
@@ -76,25 +76,36 @@ def _local(groups: list[list[dict]], out: Output, workers: int, stage, task_time
     failed = []
 
     def submit(g):
-        return g, pool.submit(run_group, g, str(out.root), on_stage=stage,
-                              timeout=task_timeout * len(g) if task_timeout else None)
+        current: list[str] = []
+
+        def listen(name: str) -> None:
+            if name.startswith("start "):
+                current[:] = [name[6:]]
+            stage(name)
+
+        return g, current, pool.submit(run_group, g, str(out.root), on_stage=listen, timeout=task_timeout,
+                                       renew="start ")
 
     try:
         futures = [submit(g) for g in groups]
         k = 0
         while k < len(futures):
-            g, fut = futures[k]
+            g, current, fut = futures[k]
             k += 1
             try:
                 fut.result()
             except TaskTimeout as exc:
                 done = out.done()
+                pending = [Task.from_dict(t) for t in g if Task.from_dict(t).id not in done]
+                # the task its worker announced last; none announced yet: the first it had to run
+                stopped = next((t for t in pending if current and t.id == current[0]), pending[0] if pending else None)
+                if stopped is not None:
+                    record_stopped(out, stopped, f"stopped at the batch's time limit ({exc})")
+                    stage(f"done {stopped.id}")
+                done = out.done()
                 left = [t for t in g if Task.from_dict(t).id not in done]
                 if left:
-                    record_stopped(out, Task.from_dict(left[0]), f"stopped at the batch's time limit ({exc})")
-                    stage(f"done {Task.from_dict(left[0]).id}")
-                    if left[1:]:
-                        futures.append(submit(left[1:]))
+                    futures.append(submit(left))
             except Exception as exc:  # noqa: BLE001 - a worker that died; its rows so far are kept
                 failed.append(f"{g[0]['object']}: {exc}")
     finally:

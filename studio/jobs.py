@@ -204,16 +204,20 @@ class PlanJobs:
         except Exception as exc:  # noqa: BLE001 - a bug in the planner: the job records it, the server lives
             out = {"error": f"internal error while planning: {type(exc).__name__}"}
         try:
-            rec = self.store.read_job(job_id)
-        except Exception:  # noqa: BLE001
-            rec = {"id": job_id, "request": request}
-        state = "error" if "error" in out else "done"
-        if state == "done":
-            rec.pop("stage", None)
-        self.store.write_job(job_id, {**rec, **out, "state": state, "finished": time.time()})
-        with self._lock:
-            self._active.pop(job_id, None)
-            self._durations.append(time.perf_counter() - t0)
+            try:
+                rec = self.store.read_job(job_id)
+            except Exception:  # noqa: BLE001
+                rec = {"id": job_id, "request": request}
+            state = "error" if "error" in out else "done"
+            if state == "done":
+                rec.pop("stage", None)
+            self.store.write_job(job_id, {**rec, **out, "state": state, "finished": time.time()})
+        except Exception:  # noqa: BLE001 - a record that cannot be written (disk full): logged, the slot freed
+            log.exception("could not record the end of plan job %s", job_id)
+        finally:
+            with self._lock:
+                self._active.pop(job_id, None)
+                self._durations.append(time.perf_counter() - t0)
 
     def _resume(self) -> None:
         """Run again the jobs a previous server left queued or running, unless one was started

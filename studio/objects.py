@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -196,6 +197,7 @@ def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig |
 
 
 _OBJECT_CACHE: "OrderedDict[tuple, ObjectModel]" = OrderedDict()
+_CACHE_LOCK = threading.Lock()
 CACHE_FACES = 2_000_000  # the loaded objects one process keeps, least recently used first out (~120 16k-face scans)
 
 
@@ -208,17 +210,19 @@ def _load_annotated(path: Path, config: PlannerConfig) -> ObjectModel:
     folder = path.parent
     stamp = tuple(sorted((f.name, f.stat().st_mtime_ns) for f in folder.iterdir() if f.is_file()))
     key = (str(path.resolve()), stamp, config.limits)
-    hit = _OBJECT_CACHE.get(key)
-    if hit is not None:
-        _OBJECT_CACHE.move_to_end(key)
-        return hit
+    with _CACHE_LOCK:  # (the API's routes load objects from several threads)
+        hit = _OBJECT_CACHE.get(key)
+        if hit is not None:
+            _OBJECT_CACHE.move_to_end(key)
+            return hit
     hit = _parse_annotated(path, config)
-    for old in [k for k in _OBJECT_CACHE if k[0] == key[0]]:  # the file's earlier versions
-        del _OBJECT_CACHE[old]
-    _OBJECT_CACHE[key] = hit
-    total = sum(len(o.mesh.faces) for o in _OBJECT_CACHE.values())
-    while total > CACHE_FACES and len(_OBJECT_CACHE) > 1:
-        total -= len(_OBJECT_CACHE.popitem(last=False)[1].mesh.faces)
+    with _CACHE_LOCK:
+        for old in [k for k in _OBJECT_CACHE if k[0] == key[0]]:  # the file's earlier versions
+            del _OBJECT_CACHE[old]
+        _OBJECT_CACHE[key] = hit
+        total = sum(len(o.mesh.faces) for o in _OBJECT_CACHE.values())
+        while total > CACHE_FACES and len(_OBJECT_CACHE) > 1:
+            total -= len(_OBJECT_CACHE.popitem(last=False)[1].mesh.faces)
     return hit
 
 

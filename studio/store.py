@@ -319,7 +319,8 @@ class DataStore:
             raise NotFoundError(f"no plan job {job_id!r}")
         rec = json.loads(p.read_text())
         plan_path = self.plan_path(job_id)
-        if rec.get("state") != "done" and plan_path.is_file() and time.time() - plan_path.stat().st_mtime > RECORD_LAG:
+        if rec.get("state") in ("queued", "running") and plan_path.is_file() \
+                and time.time() - plan_path.stat().st_mtime > RECORD_LAG:
             # the worker wrote the plan and the server died before the record caught up: the plan says
             # how it ended, so the record does too (never "done" with no status). A fresh plan is
             # left to the server, whose record (with the timing) follows within milliseconds.

@@ -43,6 +43,7 @@ class _Task:
     args: tuple
     timeout: Optional[float]
     on_stage: Optional[Callable[[str], None]]
+    renew: Optional[str] = None
 
 
 def _worker_main(conn, initializer, initargs) -> None:
@@ -67,8 +68,10 @@ def _worker_main(conn, initializer, initargs) -> None:
         try:
             with progress.listening(lambda name: conn.send(("stage", name))):
                 out = ("ok", fn(*args))
-        except BaseException as exc:  # noqa: BLE001 - handed to the parent, which decides
+        except Exception as exc:  # noqa: BLE001 - handed to the parent, which decides
             out = ("raise", exc)
+        except BaseException as exc:  # noqa: BLE001 - SystemExit, KeyboardInterrupt: a failure of the task
+            out = ("raise", RuntimeError(f"the task raised {type(exc).__name__}"))
         try:
             conn.send(out)
         except Exception as exc:  # noqa: BLE001 - an exception or result that does not pickle
@@ -94,9 +97,13 @@ class _Slot(threading.Thread):
             try:
                 result = self._run(task)
             except BaseException as exc:  # noqa: BLE001 - the task's failure belongs to its future
-                task.future.set_exception(exc)
+                outcome = (task.future.set_exception, exc)
             else:
-                task.future.set_result(result)
+                outcome = (task.future.set_result, result)
+            try:
+                outcome[0](outcome[1])  # (runs the future's callbacks: theirs to fail, not this thread's)
+            except BaseException:  # noqa: BLE001
+                log.exception("a task's completion failed")
 
     def _spawn(self) -> None:
         parent, child = self.pool.ctx.Pipe()
@@ -104,7 +111,11 @@ class _Slot(threading.Thread):
                                   name=f"hstudio-worker-{self.index}", daemon=True)
         p.start()
         child.close()
-        self.proc, self.conn = p, parent
+        with self._lock:
+            self.proc, self.conn = p, parent
+        if self.pool.closed:  # shutdown ran while it started: it saw no process to stop
+            self.discard()
+            raise WorkerDied("the pool is shutting down")
         self._receive(math.inf, want="ready")
 
     def _receive(self, deadline: float, want: str = "ok", task: Optional[_Task] = None, stage: list | None = None):
@@ -131,6 +142,8 @@ class _Slot(threading.Thread):
             if kind == "stage":
                 if stage is not None:
                     stage.append(value)
+                if task is not None and task.renew and task.timeout and str(value).startswith(task.renew):
+                    deadline = time.monotonic() + task.timeout  # (a task of many: each part has the limit)
                 if task is not None and task.on_stage is not None:
                     try:
                         task.on_stage(value)
@@ -146,7 +159,10 @@ class _Slot(threading.Thread):
             raise WorkerDied("the pool is shutting down")
         if self.proc is None or not self.proc.is_alive():
             self._spawn()
-        self.conn.send((task.fn, task.args))
+        conn = self.conn
+        if self.pool.closed or conn is None:
+            raise WorkerDied("the pool is shutting down")
+        conn.send((task.fn, task.args))
         deadline = time.monotonic() + task.timeout if task.timeout else math.inf
         return self._receive(deadline, "ok", task, [])
 
@@ -174,17 +190,21 @@ class WorkerPool:
     def __init__(self, workers: int, ctx, initializer: Optional[Callable] = None, initargs: tuple = ()):
         self.ctx, self.initializer, self.initargs = ctx, initializer, initargs
         self.closed = False
+        self._submit_lock = threading.Lock()
         self._tasks: queue.Queue = queue.Queue()
         self._slots = [_Slot(self, i) for i in range(max(1, int(workers)))]
         for s in self._slots:
             s.start()
 
     def submit(self, fn: Callable, *args, timeout: Optional[float] = None,
-               on_stage: Optional[Callable[[str], None]] = None) -> Future:
-        if self.closed:
-            raise RuntimeError("the worker pool is shut down")
-        fut: Future = Future()
-        self._tasks.put(_Task(fut, fn, args, timeout, on_stage))
+               on_stage: Optional[Callable[[str], None]] = None, renew: Optional[str] = None) -> Future:
+        """``renew``: a stage whose name starts with it restarts the ``timeout`` (a task made of parts,
+        each with the limit)."""
+        with self._submit_lock:
+            if self.closed:
+                raise RuntimeError("the worker pool is shut down")
+            fut: Future = Future()
+            self._tasks.put(_Task(fut, fn, args, timeout, on_stage, renew))
         return fut
 
     def processes(self) -> list:
@@ -194,7 +214,8 @@ class WorkerPool:
     def shutdown(self, wait: bool = False) -> None:
         """Stop taking tasks. ``wait``: finish the queued ones first; else cancel them and stop the
         workers now (a running task fails with WorkerDied). Either way no worker outlives this."""
-        self.closed = True
+        with self._submit_lock:  # (no task is queued behind the stop signals)
+            self.closed = True
         if not wait:
             while True:
                 try:

@@ -27,6 +27,13 @@ def _pid() -> int:
     return os.getpid()
 
 
+def _parts(n: int, each: float) -> int:
+    for k in range(n):
+        progress.stage(f"part {k}")
+        time.sleep(each)
+    return n
+
+
 def _fail() -> None:
     raise ValueError("bad input 42")
 
@@ -40,15 +47,15 @@ def pool():
 
 def test_a_task_past_its_limit_is_stopped_and_only_it_fails(pool):
     seen = []
-    hung = pool.submit(_hang, 600.0, timeout=1.0, on_stage=seen.append)
+    hung = pool.submit(_hang, 600.0, timeout=5.0, on_stage=seen.append)  # (the other worker serves the rest meanwhile)
     time.sleep(0.2)
     others = [pool.submit(_pid, timeout=30.0) for _ in range(4)]  # served by the other worker meanwhile
     t0 = time.monotonic()
     with pytest.raises(TaskTimeout) as err:
         hung.result(timeout=60)
-    assert time.monotonic() - t0 < 10  # (stopped at its limit, not after its 600 s)
-    assert err.value.stage == "about to hang" and err.value.limit == 1.0
-    assert "time limit of 1 s" in str(err.value) and "'about to hang'" in str(err.value)
+    assert time.monotonic() - t0 < 30  # (stopped at its limit, not after its 600 s)
+    assert err.value.stage == "about to hang" and err.value.limit == 5.0
+    assert "time limit of 5 s" in str(err.value) and "'about to hang'" in str(err.value)
     assert seen == ["about to hang"]
     pids = {f.result(timeout=60) for f in others}
     assert len(pids) == 1  # one worker took them all while the other hung
@@ -58,6 +65,15 @@ def test_a_task_past_its_limit_is_stopped_and_only_it_fails(pool):
     after = {f.result(timeout=60) for f in runs}
     assert len(after) == 2 and pids < after
     assert {p.pid for p in pool.processes()} == after
+
+
+def test_a_task_of_parts_has_the_limit_for_each_part_when_asked(pool):
+    """``renew``: each announced part restarts the limit (a batch's tasks of one object), so 4 parts
+    of 0.4 s pass a 1 s limit that the whole (1.6 s) would not."""
+    assert pool.submit(_parts, 4, 0.4, timeout=1.0, renew="part ").result(timeout=60) == 4
+    with pytest.raises(TaskTimeout) as err:
+        pool.submit(_parts, 4, 0.4, timeout=1.0).result(timeout=60)
+    assert err.value.stage in ("part 1", "part 2")
 
 
 def test_an_exception_in_a_task_is_its_result_and_the_worker_lives(pool):

@@ -48,16 +48,20 @@ def hide_folders(**folders) -> None:
     defaults = {"install": Path(__file__).resolve().parents[2], "python": sys.prefix, "tmp": tempfile.gettempdir(),
                 "home": os.path.expanduser("~")}
     for label, folder in {**defaults, **folders}.items():
-        if folder and len(str(folder)) > 1:
-            _ROOTS[str(Path(folder).resolve())] = f"<{label}>"
-            _ROOTS[str(folder)] = f"<{label}>"
+        if folder:
+            for p in {str(Path(folder).resolve()), str(folder)}:
+                if p.startswith("/") and len(p) > 1:  # (absolute paths only: 'data' is also a word)
+                    _ROOTS[p.rstrip("/")] = f"<{label}>"
 
 
 def hidden(text: str) -> str:
-    """``text`` with the registered server folders replaced (longest first)."""
+    """``text`` with the registered server folders replaced (longest first), each where a path
+    begins and ends (``/root`` is not hidden inside ``/rootfs``)."""
+    import re
+
     for root in sorted(_ROOTS, key=len, reverse=True):
         if root in text:
-            text = text.replace(root, _ROOTS[root])
+            text = re.sub(r"(?<![\w.-])" + re.escape(root) + r"(?![\w.-])", _ROOTS[root], text)
     return text
 
 
