@@ -166,8 +166,13 @@ def render(rows: list[dict], title: str, previous: list[dict] | None = None) -> 
 
 def write_report(root: str | Path, previous: str | Path | None = None, title: str | None = None) -> Path:
     """``root``/report.html from its index (and, given, a previous batch's folder)."""
+    import json
+
+    from .batch import Task
+
     out = Output(Path(root))
-    rows = out.read_rows()
+    listed = out.root / "tasks.json"  # (the last run's tasks: as the index, not every row ever written)
+    rows = out.read_rows([Task.from_dict(d) for d in json.loads(listed.read_text())] if listed.is_file() else None)
     prev = Output(Path(previous)).read_rows() if previous else None
     path = out.root / "report.html"
     atomic_write_text(path, render(rows, title or f"Batch {out.root.name}", prev))
