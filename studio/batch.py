@@ -57,6 +57,13 @@ class Task:
                 [list(r) for r in self.placement]}
 
 
+def object_label(obj: str) -> str:
+    """An object as tables and reports name it: an object.yaml's folder, a mesh's stem, or the
+    library name itself (never the server's path)."""
+    p = Path(obj)
+    return p.parent.name if p.name == "object.yaml" else p.stem
+
+
 def object_class(name: str) -> str:
     """A dataset object's class for the report: the last word of its name (``large_clamp`` ->
     'clamp', ``master_chef_can`` -> 'can'); a manifest may say ``class`` instead."""
@@ -99,11 +106,9 @@ def tasks_from(source: str | Path, robots=("humanoid",), scenes=("default",), mo
     src = Path(str(source))
     out: list[Task] = []
     if src.is_dir():
-        objs = [(str(p.resolve()), object_class(p.parent.name if p.name == "object.yaml" else p.stem))
-                for p in _objects_in(src)]
-        if not objs:
+        rows = [{"object": str(p.resolve())} for p in _objects_in(src)]
+        if not rows:
             raise StudioError(f"{src}: no object.yaml or mesh ({', '.join(MESH_SUFFIXES)}) below it")
-        rows = [{"object": o, "class": c} for o, c in objs]
     elif src.is_file() and src.suffix.lower() in MANIFEST_SUFFIXES:
         rows = _manifest_rows(src)
         for r in rows:
@@ -120,8 +125,7 @@ def tasks_from(source: str | Path, robots=("humanoid",), scenes=("default",), mo
     else:
         rows = [{"object": n.strip()} for n in str(source).split(",") if n.strip()]
     for r in rows:
-        name = Path(r["object"]).parent.name if r["object"].endswith("object.yaml") else Path(r["object"]).stem
-        cls = str(r.get("class") or object_class(name))
+        cls = str(r.get("class") or object_class(object_label(r["object"])))
         T = r.get("placement")
         T = None if T in (None, "") else tuple(tuple(float(x) for x in row) for row in (json.loads(T) if isinstance(T, str) else T))
         for robot in ([r["robot"]] if r.get("robot") else robots):
@@ -237,8 +241,8 @@ def run_task(task: Task, out: Output) -> dict:
 
 
 def _row(task: Task, **extra) -> dict:
-    stem = Path(task.object).parent.name if task.object.endswith("object.yaml") else Path(task.object).stem
-    row = {**task.as_dict(), "class": task.cls or object_class(stem), "mode_requested": task.mode, **extra}
+    row = {**task.as_dict(), "class": task.cls or object_class(object_label(task.object)),
+           "mode_requested": task.mode, **extra}
     row.pop("cls", None)
     row.pop("mode", None)
     return row

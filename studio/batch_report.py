@@ -11,7 +11,7 @@ import statistics
 from collections import Counter, defaultdict
 from pathlib import Path
 
-from .batch import Output
+from .batch import Output, object_label
 from .objects import atomic_write_text
 
 CSS = """body{font:14px system-ui,sans-serif;margin:24px;color:#222}table{border-collapse:collapse;margin:8px 0 24px}
@@ -76,13 +76,6 @@ def _histogram(title: str, cold: list[float], warm: list[float], bins: int = 12)
     return "".join(out)
 
 
-def shown(obj: str) -> str:
-    """An object as the report names it: a library name, or its folder's (object.yaml) or file's name
-    (never the server's path)."""
-    p = Path(obj)
-    return p.parent.name if p.name == "object.yaml" else p.stem if ("/" in obj or p.suffix) else obj
-
-
 def per_object(rows: list[dict]) -> list[dict]:
     """One summary per object: tasks, ok, candidates, feasible (most over its tasks), the modes
     chosen, statuses and reasons, cold and median warm plan time, failed checks."""
@@ -93,7 +86,7 @@ def per_object(rows: list[dict]) -> list[dict]:
     for obj, rs in sorted(groups.items()):
         cold = [r["plan_time"] for r in rs if r.get("cold") and r.get("plan_time") is not None]
         warm = [r["plan_time"] for r in rs if not r.get("cold") and r.get("plan_time") is not None]
-        out.append({"object": shown(obj),
+        out.append({"object": object_label(obj),
                     "class": rs[0].get("class", ""), "tasks": len(rs), "ok": sum(r["status"] == "ok" for r in rs),
                     "candidates": max((r["candidates"] or 0) for r in rs), "feasible": max((r["feasible"] or 0) for r in rs),
                     "modes": ", ".join(sorted({str(r.get("mode")) for r in rs if r.get("mode")})),
@@ -118,7 +111,7 @@ def diff(rows: list[dict], previous: list[dict]) -> list[dict]:
             kind = "better" if r["status"] == "ok" else "worse" if p["status"] == "ok" else "changed"
         else:
             kind = "same"
-        out.append({"id": r["id"], "object": shown(r["object"]), "robot": r["robot"], "mode": r["mode_requested"],
+        out.append({"id": r["id"], "object": object_label(r["object"]), "robot": r["robot"], "mode": r["mode_requested"],
                     "was": p["status"], "now": r["status"], "kind": kind,
                     "dt": round((r["plan_time"] or 0) - (p["plan_time"] or 0), 3), "reason": r.get("reason", "")})
     return out
@@ -155,7 +148,7 @@ def render(rows: list[dict], title: str, previous: list[dict] | None = None) -> 
     parts.append("<h2>Tasks</h2>")
     parts.append(_table(["object", "robot", "scene", "mode asked", "seed", "status", "mode", "reason", "time [s]",
                          "cold", "checks failed"],
-                        [[shown(r["object"]), r["robot"], r["scene"],
+                        [[object_label(r["object"]), r["robot"], r["scene"],
                           r["mode_requested"], r["seed"], r["status"], r.get("mode") or "", r.get("reason", ""),
                           float(r["plan_time"]) if r.get("plan_time") is not None else "", "yes" if r.get("cold") else "",
                           r.get("checks_failed") or 0]

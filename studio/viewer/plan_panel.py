@@ -64,8 +64,11 @@ class PlanPanel:
         self.status = "planning"
         self.bt_plan.disabled = True
         self.pb.visible, self.pb.value = True, 5.0
-        self.md_plan.content = f"planning ({self.dd_mode.value})… job `{self.job_id[:8]}`"
+        self.md_plan.content = self._planning(self.job_id)
         threading.Thread(target=self._follow, args=(self.job_id,), daemon=True).start()
+
+    def _planning(self, job_id: str, stage: str = "") -> str:
+        return f"planning ({self.dd_mode.value})… job `{job_id[:8]}`" + (f": {stage}" if stage else "")
 
     def _follow(self, job_id: str) -> None:
         store, t0, stage = self.stage.store, time.monotonic(), None
@@ -75,7 +78,7 @@ class PlanPanel:
             self.pb.value = min(95.0, 5 + 90 * (1 - np.exp(-(time.monotonic() - t0) / 4)))
             if rec.get("stage") and rec["stage"] != stage:  # where the planner is (studio.progress)
                 stage = rec["stage"]
-                self.md_plan.content = f"planning ({self.dd_mode.value})… job `{job_id[:8]}`: {stage}"
+                self.md_plan.content = self._planning(job_id, stage)
             time.sleep(0.1)
         with self.ctx.lock:
             self.pb.visible = False
