@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import UnknownNameError
 from .etiquette import carried_tilts, facing_angles, hazard_toward, held_segments, tilt_deg
-from .plan_json import READABLE, SCHEMA_VERSION, PlanDoc, file_sha256, plan_scene
+from .plan_json import READABLE, SCHEMA_VERSION, PlanDoc, file_sha256
+from .replay import Replay, recovered_base, replay
 
 STATUS = "plan status"
 VEL_TOL = 1e-3  # relative: the velocity limits as TOPP-RA meets them, written to 9 digits
@@ -62,96 +62,9 @@ def referee(doc: PlanDoc, config=None, objects=None) -> Verdict:
     """Judge a plan document. ``config``: the planner config (default ``configs/planner.yaml``);
     ``objects``: name -> ObjectModel for objects outside the library (the data store's uploads).
     Raises UnknownNameError only for a robot this studio does not have."""
-    r = _replay(doc, config, objects)
+    r = replay(doc, config, objects)
     checks = tuple(f(r) for f in CHECKS)
     return Verdict(checks, all(c.ok for c in checks))
-
-
-@dataclass(frozen=True)
-class _Seg:
-    k: int
-    kind: str
-    arm: str
-    t: np.ndarray  # (N,) [s]
-    q: np.ndarray  # (N, dof) [rad]
-    T: np.ndarray  # (N, 4, 4) T_world_tcp
-    gripper: np.ndarray  # (N,) [m]
-
-    @property
-    def at(self) -> str:
-        return f"segment {self.k} ({self.kind}, {self.arm})"
-
-
-@dataclass(frozen=True)
-class _Replay:
-    """What the checks share: the document and config, the robot at the plan's base (named, or for
-    an old plan the one its first sample implies), the well-formed segments (and why the others are
-    not), the rebuilt scene and the object model (or why there is none), the presented pose."""
-
-    doc: PlanDoc
-    config: object
-    robot: object
-    base: np.ndarray | None
-    segs: tuple
-    malformed: tuple
-    scene: object
-    scene_why: str
-    model: object
-    model_why: str
-    presented: np.ndarray | None  # T_world_object (4, 4) where the motion leaves the object
-
-    @property
-    def doc_segments(self) -> list:
-        return [self.doc.segments[s.k] for s in self.segs]
-
-
-# ---- the replay ---------------------------------------------------------------------------------
-def _replay(doc: PlanDoc, config, objects) -> _Replay:
-    from ..config import load_planner_config
-    from ..robots import load_named_robot
-
-    config = config or load_planner_config()
-    try:
-        robot = load_named_robot(doc.robot.name)  # (a name, never a path: a plan must not open files)
-    except UnknownNameError as exc:  # say what the plan needs, not only what there is
-        made = f" (content sha256 {doc.robot.sha256[:12]})" if doc.robot.sha256 else ""
-        exc.args = (f"{exc.args[0]}. The plan was made with robot {doc.robot.name!r}{made}: put its folder in "
-                    "your workspace (hstudio --workspace DIR, docs/robots.md)",)
-        raise
-    segs, malformed = _segments(doc, robot)
-    base = None if doc.robot.T_world_base is None else np.asarray(doc.robot.T_world_base, float)
-    at = base if base is not None else _recovered_base(robot, segs)
-    scene, model, scene_why, model_why = plan_scene(doc, objects, config)
-    presented = None
-    for s, holder, T_tcp_obj in held_segments([doc.segments[s.k] for s in segs], doc.grasps):
-        if s.arm == holder:
-            presented = np.asarray(s.T_world_tcp[-1], float) @ T_tcp_obj
-    return _Replay(doc, config, robot.with_base(robot.base if at is None else at), base, tuple(segs),
-                   tuple(malformed), scene, scene_why, model, model_why, presented)
-
-
-def _segments(doc: PlanDoc, robot):
-    segs, bad = [], []
-    for k, s in enumerate(doc.segments):
-        T, t = np.asarray(s.T_world_tcp, float).reshape(-1, 4, 4), np.asarray(s.t, float)
-        q = np.asarray(s.q, float) if len({len(v) for v in s.q}) <= 1 else np.zeros(0)
-        if s.arm not in robot.arms:
-            bad.append(f"segment {k} ({s.kind}): unknown arm {s.arm!r}; {robot.name}'s: {', '.join(robot.arms)}")
-        elif not (len(q) == len(T) == len(t) == len(s.gripper) > 0):
-            bad.append(f"segment {k} ({s.kind}): t, q, gripper and T_world_tcp differ in length or are empty")
-        elif q.ndim != 2 or q.shape[1] != robot.arm_info(s.arm).dof:
-            bad.append(f"segment {k} ({s.kind}): q has {q.shape[-1]} joints; {s.arm} has {robot.arm_info(s.arm).dof}")
-        else:
-            segs.append(_Seg(k, s.kind, s.arm, t, q, T, np.asarray(s.gripper, float)))
-    return segs, bad
-
-
-def _recovered_base(robot, segs) -> np.ndarray | None:
-    """T_world_base implied by the first sample: T_world_tcp @ T_tcp_base."""
-    if not segs:
-        return None
-    s = segs[0]
-    return s.T[0] @ np.linalg.inv(robot.fk(s.arm, s.q[0])) @ robot.base
 
 
 def _check(name: str, limit, judged: str = ""):
@@ -159,7 +72,7 @@ def _check(name: str, limit, judged: str = ""):
     ``judged`` ('grasps' | 'presentation'): an etiquette check, failed without the object model and
     passed when there is no grasp (or nothing presented) to judge."""
     def register(f):
-        def run(r: _Replay) -> Check:
+        def run(r: Replay) -> Check:
             ok, figure, detail, *lim = (judged and _nothing_to_judge(r, judged)) or f(r)
             lim = lim[0] if lim else limit(r.config) if callable(limit) else limit
             return Check(name, bool(ok), figure, lim, detail)
@@ -169,7 +82,7 @@ def _check(name: str, limit, judged: str = ""):
     return register
 
 
-def _nothing_to_judge(r: _Replay, judged: str):
+def _nothing_to_judge(r: Replay, judged: str):
     if not r.doc.grasps:
         return True, None, "no grasp: nothing to check"
     if r.model is None:
@@ -186,7 +99,7 @@ def _worst(pairs):
 
 # ---- the document and the robot -------------------------------------------------------------------
 @_check("schema version", SCHEMA_VERSION)
-def _schema(r: _Replay):
+def _schema(r: Replay):
     v = r.doc.schema_version
     older = {"1.1": "it names neither its scene, its robot base nor its robot's content",
              "1.2": "it does not pin its robot's content (sha256)"}
@@ -195,19 +108,19 @@ def _schema(r: _Replay):
 
 
 @_check(STATUS, "ok, ≥ 1 segment")
-def _status(r: _Replay):
+def _status(r: Replay):
     d = r.doc
     why = (d.reason or "not ok") if d.status != "ok" else ("" if d.segments else "an 'ok' plan without segments")
     return not why, f"{d.status}, {len(d.segments)} segments", why
 
 
 @_check("segments well-formed [bad]", "0")
-def _shapes(r: _Replay):
+def _shapes(r: Replay):
     return not r.malformed, len(r.malformed), "; ".join(r.malformed[:3])
 
 
 @_check("robot and its base [m]", lambda c: f"≤ {c.motion.fk_tol:g}")
-def _base(r: _Replay):
+def _base(r: Replay):
     rb = r.robot
     joints = {a: list(rb.arm_info(a).joints) for a in rb.arms}
     if r.doc.robot.arms != joints:
@@ -220,7 +133,7 @@ def _base(r: _Replay):
     if r.base is None:
         return False, None, f"the plan (schema {r.doc.schema_version}) does not name its robot base (T_world_base)"
     found = [(0.0, "")]
-    rec = _recovered_base(rb, r.segs)
+    rec = recovered_base(rb, r.segs)
     if rec is not None:
         found.append((float(np.abs(rec - r.base).max()), "the first sample puts the base elsewhere"))
     if r.scene is not None:
@@ -231,7 +144,7 @@ def _base(r: _Replay):
 
 
 @_check("FK replay [m]", lambda c: f"≤ {c.motion.fk_tol:g}")
-def _fk(r: _Replay):
+def _fk(r: Replay):
     err, where = _worst((float(np.abs(r.robot.fk(s.arm, q) - s.T[i]).max()), f"{s.at} sample {i}")
                         for s in r.segs for i, q in enumerate(s.q))
     how = "" if r.base is not None else " (from the base that the first sample implies)"
@@ -241,7 +154,7 @@ def _fk(r: _Replay):
 
 
 @_check("time increasing [s, least step]", "≥ 0")
-def _time(r: _Replay):
+def _time(r: Replay):
     steps, last = [], None
     for s in r.segs:
         if last is not None and s.t[0] < last - EPS:
@@ -253,14 +166,14 @@ def _time(r: _Replay):
 
 
 @_check("joint steps [rad]", lambda c: f"≤ {c.motion.max_joint_step:g}")
-def _steps(r: _Replay):
+def _steps(r: Replay):
     big, where = _worst((float(np.abs(np.diff(s.q, axis=0)).max()), s.at) for s in r.segs if len(s.q) > 1)
     ok = big <= r.config.motion.max_joint_step
     return ok, big, "" if ok else f"a joint step of {big:.3f} rad in {where}"
 
 
 @_check("continuity of segments [rad]", lambda c: f"≤ {c.motion.max_joint_step:g}")
-def _continuity(r: _Replay):
+def _continuity(r: Replay):
     """Each arm starts a segment where it last was (at home before its first): an arm that does not
     move holds its last configuration."""
     last, jumps = {a: r.robot.home(a) for a in r.robot.arms}, []
@@ -273,7 +186,7 @@ def _continuity(r: _Replay):
 
 
 @_check("joint limits [rad beyond]", "≤ 0")
-def _limits(r: _Replay):
+def _limits(r: Replay):
     def beyond(s):
         lo, hi = r.robot.joint_limits(s.arm)
         return max(float(np.maximum(lo - s.q, s.q - hi).max()), 0.0)
@@ -283,7 +196,7 @@ def _limits(r: _Replay):
 
 
 @_check("joint velocity [× limit]", f"≤ {1 + VEL_TOL:g}")
-def _velocity(r: _Replay):
+def _velocity(r: Replay):
     def rate(s):  # (N-1, dof) |Δq| / Δt [rad/s]; a move in no time is infinitely fast
         dq, dt = np.abs(np.diff(s.q, axis=0)), np.diff(s.t)[:, None]
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -297,7 +210,7 @@ def _velocity(r: _Replay):
 
 # ---- the scene ----------------------------------------------------------------------------------
 @_check("scene file [sha256]", "the plan's")
-def _scene(r: _Replay):
+def _scene(r: Replay):
     d = r.doc.scene
     if r.scene is None:
         return False, None, r.scene_why
@@ -311,7 +224,7 @@ def _scene(r: _Replay):
 
 
 @_check("collisions [samples]", "0")
-def _collisions(r: _Replay):
+def _collisions(r: Replay):
     if not r.segs:
         return True, 0, "no samples"
     if r.scene is None or r.model is None:
@@ -322,7 +235,7 @@ def _collisions(r: _Replay):
     return not hits, len(hits), f"{n} samples against scene {r.scene.name!r}{first}"
 
 
-def _replay_collisions(r: _Replay):
+def _replay_collisions(r: Replay):
     """([where] of each colliding sample, samples checked). The other arms hold their last
     configuration and opening (at home, with the opening their first segment starts with, before
     they move); the object lies at rest until a hand grips it, then moves with the hand that holds
@@ -376,13 +289,13 @@ def _colliding(ck, Q) -> list[int]:
 
 
 # ---- etiquette ----------------------------------------------------------------------------------
-def _angles(r: _Replay) -> tuple[float | None, float | None]:
+def _angles(r: Replay) -> tuple[float | None, float | None]:
     """(receiver, hazard) angles [deg] to the receiving hand at the presentation (``facing_angles``)."""
     return facing_angles(r.presented, r.model, r.doc.human.hand_position)
 
 
 @_check("fingers off receiver/functional [contacts]", "0", judged="grasps")
-def _fingers(r: _Replay):
+def _fingers(r: Replay):
     hits = []
     for g in r.doc.grasps:
         for p in r.model.parts_with_role("receiver", "functional"):
@@ -393,7 +306,7 @@ def _fingers(r: _Replay):
 
 
 @_check("receiver toward the hand [deg]", "< 90", judged="presentation")
-def _receiver(r: _Replay):
+def _receiver(r: Replay):
     if not r.model.parts_with_role("receiver"):
         return True, None, "no receiver part"
     a = _angles(r)[0]
@@ -401,7 +314,7 @@ def _receiver(r: _Replay):
 
 
 @_check("hazards away from the hand [deg]", "> 90", judged="presentation")
-def _hazards(r: _Replay):
+def _hazards(r: Replay):
     if not r.model.parts_with_role("hazard"):
         return True, None, "no hazard part"
     a = _angles(r)[1]
@@ -410,7 +323,7 @@ def _hazards(r: _Replay):
     return not why, a, why or f"at the presentation; {note}"
 
 
-def _hazard_samples(r: _Replay) -> tuple[str, str]:
+def _hazard_samples(r: Replay) -> tuple[str, str]:
     """(what failed, what was checked): during ``handover`` no hazard within
     ``handover.hazard_distance`` of the person's body points at it. As in the planner, the first
     sample of a direct handover is exempt: the object as lifted from where it lay."""
@@ -428,7 +341,7 @@ def _hazard_samples(r: _Replay) -> tuple[str, str]:
 
 
 @_check("upright while held [deg]", lambda c: f"≤ {c.handover.upright_tol_deg:g}", judged="grasps")
-def _upright(r: _Replay):
+def _upright(r: Replay):
     if not r.model.keep_upright:
         return True, None, "not keep_upright"
     tilts = carried_tilts(r.doc_segments, r.doc.grasps, r.model.up)
@@ -441,7 +354,7 @@ def _upright(r: _Replay):
 
 
 @_check("human grasp C on receiver [m off]", f"≤ {C_TOL:g}", judged="grasps")
-def _human_grasp(r: _Replay):
+def _human_grasp(r: Replay):
     from ..human import box_distance
 
     rec, C = r.model.parts_with_role("receiver"), r.doc.human_grasp.point_object
