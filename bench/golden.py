@@ -1,0 +1,217 @@
+#!/usr/bin/env python
+"""Same plans, proven: the sha256 of every plan JSON, grasp JSON and referee verdict that the
+planner makes for the shipped library and the real-scan development set, with every robot and
+mode, and through every entry point that turns a request into a world (the API's jobs with a
+placement, a person and zones; the CLI's ``--at``; batch with a placement). A refactor records
+them before (``--out before.json``) and compares after (``--compare before.json``): a difference
+is a case name with both hashes, to be explained.
+
+    .venv/bin/python bench/golden.py --out /tmp/before.json [--jobs 2] [--only plan/mug]
+    .venv/bin/python bench/golden.py --compare /tmp/before.json
+
+Plans are written without wall-clock times (the same bytes for the same inputs and seed).
+``--strip KEY[,KEY]`` leaves top-level keys out of the plan documents before hashing, for a change
+that adds a key on purpose (say which in the note).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import hashlib  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROBOTS = ("humanoid", "panda", "baxter")
+MODES = ("auto", "direct", "h2g2")
+GRIPPERS = ("parallel_85", "parallel_panda")
+STRIP: tuple[str, ...] = ()
+
+
+def _sha(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _plan_sha(plan) -> str:
+    from studio.planner.plan_json import plan_json
+
+    doc = json.loads(plan_json(plan, include_timing=False))
+    for k in STRIP:
+        doc.pop(k, None)
+    return _sha(json.dumps(doc, sort_keys=True))
+
+
+def _verdict_sha(plan, model) -> str:
+    from studio.planner.plan_json import PlanDoc, plan_json
+    from studio.planner.referee import referee
+
+    doc = PlanDoc.model_validate_json(plan_json(plan, include_timing=False))
+    v = referee(doc, None, {model.name: model, plan.object_name: model}.get)
+    return _sha(json.dumps([[c.name, c.ok, c.figure, c.limit, c.detail] for c in v.checks], default=str))
+
+
+def objects() -> dict[str, str]:
+    """label -> reference (a library name, or a dev-set scan's object.yaml path)."""
+    from studio.datasets.ycb import ycb_objects
+    from studio.objects import list_objects
+
+    out = {n: n for n in list_objects() if n != "ycb"}
+    out.update({f"ycb/{k}": str(v) for k, v in ycb_objects().items()})
+    return out
+
+
+def run_object(label: str, ref: str, robots: tuple[str, ...], modes: tuple[str, ...]) -> dict[str, str]:
+    """Every case of one object, in this process (its caches shared by its cases)."""
+    from studio.config import load_gripper, load_planner_config
+    from studio.gc5 import score_grasps
+    from studio.grasps import compute_grasps
+    from studio.objects import load_object
+    from studio.planner import plan_handover
+    from studio.report import grasps_document
+
+    cfg = load_planner_config()
+    model = load_object(ref, config=cfg)
+    out: dict[str, str] = {}
+    for g in GRIPPERS:
+        for support in ("rest", None):
+            c = compute_grasps(model, load_gripper(g), config=cfg, support=support)
+            doc = grasps_document(model, score_grasps(model, c, config=cfg))
+            out[f"grasps/{label}/{g}/{support or 'mid-air'}"] = _sha(json.dumps(doc, sort_keys=True))
+    for robot in robots:
+        for mode in modes:
+            plan = plan_handover(ref, robot, "default", mode=mode, seed=0)
+            out[f"plan/{label}/{robot}/{mode}"] = _plan_sha(plan)
+            out[f"verdict/{label}/{robot}/{mode}"] = _verdict_sha(plan, model)
+    return out
+
+
+def run_entry_points() -> dict[str, str]:
+    """The other ways a request becomes a world: the job pool's ``plan_request`` (a placement, a
+    person moved, zones), the CLI's ``--at``, batch's placement, a scene object by name, seeds."""
+    import numpy as np
+
+    from studio.datasets.ycb import ycb_objects
+    from studio.objects import load_object
+    from studio.planner import plan_handover
+    from studio.planner.placement import default_pose
+    from studio.scene import load_scene
+
+    out: dict[str, str] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        from studio.jobs import plan_request
+        from studio.store import DataStore
+
+        store = DataStore(Path(tmp))
+        sc = load_scene("default")
+        T = default_pose(sc, load_object("hammer"), store.config)
+        T2 = np.array(T, float)
+        T2[:2, 3] += (0.03, -0.04)
+        zone = {"name": "z1", "shape": "sphere", "center": [0.0, 0.0, 0.02], "radius": 0.03}
+        reqs = {
+            "mug-auto": {"object": "mug"},
+            "mug-h2g2-seed3": {"object": "mug", "mode": "h2g2", "seed": 3},
+            "hammer-placed": {"object": "hammer", "T_world_object": T2.tolist()},
+            "hammer-person": {"object": "hammer", "human": {"xy": [0.95, 0.05], "facing_deg": 175.0}},
+            "hammer-placed-person": {"object": "hammer", "T_world_object": T2.tolist(),
+                                     "human": {"xy": [0.9, -0.1], "facing_deg": 170.0}},
+            "mug-zone": {"object": "mug", "human_zones": [zone]},
+            "book-panda": {"object": "book", "robot": "panda"},
+        }
+        scene_objs = [o.name for o in sc.objects]
+        if scene_objs:
+            reqs[f"scene-object-{scene_objs[0]}"] = {"object": scene_objs[0]}
+            reqs[f"scene-object-{scene_objs[0]}-person"] = {"object": scene_objs[0],
+                                                            "human": {"xy": [0.9, 0.1], "facing_deg": 185.0}}
+        for k, r in reqs.items():
+            try:
+                out[f"jobs/{k}"] = _plan_sha(plan_request(store, r))
+            except Exception as exc:  # noqa: BLE001 - a refusal is a result too
+                out[f"jobs/{k}"] = "error: " + _sha(f"{type(exc).__name__}: {exc}")
+    from studio.cli import _placed
+
+    for obj, at in (("spatula", "0.35 -0.05 90"), ("mug", "0.3 0.1"), ("book", "0.32,0.0,45")):
+        name, scene = _placed(obj, None, "default", at)
+        out[f"cli-at/{obj}/{at}"] = _plan_sha(plan_handover(name, None, scene, mode="auto", seed=0))
+    with tempfile.TemporaryDirectory() as tmp:
+        from studio.batch import Output, Task, run_task
+
+        o = Output(Path(tmp))
+        scan = str(next(iter(ycb_objects().values())))
+        m = load_object(scan)
+        Tp = default_pose(load_scene("default"), m, None)
+        for t in (Task(object="mug", robot="humanoid", scene="default", mode="auto", seed=1),
+                  Task(object=scan, robot="humanoid", scene="default", mode="h2g2", seed=0,
+                       placement=tuple(tuple(r) for r in np.asarray(Tp).tolist()))):
+            run_task(t, o)
+            plan = o.plans / f"{t.id}.json"
+            text = plan.read_text() if plan.is_file() else "none"
+            doc = json.loads(text) if plan.is_file() else {}
+            for k in STRIP:
+                doc.pop(k, None)
+            out[f"batch/{Path(t.object).parent.name or t.object}/{t.mode}"] = _sha(json.dumps(doc, sort_keys=True))
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    global STRIP
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, help="write the hashes here (JSON)")
+    ap.add_argument("--compare", type=Path, help="compare with hashes written before")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--only", default="", help="keep cases whose name contains this")
+    ap.add_argument("--robots", default=",".join(ROBOTS))
+    ap.add_argument("--modes", default=",".join(MODES))
+    ap.add_argument("--strip", default="", help="top-level plan keys left out before hashing")
+    a = ap.parse_args(argv)
+    STRIP = tuple(k for k in a.strip.split(",") if k)
+    robots, modes = tuple(a.robots.split(",")), tuple(a.modes.split(","))
+    objs = objects()
+    if a.only:
+        objs = {k: v for k, v in objs.items() if a.only in k or a.only.split("/")[1:2] == [k]}
+    hashes: dict[str, str] = {}
+    from rich.progress import Progress
+
+    with ProcessPoolExecutor(a.jobs, initializer=_init_strip, initargs=(STRIP,)) as ex, Progress() as bar:
+        task = bar.add_task("golden cases", total=len(objs) + 1)
+        futs = [ex.submit(run_object, k, v, robots, modes) for k, v in objs.items()]
+        if not a.only:
+            futs.append(ex.submit(run_entry_points))
+        else:
+            bar.advance(task)
+        for f in futs:
+            hashes.update(f.result())
+            bar.advance(task)
+    hashes = dict(sorted(hashes.items()))
+    print(f"{len(hashes)} cases ({sum(k.startswith('plan/') for k in hashes)} plans, "
+          f"{sum(k.startswith('grasps/') for k in hashes)} grasp documents, "
+          f"{sum(k.startswith('verdict/') for k in hashes)} verdicts, "
+          f"{sum(k.split('/')[0] in ('jobs', 'cli-at', 'batch') for k in hashes)} entry-point plans); "
+          f"digest of all: {_sha(json.dumps(hashes, sort_keys=True))[:16]}")
+    if a.out:
+        a.out.write_text(json.dumps(hashes, indent=1) + "\n")
+        print(f"wrote {a.out}")
+    if a.compare:
+        before = json.loads(a.compare.read_text())
+        common = [k for k in hashes if k in before]
+        diff = [k for k in common if hashes[k] != before[k]]
+        print(f"compared with {a.compare}: {len(common) - len(diff)}/{len(common)} identical; "
+              f"{len(set(before) - set(hashes))} only before, {len(set(hashes) - set(before))} only now")
+        for k in diff:
+            print(f"  DIFFERENT {k}: {before[k][:12]} -> {hashes[k][:12]}")
+        sys.exit(1 if diff else 0)
+
+
+def _init_strip(strip: tuple[str, ...]) -> None:
+    global STRIP
+    STRIP = strip
+
+
+if __name__ == "__main__":
+    main()
