@@ -113,7 +113,7 @@ def run_entry_points() -> dict[str, str]:
         T = default_pose(sc, load_object("hammer"), store.config)
         T2 = np.array(T, float)
         T2[:2, 3] += (0.03, -0.04)
-        zone = {"name": "z1", "shape": "sphere", "center": [0.0, 0.0, 0.02], "radius": 0.03}
+        zone = {"name": "z1", "shape": "sphere", "center": [0.0, 0.0, 0.05], "radius": 0.045}
         reqs = {
             "mug-auto": {"object": "mug"},
             "mug-h2g2-seed3": {"object": "mug", "mode": "h2g2", "seed": 3},
@@ -136,9 +136,13 @@ def run_entry_points() -> dict[str, str]:
                 out[f"jobs/{k}"] = "error: " + _sha(f"{type(exc).__name__}: {exc}")
     from studio.cli import _placed
 
-    for obj, at in (("spatula", "0.35 -0.05 90"), ("mug", "0.3 0.1"), ("book", "0.32,0.0,45")):
-        name, scene = _placed(obj, None, "default", at)
-        out[f"cli-at/{obj}/{at}"] = _plan_sha(plan_handover(name, None, scene, mode="auto", seed=0))
+    for obj, robot, at in (("spatula", None, "0.45 -0.05 90"), ("mug", None, "0.5 0.1"), ("book", None, "0.42,0.0,45"),
+                           ("hammer", "baxter", "0.5 0.05 30")):
+        try:
+            name, scene = _placed(obj, robot, "default", at)
+            out[f"cli-at/{obj}/{robot}/{at}"] = _plan_sha(plan_handover(name, robot, scene, mode="auto", seed=0))
+        except Exception as exc:  # noqa: BLE001 - a refusal is a result too
+            out[f"cli-at/{obj}/{robot}/{at}"] = "error: " + _sha(f"{type(exc).__name__}: {exc}")
     with tempfile.TemporaryDirectory() as tmp:
         from studio.batch import Output, Task, run_task
 
