@@ -25,8 +25,8 @@ from rich.console import Console
 from rich.table import Table
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from studio.batch import Output, tasks_from  # noqa: E402
-from studio.batch_exec import ray_available, run_batch  # noqa: E402
+from studio.batch.tasks import Output, tasks_from  # noqa: E402
+from studio.batch.executors import ray_available, run_batch  # noqa: E402
 from studio.datasets.ycb import ycb_objects  # noqa: E402
 from studio.robots.bench import machine_speed  # noqa: E402
 

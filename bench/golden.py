@@ -60,7 +60,7 @@ def _verdict_sha(plan, model) -> str:
 def objects() -> dict[str, str]:
     """label -> reference (a library name, or a dev-set scan's object.yaml path)."""
     from studio.datasets.ycb import ycb_objects
-    from studio.objects import list_objects
+    from studio.objects.model import list_objects
 
     out = {n: n for n in list_objects() if n != "ycb"}
     out.update({f"ycb/{k}": str(v) for k, v in ycb_objects().items()})
@@ -72,9 +72,9 @@ def run_object(label: str, ref: str, robots: tuple[str, ...], modes: tuple[str, 
     from studio.config import load_gripper, load_planner_config
     from studio.gc5 import score_grasps
     from studio.grasps import compute_grasps
-    from studio.objects import load_object
+    from studio.objects.model import load_object
     from studio.planner import plan_handover
-    from studio.report import grasps_document
+    from studio.grasps.document import grasps_document
 
     cfg = load_planner_config()
     model = load_object(ref, config=cfg)
@@ -98,22 +98,22 @@ def run_entry_points() -> dict[str, str]:
     import numpy as np
 
     from studio.datasets.ycb import ycb_objects
-    from studio.objects import load_object
+    from studio.objects.model import load_object
     from studio.planner import plan_handover
-    from studio.planner.placement import default_pose
-    from studio.scene import load_scene
+    from studio.world.placement import default_pose
+    from studio.world.scene import load_scene
 
     out: dict[str, str] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        from studio.jobs import plan_request
-        from studio.store import DataStore
+        from studio.serving.jobs import plan_request
+        from studio.serving.store import DataStore
 
         store = DataStore(Path(tmp))
         sc = load_scene("default")
         T = default_pose(sc, load_object("hammer"), store.config)
         T2 = np.array(T, float)
         T2[:2, 3] += (0.03, -0.04)
-        zone = {"name": "z1", "shape": "sphere", "center": [0.0, 0.0, 0.02], "radius": 0.03}
+        zone = {"name": "z1", "shape": "sphere", "center": [0.0, 0.0, 0.05], "radius": 0.045}
         reqs = {
             "mug-auto": {"object": "mug"},
             "mug-h2g2-seed3": {"object": "mug", "mode": "h2g2", "seed": 3},
@@ -134,13 +134,17 @@ def run_entry_points() -> dict[str, str]:
                 out[f"jobs/{k}"] = _plan_sha(plan_request(store, r))
             except Exception as exc:  # noqa: BLE001 - a refusal is a result too
                 out[f"jobs/{k}"] = "error: " + _sha(f"{type(exc).__name__}: {exc}")
-    from studio.cli import _placed
+    from studio.cli.plan import placed as _placed
 
-    for obj, at in (("spatula", "0.35 -0.05 90"), ("mug", "0.3 0.1"), ("book", "0.32,0.0,45")):
-        name, scene = _placed(obj, None, "default", at)
-        out[f"cli-at/{obj}/{at}"] = _plan_sha(plan_handover(name, None, scene, mode="auto", seed=0))
+    for obj, robot, at in (("spatula", None, "0.45 -0.05 90"), ("mug", None, "0.5 0.1"), ("book", None, "0.42,0.0,45"),
+                           ("hammer", "baxter", "0.5 0.05 30")):
+        try:
+            name, scene = _placed(obj, robot, "default", at)
+            out[f"cli-at/{obj}/{robot}/{at}"] = _plan_sha(plan_handover(name, robot, scene, mode="auto", seed=0))
+        except Exception as exc:  # noqa: BLE001 - a refusal is a result too
+            out[f"cli-at/{obj}/{robot}/{at}"] = "error: " + _sha(f"{type(exc).__name__}: {exc}")
     with tempfile.TemporaryDirectory() as tmp:
-        from studio.batch import Output, Task, run_task
+        from studio.batch.tasks import Output, Task, run_task
 
         o = Output(Path(tmp))
         scan = str(next(iter(ycb_objects().values())))

@@ -28,7 +28,7 @@ from rich.table import Table
 
 import studio
 from studio.gc5 import score_grasps
-from studio.meshgen import scan_like
+from studio.objects.meshgen import scan_like
 
 
 def run(obj, runs: int, support):

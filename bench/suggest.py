@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Suggested parts (``studio.suggest``) against the hand annotations of the real-scan development
+"""Suggested parts (``studio.objects.suggest``) against the hand annotations of the real-scan development
 set (objects/ycb, 16 YCB scans; the acceptance set is never read). For every hand-annotated part
 that matters to a handover — receiver, hazard, functional — the best box overlap (IoU, a part of
 several boxes taken as one region) with a proposal of the same role; and how many proposals match
@@ -19,7 +19,7 @@ from rich.console import Console
 from rich.table import Table
 
 from studio.datasets.ycb import dev_set, load_ycb
-from studio.suggest import box_iou, suggest_parts
+from studio.objects.suggest import box_iou, suggest_parts
 
 ROLES = ("receiver", "hazard", "functional")
 

@@ -21,7 +21,7 @@ def main() -> None:
     from playwright.sync_api import sync_playwright
 
     from studio.api import Settings
-    from studio.launch import launch as launch_studio
+    from studio.serving.launch import launch as launch_studio
     from tests.browser import launch
 
     running = launch_studio(Settings(data_dir=tempfile.mkdtemp(prefix="hstudio-shot-"), port=0, workers=1),

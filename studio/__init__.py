@@ -4,14 +4,14 @@ from .config import GripperSpec, PlannerConfig, load_gripper, load_planner_confi
 from .errors import (AnnotationError, ConfigError, MeshError, PathEscapeError, StudioError,
                      UnknownNameError)
 from .grasps import GraspCandidates, compute_grasps
-from .objects import ObjectModel, Part, list_objects, load_object
+from .objects.model import ObjectModel, Part, list_objects, load_object
 
 __version__ = "0.1.0"
 
 _LAZY = {"load_robot": ("studio.robots", "load_robot"), "robot_names": ("studio.robots", "robot_names"),
          "Robot": ("studio.robots", "Robot"), "IKResult": ("studio.robots", "IKResult"),
-         "load_scene": ("studio.scene", "load_scene"), "scene_names": ("studio.scene", "scene_names"),
-         "can_reach": ("studio.reach", "can_reach"), "reachability_map": ("studio.reach", "reachability_map"),
+         "load_scene": ("studio.world.scene", "load_scene"), "scene_names": ("studio.world.scene", "scene_names"),
+         "can_reach": ("studio.world.reach", "can_reach"), "reachability_map": ("studio.world.reach", "reachability_map"),
          "plan_handover": ("studio.planner", "plan_handover"), "HandoverPlan": ("studio.planner", "HandoverPlan"),
          "load_plan": ("studio.planner.plan_json", "load_plan"), "write_plan": ("studio.planner.plan_json", "write_plan")}
 

@@ -15,7 +15,7 @@ import yaml
 from pydantic import Field, ValidationError, model_validator
 
 from .errors import ConfigError, UnknownNameError, format_pydantic_error
-from .paths import configs_dir, named
+from .workspace import configs_dir, named
 from .schema import F, NonNeg, Pos, Strict
 
 PosInt = Annotated[int, Field(ge=1)]

@@ -21,8 +21,8 @@ from .geometry import obb_overlap, point_obb_distance, unit
 from .grasps.candidates import GraspCandidates
 from .grasps.hand import box_geometry
 from .grasps.sites import pad_radius
-from .human import HumanGraspSites, default_direction, human_grasp_sites
-from .objects import ObjectModel, Part
+from .world.human import HumanGraspSites, default_direction, human_grasp_sites
+from .objects.model import ObjectModel, Part
 
 TERMS = ("shape", "collision", "functionality", "safety", "manners")
 

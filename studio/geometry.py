@@ -5,6 +5,8 @@ Quaternions are wxyz everywhere in the studio.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 
@@ -133,3 +135,17 @@ def point_obb_distance(pts: np.ndarray, c: np.ndarray, R: np.ndarray, h: np.ndar
     """Distances (N,) from points (N, 3) to the solid box (centre c, rotation R, half sizes h); 0 inside."""
     local = np.abs((np.atleast_2d(pts) - c) @ R)
     return np.linalg.norm(np.maximum(local - h, 0.0), axis=1)
+
+
+@dataclass(frozen=True)
+class Box:
+    """An oriented box: centre (3,), rotation R (3, 3), full size (3,), in the world."""
+
+    name: str
+    center: np.ndarray
+    R: np.ndarray
+    size: np.ndarray
+
+    @property
+    def T(self) -> np.ndarray:
+        return make_T(self.R, self.center)

@@ -16,7 +16,7 @@ from fastapi.testclient import TestClient
 from studio.api import Settings, create_app
 from studio.errors import ConfigError
 from studio.planner.plan_json import SCHEMA_VERSION, load_plan, validate_plan
-from studio.store import DataStore
+from studio.serving.store import DataStore
 
 API = "/api/v1"
 
@@ -68,7 +68,7 @@ def test_objects_list_get_mesh(client):
     assert any(p["role"] == "receiver" for p in mug["annotation"]["parts"])
     r = client.get(f"{API}/objects/mug/mesh")
     assert r.status_code == 200
-    from studio.paths import objects_dir
+    from studio.workspace import objects_dir
 
     assert r.content == (objects_dir() / "mug" / mug["annotation"]["mesh"]).read_bytes()
     mesh = trimesh.load(io.BytesIO(r.content), file_type=mug["annotation"]["mesh"].rsplit(".", 1)[-1])
@@ -290,7 +290,7 @@ def test_a_restart_cleans_what_a_killed_run_left_and_its_records_say_how_jobs_en
     import os
     import time
 
-    from studio.store import DataStore
+    from studio.serving.store import DataStore
 
     data = tmp_path / "data"
     store = DataStore(data)
@@ -467,7 +467,7 @@ def test_an_upload_refused_after_its_check_names_no_server_folder(client, data_d
 def test_zones_of_a_library_object_are_the_data_folders_copy(client, tmp_path):
     """PUT zones of a library object: kept in this data folder, the library's files untouched, a
     server on another data folder unaffected; ``[]`` clears the copy."""
-    from studio.objects import load_object
+    from studio.objects.model import load_object
 
     lib = load_object("mug").annotation_path
     before = {p.name: p.read_bytes() for p in lib.parent.iterdir() if p.is_file()}

@@ -17,9 +17,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from studio.api import Settings, create_app
-from studio.objects import list_objects
+from studio.objects.model import list_objects
 from studio.robots import robot_names
-from studio.scene import scene_names
+from studio.world.scene import scene_names
 
 API = "/api/v1"
 REPO = str(Path(__file__).resolve().parents[1])

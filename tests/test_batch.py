@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 import trimesh
 
-from studio.batch import Output, Task, tasks_from
-from studio.batch_exec import ray_available, run_batch
+from studio.batch.tasks import Output, Task, tasks_from
+from studio.batch.executors import ray_available, run_batch
 from studio.planner.plan_json import PlanDoc
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -108,7 +108,7 @@ def test_a_killed_batch_loses_nothing_and_its_rerun_finishes_it(tmp_path):
 def test_a_task_past_the_time_limit_is_a_timeout_row_and_the_rest_of_its_object_goes_on(tmp_path):
     """On the local pool with a tiny per-task limit: the task in flight gets a 'timeout' row (a rerun
     does not repeat it), the object's other tasks go back to the pool, and every task has a row."""
-    from studio.batch_report import write_report
+    from studio.batch.report import write_report
 
     tasks = tasks_from("mug", modes=("direct", "h2g2", "auto"))
     s = run_batch(tasks, tmp_path / "out", executor="local", workers=1, task_timeout=0.01)
@@ -137,7 +137,7 @@ def test_ray_plans_the_same_documents_as_the_local_pool(tmp_path):
 def test_the_report_renders_sorts_and_diffs_in_chromium(tmp_path):
     from playwright.sync_api import sync_playwright
 
-    from studio.batch_report import write_report
+    from studio.batch.report import write_report
     from tests.browser import chromium_path, launch
 
     if chromium_path() is None:
@@ -172,7 +172,7 @@ def test_the_web_pages_serve_a_batch_report_from_the_data_folder(tmp_path):
     from fastapi.testclient import TestClient
 
     from studio.api import Settings, create_app
-    from studio.batch_report import write_report
+    from studio.batch.report import write_report
 
     data = tmp_path / "data"
     run_batch([Task("mug", mode="direct")], data / "batches" / "lab-set", executor="serial")

@@ -1,4 +1,4 @@
-"""Robots and scenes uploaded to the REST API as a zip (``studio.bundles``): kept in the workspace,
+"""Robots and scenes uploaded to the REST API as a zip (``studio.serving.bundles``): kept in the workspace,
 listed and planned with by name; every archive member and every path a robot.yaml or scene names
 confined to the upload; bombs refused before inflating; nothing kept from an upload that fails."""
 

@@ -65,7 +65,7 @@ def test_config_prints_the_effective_config_as_yaml(tmp_path):
 
 def test_planner_yaml_holds_only_overrides_and_configs_stay_hashable():
     from studio.config import PlannerConfig, load_planner_config, yaml_load
-    from studio.paths import configs_dir
+    from studio.workspace import configs_dir
 
     def leaves(d, prefix=()):
         for k, v in d.items():

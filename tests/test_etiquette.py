@@ -56,7 +56,7 @@ def _upright_at_home(robot, arm):
 
 
 def test_the_upright_check_refuses_a_tilted_hold_with_its_own_kind():
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
 
     sc = load_scene("default")
     robot, arm = sc.robot, sc.robot.arms[0]
@@ -73,7 +73,7 @@ def test_the_upright_check_refuses_a_tilted_hold_with_its_own_kind():
 
 
 def test_projection_brings_a_tilted_hold_back_within_the_tolerance_nearby():
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
 
     robot = load_scene("default").robot
     arm = robot.arms[0]
@@ -105,7 +105,7 @@ def test_a_projected_search_finds_upright_paths_that_rejection_misses():
     """Free space but for the constraint: upright holds all over the arm's joint space, the straight
     joint line between home and each tilting the object on the way."""
     from studio.planner.motion import joint_path, rrt_path
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
 
     robot = load_scene("default").robot
     arm = robot.arms[0]
@@ -135,7 +135,7 @@ def test_a_projected_search_finds_upright_paths_that_rejection_misses():
 def test_h2g2_mid_air_poses_keep_an_upright_object_upright():
     from studio.planner.context import PlanContext
     from studio.planner.h2g2.poses import midair_poses
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
 
     sc = load_scene("default")
     so = sc.object("mug")
@@ -145,8 +145,8 @@ def test_h2g2_mid_air_poses_keep_an_upright_object_upright():
 
 
 def test_a_keep_upright_object_modelled_lying_down_is_placed_standing(tmp_path):
-    from studio.planner.placement import default_pose
-    from studio.scene import load_scene
+    from studio.world.placement import default_pose
+    from studio.world.scene import load_scene
 
     cyl = trimesh.creation.cylinder(radius=0.04, height=0.12)
     cyl.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))  # its axis along -y
@@ -159,7 +159,7 @@ def test_a_keep_upright_object_modelled_lying_down_is_placed_standing(tmp_path):
 def test_a_blade_near_the_person_may_not_point_at_them(tmp_path):
     """Analytic: a bar whose +x half is a blade, 0.3 m in front of the person's chest."""
     from studio.planner.etiquette import hazard_toward
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
 
     human = load_scene("default").human
     o = load_object(write_object(tmp_path / "blade", trimesh.creation.box([0.2, 0.02, 0.02]), name="blade", parts=[
@@ -178,7 +178,7 @@ def test_a_blade_near_the_person_may_not_point_at_them(tmp_path):
 
 def test_the_knifes_blade_never_points_at_the_person_during_the_handover():
     from studio.planner.etiquette import hazard_toward
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
 
     human = load_scene("default").human
     obj = load_object("kitchen_knife")

@@ -45,7 +45,7 @@ def test_a_placed_failure_keeps_its_kind_and_says_where():
 def ctx():
     from studio.config import load_planner_config
     from studio.planner.context import PlanContext
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
 
     sc = load_scene("default")
     so = sc.object("mug")

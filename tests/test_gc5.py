@@ -10,7 +10,7 @@ from studio import compute_grasps, load_object
 from studio.config import load_planner_config
 from studio.errors import ConfigError, UnknownNameError
 from studio.gc5 import TERMS, score_grasps
-from studio.human import default_direction, human_grasp_site, make_zone
+from studio.world.human import default_direction, human_grasp_site, make_zone
 from tests.conftest import write_object
 
 
@@ -113,7 +113,7 @@ def test_the_receivers_site_is_inside_the_handle_a_finger_clear_of_the_touching_
     """Robot grasps all along the bar, presented handle first: C = (A + B) / 2 falls near or on the
     boundary the two boxes share for grasps near the tip; C must still lie inside the handle, at least
     a finger's width from the shaft and from the handle's far end."""
-    from studio.human import box_distance, human_grasp_sites
+    from studio.world.human import box_distance, human_grasp_sites
 
     o = _tool(tmp_path)
     handle, shaft = [p for p in o.parts if p.name == "handle"][0], [p for p in o.parts if p.name == "shaft"][0]

@@ -14,8 +14,8 @@ from scipy.spatial.transform import Rotation
 
 import studio
 from studio import compute_grasps, load_gripper, load_object
-from studio.meshgen import scan_like
-from studio.objects import list_objects
+from studio.objects.meshgen import scan_like
+from studio.objects.model import list_objects
 
 from .conftest import write_object
 
@@ -70,7 +70,7 @@ def _random_pose(seed):
 @given(seed=st.integers(0, 10_000), scale=st.sampled_from([("m", 1.0), ("cm", 100.0), ("mm", 1000.0)]))
 def test_rigid_transforms_and_units_move_the_sites_accordingly(tmp_path_factory, exact_config, seed, scale):
     base = trimesh.creation.box([0.03, 0.05, 0.12])
-    ref = compute_grasps(studio.objects.load_object(_write(tmp_path_factory, base, "m", 1.0)),
+    ref = compute_grasps(studio.load_object(_write(tmp_path_factory, base, "m", 1.0)),
                          config=exact_config, support=None)
     T = _random_pose(seed)
     moved = base.copy()

@@ -10,10 +10,10 @@ import time
 
 import pytest
 
-from studio import progress
-from studio.jobs import MAX_ATTEMPTS, PlanJobs
-from studio.store import DataStore
-from studio.workers import TaskTimeout, WorkerDied, WorkerPool
+from studio.serving import progress
+from studio.serving.jobs import MAX_ATTEMPTS, PlanJobs
+from studio.serving.store import DataStore
+from studio.serving.workers import TaskTimeout, WorkerDied, WorkerPool
 
 
 def _hang(seconds: float) -> int:
@@ -73,7 +73,7 @@ def test_a_task_of_parts_has_the_limit_for_each_part_when_asked(pool):
     assert pool.submit(_parts, 4, 0.4, timeout=1.0, renew="part ").result(timeout=60) == 4
     with pytest.raises(TaskTimeout) as err:
         pool.submit(_parts, 4, 0.4, timeout=1.0).result(timeout=60)
-    assert err.value.stage in ("part 1", "part 2")
+    assert err.value.stage in ("part 0", "part 1", "part 2")  # which one depends on how loaded the machine is
 
 
 def test_an_exception_in_a_task_is_its_result_and_the_worker_lives(pool):

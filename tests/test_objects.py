@@ -14,8 +14,8 @@ import studio
 from studio import (AnnotationError, MeshError, PathEscapeError, StudioError, UnknownNameError,
                     list_objects, load_object)
 from studio.config import load_planner_config
-from studio.human import make_zone
-from studio.objects import save_annotation
+from studio.world.human import make_zone
+from studio.objects.model import save_annotation
 
 from .conftest import write_object
 
@@ -107,7 +107,7 @@ def test_empty_nonfinite_and_bad_index_meshes(tmp_path):
     (tmp_path / "nan.obj").write_text(_obj_text(v, TET_F))
     with pytest.raises(MeshError):
         load_object(tmp_path / "nan.obj")
-    from studio.meshio import validate_arrays
+    from studio.objects.meshio import validate_arrays
     with pytest.raises(MeshError, match="not finite"):
         validate_arrays(v, TET_F)
     with pytest.raises(MeshError, match=r"indices must lie in \[0, 3\]"):

@@ -9,12 +9,12 @@ import trimesh
 from typer.testing import CliRunner
 
 from studio import load_object
-from studio.cli import _join_at, app
+from studio.cli import app, join_at as _join_at
 from studio.config import load_planner_config
 from studio.errors import StudioError
 from studio.planner.moves import reach_pretest
-from studio.planner.placement import _rest_R, default_pose, on_table, reachable
-from studio.scene import load_scene
+from studio.world.placement import _rest_R, default_pose, on_table, reachable
+from studio.world.scene import load_scene
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +40,7 @@ def _centre(obj, T):
 
 def test_a_small_object_stays_at_the_near_half_centre_where_long_arms_reach_it(scene, tmp_path):
     from studio.robots import load_robot
-    from studio.scene import scene_with_robot
+    from studio.world.scene import scene_with_robot
 
     baxter = scene_with_robot(scene, load_robot("baxter"))
     o = _bar(tmp_path, 0.08)
@@ -65,7 +65,7 @@ def test_the_humanoid_gets_a_small_object_nearer_where_its_wrists_reach_the_top_
     for x, solvable in ((0.40, True), (0.46, False)):
         Td[:3, 3] = [x, 0.0, 0.76]
         wrist_in = bool(reach_pretest(robot, cfg.handover, arm, Td[:3, 3], Td[:3, 2]))
-        solved = any(robot.ik(arm, Td, q_seed=q, max_iters=200).success for q in robot.nearest_seeds(arm, Td, 20))
+        solved = any(robot.ik(arm, Td, q_seed=q, max_iters=200, timeout=10.0).success for q in robot.nearest_seeds(arm, Td, 20))
         assert wrist_in == solved == solvable, (x, wrist_in, solved)
 
 
@@ -109,7 +109,7 @@ def test_hstudio_plan_at_places_the_object_and_takes_separate_numbers(tmp_path):
 
 def test_a_pick_beyond_reach_names_the_arm_the_distance_the_reach_and_the_way(scene, tmp_path):
     from studio.planner import plan_handover
-    from studio.scene import scene_with
+    from studio.world.scene import scene_with
 
     o = _bar(tmp_path, 0.1)
     T = on_table(scene, o, 0.78, 0.0)  # the table's far edge

@@ -12,7 +12,7 @@ import trimesh
 from typer.testing import CliRunner
 
 from studio.cli import app
-from studio.human import default_direction
+from studio.world.human import default_direction
 from studio.planner import plan_handover
 from studio.planner.plan_json import load_plan, plan_document, plan_json, validate_plan, write_plan
 from studio.robots.collision import CollisionChecker
@@ -20,7 +20,7 @@ from tests.conftest import write_object
 
 
 def _scene():
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
 
     return load_scene("default")
 
@@ -91,10 +91,10 @@ def _replay_collisions(p, density=5):
     hand grips it, then moves with the hand that holds it (the table ignored while lifting, as the
     planner does, and checked everywhere else). Grip and release are the contacts themselves and
     are not checked. Returns the first collision found as (segment kind, pairs), or None."""
-    from studio.scene import object_bvh
+    from studio.world.scene import object_bvh
 
     from studio.robots import load_robot
-    from studio.scene import scene_with_robot
+    from studio.world.scene import scene_with_robot
 
     sc = _scene()
     if p.robot_name != sc.robot.name:

@@ -12,13 +12,13 @@ from typer.testing import CliRunner
 
 from studio.cli import app
 from studio.errors import ConfigError
-from studio.objects import load_object
+from studio.objects.model import load_object
 from studio.planner import plan_handover
 from studio.planner.plan_json import SCHEMA_VERSION, load_plan, plan_json, validate_plan
 from studio.planner.referee import Verdict, referee
 from studio.robots.collision import CollisionChecker
-from studio.scene import load_scene
-from studio.store import DataStore
+from studio.world.scene import load_scene
+from studio.serving.store import DataStore
 from tests.conftest import write_object
 
 

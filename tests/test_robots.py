@@ -149,9 +149,9 @@ def test_self_collision_in_a_folded_arm_and_not_at_home():
 
 
 def test_a_batch_collision_check_agrees_with_one_by_one_checks_after_every_change():
-    from studio.objects import load_object
+    from studio.objects.model import load_object
     from studio.robots.collision import CollisionChecker
-    from studio.scene import load_scene, object_bvh
+    from studio.world.scene import load_scene, object_bvh
 
     sc = load_scene("default")
     r = sc.robot
@@ -320,5 +320,5 @@ def test_continuous_joints_are_kept_as_bounded_angles_and_can_be_locked(tmp_path
     assert r.meta["continuous"] == ("j2", "j4", "j5", "spin")
     q = np.array([0.4, 1.2, -0.6, -2.5, 0.7])
     T = r.fk("arm", q)
-    res = r.ik("arm", T, max_iters=400)
+    res = r.ik("arm", T, max_iters=400, timeout=10.0)
     assert res.success and np.allclose(r.fk("arm", res.q), T, atol=1e-4)

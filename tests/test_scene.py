@@ -10,8 +10,8 @@ from typer.testing import CliRunner
 from studio.cli import app
 from studio.errors import ConfigError, PathEscapeError, StudioError, UnknownNameError
 from studio.geometry import make_T
-from studio.reach import can_reach, reachability_map
-from studio.scene import load_scene
+from studio.world.reach import can_reach, reachability_map
+from studio.world.scene import load_scene
 
 
 def _write(tmp_path, **over):
@@ -130,7 +130,7 @@ def test_a_mesh_obstacle_loads_and_the_planner_goes_around_it(tmp_path):
     robot, arm = sc.robot, "left"
     world = CollisionChecker(robot, sc.world_shapes(exclude=("mug",)))
     T = make_T(np.diag([1.0, -1.0, -1.0]), [0.45, 0.45, 0.87])  # the hand in the wall
-    res = robot.ik(arm, T, max_iters=300)
+    res = robot.ik(arm, T, max_iters=300, timeout=10.0)  # iterations decide; the wall clock must not (a loaded machine)
     assert res.success and world.in_collision(robot.full_q(**{arm: res.q}))
     p = plan_handover("mug", scene=sc, mode="direct")
     assert p.ok, p.reason
@@ -161,7 +161,7 @@ def test_a_robot_body_inside_the_table_is_reported(tmp_path):
     so (and the CLI prints it before planning). Baxter's own base, 0.13 m back, and the humanoid's
     body are clear of the default table."""
     from studio.robots import load_robot
-    from studio.scene import scene_with_robot
+    from studio.world.scene import scene_with_robot
 
     assert load_scene("default").warnings == ()
     assert scene_with_robot(load_scene("default"), load_robot("baxter")).warnings == ()

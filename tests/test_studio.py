@@ -40,7 +40,7 @@ def wait_for(pred, timeout=60.0, what="condition"):
 
 @pytest.fixture(scope="module")
 def launched(tmp_path_factory):
-    from studio.launch import launch as launch_studio
+    from studio.serving.launch import launch as launch_studio
 
     running = launch_studio(Settings(data_dir=tmp_path_factory.mktemp("studio"), port=0, workers=1), studio_port=0)
     yield running

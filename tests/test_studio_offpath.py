@@ -425,7 +425,7 @@ def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, tmp_path, 
     exactly those edits. A plan while the edits are unsaved is refused; after saving, a plan asks for it."""
     import yaml
 
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
     from tests.test_studio import drag_handle
 
     monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
@@ -486,8 +486,8 @@ def test_annotate_the_object_in_the_browser_and_save_it_to_the_workspace(studio,
     part makes infeasible; add a functional part, move it with its handle and widen it with its
     corner handle (by the mouse); the counts follow at once; save: the workspace's object.yaml is
     the one the planner loads, and it is the studio's object now."""
-    from studio.annotate import part_effects
-    from studio.objects import load_object
+    from studio.objects.annotate import part_effects
+    from studio.objects.model import load_object
     from tests.test_studio import drag_handle
 
     monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))

@@ -1,4 +1,4 @@
-"""Suggested parts (``studio.suggest``) on shapes whose answer is known by construction, and the box
+"""Suggested parts (``studio.objects.suggest``) on shapes whose answer is known by construction, and the box
 overlap the bench measures them with."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from studio.objects import ObjectModel
-from studio.suggest import box_iou, suggest_parts
+from studio.objects.model import ObjectModel
+from studio.objects.suggest import box_iou, suggest_parts
 
 
 def model(mesh: trimesh.Trimesh, name="thing") -> ObjectModel:

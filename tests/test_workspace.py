@@ -67,8 +67,8 @@ def test_the_cli_lists_plans_and_validates_with_a_workspace(workspace, tmp_path,
 
 
 def test_a_workspace_entry_shadows_the_built_in_of_its_name(workspace, monkeypatch):
-    from studio.objects import load_object
-    from studio.paths import named
+    from studio.objects.model import load_object
+    from studio.workspace import named
 
     shutil.copytree(workspace / "objects" / "my_cup", workspace / "objects" / "mug")
     ann = yaml.safe_load((workspace / "objects/mug/object.yaml").read_text())
@@ -96,7 +96,7 @@ def test_a_gripper_path_resolves_against_the_robot_file_and_stays_inside_its_fol
 
 
 def test_a_scene_names_its_robot_by_a_path_relative_to_itself(workspace, monkeypatch):
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
 
     monkeypatch.setenv("HSTUDIO_WORKSPACE", str(workspace))  # (for my_cup and the gripper)
     scene = yaml.safe_load((workspace / "scenes/kitchen2.yaml").read_text())
@@ -108,7 +108,7 @@ def test_a_scene_names_its_robot_by_a_path_relative_to_itself(workspace, monkeyp
 
 def test_a_scene_names_an_object_by_a_path_relative_to_itself_wherever_it_is_loaded_from(workspace, tmp_path,
                                                                                           monkeypatch):
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
 
     scene = yaml.safe_load((workspace / "scenes/kitchen2.yaml").read_text())
     scene["robot"] = {"name": "humanoid"}
@@ -173,9 +173,9 @@ def test_the_servers_data_folder_is_their_workspace_by_default(workspace, monkey
     scenes put there are seen, and its uploads (its objects/) are listed once."""
     import trimesh
 
-    from studio.cli import _settings
+    from studio.cli.serve import server_settings as _settings
     from studio.robots import robot_names
-    from studio.store import DataStore
+    from studio.serving.store import DataStore
 
     monkeypatch.setenv("HSTUDIO_WORKSPACE", "")  # (not set; restored after the test)
     _settings(data_dir=workspace)

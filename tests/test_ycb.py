@@ -17,6 +17,7 @@ from studio.config import load_planner_config
 from studio.datasets import ycb
 from studio.errors import AnnotationError, StudioError
 from studio.geometry import obb_overlap
+from studio.objects.model import Annotation
 
 # the acceptance set (issue 14): never annotated, tested or tuned on
 ACCEPTANCE = {"048_hammer", "032_knife", "037_scissors", "043_phillips_screwdriver", "033_spatula",
@@ -92,7 +93,7 @@ def test_materialising_stays_out_of_the_library_and_rewrites_nothing(ycb_paths, 
 
 
 def test_every_object_loads_with_every_key_and_no_warnings(ycb_paths, ycb_models):
-    keys = set(studio.objects.Annotation.model_fields)
+    keys = set(Annotation.model_fields)
     for name, path in ycb_paths.items():
         doc = yaml.safe_load(path.read_text())
         assert set(doc) == keys, (name, keys - set(doc))

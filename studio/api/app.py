@@ -18,7 +18,7 @@ from fastapi.middleware.cors import CORSMiddleware
 
 from .. import __version__
 from ..config import load_planner_config
-from ..store import DataStore
+from ..serving.store import DataStore
 from .deps import JobPool
 from .problems import PROBLEM, BodyLimit, CatchAll, hide_folders, install
 from .routes import PREFIX, catalog, grasps, health, objects, pages, plans, zones

@@ -10,8 +10,8 @@ from typing import Annotated, Optional
 from fastapi import Depends, Request
 
 from ..config import PlannerConfig
-from ..jobs import PlanJobs
-from ..store import DataStore
+from ..serving.jobs import PlanJobs
+from ..serving.store import DataStore
 from .problems import ApiError
 from .settings import Settings
 

@@ -1,9 +1,9 @@
-"""Response models of the core's plain-data documents (``studio.report``): an object, a robot, a
+"""Response models of the core's plain-data documents (``studio.grasps.document``): an object, a robot, a
 scene and the grasps of ``POST /grasps``. Field order is the documents' key order, so a response
 is the document as it was; a key that a document gains or loses fails the response check (500) and
 the tests, instead of vanishing silently.
 
-The object's annotation is ``studio.objects.Annotation`` (the object.yaml format) and a grasp's
+The object's annotation is ``studio.objects.model.Annotation`` (the object.yaml format) and a grasp's
 scores are ``studio.planner.plan_json.Scores``, by import.
 """
 
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Literal, Optional
 
-from ..objects import Annotation
+from ..objects.model import Annotation
 from ..planner.plan_json import Scores
 from ..schema import F, Strict
 from .schemas import Mat3, Mat4, Vec3, ZoneOut

@@ -138,8 +138,8 @@ def install(app: FastAPI) -> None:
     @app.exception_handler(StudioError)
     async def _studio(request: Request, exc: StudioError):
         from ..errors import Busy
-        from ..jobs import QueueFull
-        from ..store import ConflictError, NotFoundError
+        from ..serving.jobs import QueueFull
+        from ..serving.uploads import ConflictError, NotFoundError
 
         if isinstance(exc, QueueFull):
             return problem(429, str(exc), headers={"Retry-After": str(exc.retry_after)}, instance=request.url.path)

@@ -16,7 +16,7 @@ from pydantic import ConfigDict, Field, field_validator
 
 from ..planner.plan_json import PlanDoc
 from ..schema import F, Strict
-from ..store import Zone
+from ..world.zones import Zone
 
 Vec3 = Annotated[list[F], Field(min_length=3, max_length=3)]
 Mat3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
@@ -108,7 +108,7 @@ class PlanRequest(Body):
         return T
 
     def job_request(self) -> dict:
-        """The request as a plan job stores it (``studio.jobs.plan_request`` reads it): zones as dicts."""
+        """The request as a plan job stores it (``studio.serving.jobs.plan_request`` reads it): zones as dicts."""
         body = self.model_dump()
         if self.human_zones is not None:
             body["human_zones"] = [z.zone().to_dict() for z in self.human_zones]
@@ -129,7 +129,7 @@ class ObjectSummary(Strict):
 
 
 class BoxZone(Strict):
-    """A stored box zone (``studio.store.Zone.to_dict``): size [m] full extents."""
+    """A stored box zone (``studio.serving.store.Zone.to_dict``): size [m] full extents."""
 
     name: str
     shape: Literal["box"]
@@ -139,7 +139,7 @@ class BoxZone(Strict):
 
 
 class SphereZone(Strict):
-    """A stored sphere zone (``studio.store.Zone.to_dict``): radius [m]."""
+    """A stored sphere zone (``studio.serving.store.Zone.to_dict``): radius [m]."""
 
     name: str
     shape: Literal["sphere"]

@@ -21,13 +21,12 @@ from __future__ import annotations
 
 import filecmp
 import os
-import shutil
-import tempfile
 from pathlib import Path, PurePosixPath
 
 from ..config import read_yaml_mapping
 from ..errors import AnnotationError, MeshError, StudioError, UnknownNameError
-from ..paths import inside, objects_dir
+from ..fileio import atomic_copy
+from ..workspace import inside, objects_dir
 
 EXTRA_HINT = "pip install -e '.[ycb]'"
 RESERVED = frozenset({  # the acceptance set: tools and containers held out of development
@@ -108,7 +107,7 @@ def ycb_objects(root: str | os.PathLike | None = None) -> dict[str, Path]:
 
 def load_ycb(name: str, root: str | os.PathLike | None = None, **kwargs):
     """The dev-set object ``name`` as an ``ObjectModel`` (``kwargs`` go to ``studio.load_object``)."""
-    from ..objects import load_object
+    from ..objects.model import load_object
 
     paths = ycb_objects(root)
     if name not in paths:
@@ -120,16 +119,7 @@ def _sync(src: Path, dst: Path) -> None:
     """Copy ``src`` to ``dst`` unless ``dst`` already has the same bytes; via a temp file + replace."""
     if dst.is_file() and filecmp.cmp(src, dst, shallow=False):
         return
-    fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=f".{dst.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        shutil.copyfile(src, tmp)
-        shutil.copymode(src, tmp)  # mkstemp made it private
-        os.replace(tmp, dst)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_copy(src, dst)
 
 
 def main(argv: list[str] | None = None) -> None:

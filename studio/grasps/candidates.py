@@ -15,7 +15,7 @@ import numpy as np
 
 from ..config import GripperSpec, PlannerConfig, load_gripper, load_planner_config
 from ..geometry import make_T
-from ..objects import ObjectModel, load_object
+from ..objects.model import ObjectModel, load_object
 from .funnel import Funnel
 from .hand import box_geometry, exact_check, hand_rotations, object_check, openings, support_check
 from .sites import Sites, facet_pair_sites, measure_pads, merge_sites, ray_pair_sites, select_sites, site_regions

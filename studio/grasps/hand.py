@@ -14,7 +14,7 @@ import numpy as np
 
 from ..config import GraspConfig, GripperSpec
 from ..geometry import any_perpendicular, frames_from_axis, rotation_about
-from ..objects import ObjectModel
+from ..objects.model import ObjectModel
 from .prep import fcl_object, surface_samples
 from .sites import Sites
 

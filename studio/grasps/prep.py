@@ -15,7 +15,7 @@ from scipy.spatial import cKDTree
 
 from ..config import load_planner_config
 from ..geometry import unit
-from ..objects import ObjectModel
+from ..objects.model import ObjectModel
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ import shapely.affinity
 
 from ..config import GraspConfig, GripperSpec
 from ..geometry import any_perpendicular, point_obb_distance, unit
-from ..objects import ObjectModel
+from ..objects.model import ObjectModel
 from .funnel import Funnel
 from .prep import Facets, planar_facets, ray_hits, smoothed_normals, surface_samples
 

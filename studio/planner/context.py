@@ -11,7 +11,7 @@ import numpy as np
 from ..config import PlannerConfig
 from ..funnel import Stage
 from ..robots.collision import CollisionChecker
-from ..scene import object_bvh
+from ..world.scene import object_bvh
 from .etiquette import HazardCheck, UprightCheck
 from .grasp_policy import cached_grasps, table_plane, toward_person
 

@@ -143,7 +143,7 @@ def facing_angles(T_world_object: np.ndarray, obj, hand) -> tuple[float | None, 
     receiver direction (``human.default_direction``) / each hazard part's direction from the centre
     of mass; None where the object has no receiver / hazard part. Presented politely: the first
     under 90°, the second over 90° (the planner's presentation and the plan's referee alike)."""
-    from ..human import default_direction
+    from ..world.human import default_direction
 
     T = np.asarray(T_world_object, float)
     com = obj.center_of_mass

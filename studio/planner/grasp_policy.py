@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import progress
+from ..serving import progress
 from ..config import PlannerConfig, load_planner_config
 from ..gc5 import ScoredGrasps, score_grasps
 from ..geometry import unit

@@ -13,18 +13,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import progress
+from ..serving import progress
 from ..config import PlannerConfig, load_planner_config
 from ..errors import StudioError
 from ..geometry import make_T
-from ..objects import load_object
+from ..objects.model import load_object
 from .context import PlanContext
 from .direct import plan_direct
 from .failures import STATUSES, Failure, plan_status
 from .h2g2 import plan_h2g2
 from .h2g2.search import pose_stage_id
 from .outcome import Outcome, UsedGrasp
-from .placement import default_pose
+from ..world.placement import default_pose
 
 MODES = ("auto", "direct", "h2g2")
 __all__ = ["MODES", "STATUSES", "HandoverPlan", "UsedGrasp", "plan_handover", "default_pose"]
@@ -118,7 +118,7 @@ def run_passes(ctx: PlanContext, search, name: str) -> Outcome:
 def _place(obj, sc, config):
     """(scene with the object, its name, model, T_world_object): a scene object's own pose, else
     the default spot."""
-    from ..scene import scene_with
+    from ..world.scene import scene_with
 
     if isinstance(obj, str) and any(o.name == obj for o in sc.objects):
         so = sc.object(obj)
@@ -140,7 +140,7 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
     says what happened; raises StudioError only for misuse (unknown names, bad files).
     """
     from ..robots import Robot, load_robot
-    from ..scene import Scene, load_scene, scene_with_robot
+    from ..world.scene import Scene, load_scene, scene_with_robot
 
     t_start = time.perf_counter()
     if mode not in MODES:

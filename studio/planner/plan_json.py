@@ -242,7 +242,7 @@ def plan_json(plan, include_timing: bool = True) -> str:
 
 def write_plan(path, plan, include_timing: bool = True) -> Path:
     """Write the plan JSON atomically (temp file, fsync, rename)."""
-    from ..objects import atomic_write_text
+    from ..fileio import atomic_write_text
 
     path = Path(path)
     atomic_write_text(path, plan_json(plan, include_timing) + "\n")
@@ -285,7 +285,7 @@ def plan_scene(doc: PlanDoc, objects=None, config=None):
     ``objects(name)`` (default ``load_object``)."""
     from ..errors import UnknownNameError
     from ..robots import load_named_robot
-    from ..scene import load_scene, scene_names, scene_with_robot
+    from ..world.scene import load_scene, scene_names, scene_with_robot
 
     sc, why = None, f"the plan (schema {doc.schema_version}) does not name its scene"
     if doc.scene is not None:
@@ -307,7 +307,7 @@ def _object_model(doc: PlanDoc, scene, objects, config):
     """(model, '') or (None, why): the scene's object of the plan's name, else by name (also without
     the '_planned' that the planner adds to a library object that shares a scene object's name)."""
     from ..errors import UnknownNameError
-    from ..objects import list_objects, load_object
+    from ..objects.model import list_objects, load_object
 
     name, why = doc.object.name, ""
     if scene is not None and any(o.name == name for o in scene.objects):
@@ -332,7 +332,7 @@ def _object_model(doc: PlanDoc, scene, objects, config):
 def _placed(doc: PlanDoc, scene, model):
     """(scene, '') with the person and the object (when its model is known) placed as the plan
     says, or (None, why)."""
-    from ..scene import scene_with
+    from ..world.scene import scene_with
 
     Th = np.asarray(doc.human.T_world_human, float)
     obj = {} if model is None else dict(object_name=doc.object.name, object_model=model,

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry import any_perpendicular, make_T, rotation_about, unit
-from ..human import default_direction
-from ..objects import ObjectModel
+from ..world.human import default_direction
+from ..objects.model import ObjectModel
 
 
 @dataclass(frozen=True)

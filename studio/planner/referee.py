@@ -241,7 +241,7 @@ def _replay_collisions(r: Replay):
     they move); the object lies at rest until a hand grips it, then moves with the hand that holds
     it (the table ignored while lifting). Grip and release, the contacts themselves, are not checked."""
     from ..robots.collision import CollisionChecker
-    from ..scene import object_bvh
+    from ..world.scene import object_bvh
 
     sc, name, robot = r.scene, r.doc.object.name, r.scene.robot
     T_tcp_obj = {g.arm: np.linalg.inv(np.asarray(g.T_object_tcp, float)) for g in r.doc.grasps}
@@ -355,7 +355,7 @@ def _upright(r: Replay):
 
 @_check("human grasp C on receiver [m off]", f"≤ {C_TOL:g}", judged="grasps")
 def _human_grasp(r: Replay):
-    from ..human import box_distance
+    from ..world.human import box_distance
 
     rec, C = r.model.parts_with_role("receiver"), r.doc.human_grasp.point_object
     if C is None:

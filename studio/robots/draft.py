@@ -22,7 +22,7 @@ from urllib.parse import unquote, urlparse
 import numpy as np
 
 from ..errors import ConfigError, PathEscapeError
-from ..paths import inside
+from ..workspace import inside
 
 _NOT_ARM = re.compile(r"leg|hip|knee|ankle|foot|head|neck|wheel|caster|gripper|finger|thumb|hand", re.I)
 _FINGER = re.compile(r"finger|gripper|thumb|hand|jaw|claw", re.I)

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import ConfigError, MeshError, PathEscapeError
 from ..geometry import make_T, rpy_to_matrix
-from ..paths import inside
+from ..workspace import inside
 
 #: pip distributions that install ROS-style description packages, and where their share folder is
 PACKAGE_DISTRIBUTIONS = {"example-robot-data": ("example-robot-data", "cmeel.prefix/share/example-robot-data")}

@@ -1,7 +1,7 @@
 """The Annotate folder: annotation mode on the stage's object — its part boxes drawn by role, each
 moved and turned with a handle and resized with a corner handle, named and given a role; the object's
 up and front turned with a handle; keep upright, mass and units; what each part does to the grasp
-candidates, at once; and the object.yaml saved in the workspace (``studio.annotate``)."""
+candidates, at once; and the object.yaml saved in the workspace (``studio.objects.annotate``)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ from typing import Callable
 
 import numpy as np
 
-from .. import annotate
+from ..objects import annotate
 from ..errors import StudioError
-from ..objects import ROLES, UNITS
+from ..objects.model import ROLES, UNITS
 from .context import SessionContext, fresh_name, handle_T, wxyz
 from .stage import Stage
 
@@ -124,9 +124,9 @@ class AnnotationEditor:
         self._list(name)
 
     def suggest(self) -> None:
-        """The parts ``studio.suggest`` proposes from the shape, added to the draft (names kept
+        """The parts ``studio.objects.suggest`` proposes from the shape, added to the draft (names kept
         unique); each is then edited or deleted like any other, and the panel says which rule made it."""
-        from ..suggest import suggest_parts
+        from ..objects.suggest import suggest_parts
 
         if self.draft is None:
             raise StudioError("turn on annotation mode first")

@@ -9,7 +9,7 @@ from typing import Callable
 import numpy as np
 
 from ..gc5 import TERMS
-from ..store import Zone
+from ..world.zones import Zone
 from .context import SessionContext, wxyz
 from .geometry import REASON_COLOURS, gripper_mesh, legend_html, reasons_html, viridis
 from .stage import Stage

@@ -11,7 +11,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import StudioError
-from ..store import Zone
+from ..world.zones import Zone
 from .context import SessionContext
 from .scene_view import SceneView
 from .stage import Stage

@@ -1,7 +1,7 @@
 """The Edit scene folder: put objects on the table, move them with a handle, take them off, and
 save the scene — its objects, the robot and the person where they are now — as a scene file of the
 workspace, which the Scene dropdown (of this tab and of tabs opened later) then offers. The edits
-are the format's own (``studio.scene_edit``): one the file could not hold is refused and changes
+are the format's own (``studio.world.scene_edit``): one the file could not hold is refused and changes
 nothing."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from typing import Callable
 
 import numpy as np
 
-from .. import scene_edit
+from ..world import scene_edit
 from ..errors import StudioError
 from .context import SessionContext, fresh_name, handle_T, wxyz
 from .stage import Stage

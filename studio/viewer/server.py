@@ -1,5 +1,5 @@
 """The 3D studio's viser server: one ``Session`` per browser tab, over a data store and a plan-job
-pool it is given (``studio.launch`` gives it the REST API's, so both shells share them)."""
+pool it is given (``studio.serving.launch`` gives it the REST API's, so both shells share them)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from typing import Callable, Protocol
 
 import viser
 
-from ..store import DataStore
+from ..serving.store import DataStore
 from .session import Session
 
 log = logging.getLogger(__name__)
@@ -50,9 +50,9 @@ class Studio:
 
     # shared, read-only caches ------------------------------------------------------------------
     def scene(self, name: str):
-        from ..scene import load_scene
+        from ..world.scene import load_scene
 
-        from ..paths import named
+        from ..workspace import named
 
         entry = named("scenes").get(name)
         try:  # a scene file saved again (the scene editor, the user) is read again
@@ -92,7 +92,7 @@ class Studio:
         return {n: unavailable(n) for n in robot_names()}
 
     def scene_names(self):
-        from ..scene import scene_names
+        from ..world.scene import scene_names
 
         return scene_names()
 

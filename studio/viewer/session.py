@@ -85,7 +85,7 @@ class Session:
 
     def _part_effects(self, draft) -> dict:
         """What each part of the annotation being edited does to the computed grasp candidates."""
-        from ..annotate import part_effects
+        from ..objects.annotate import part_effects
 
         g = self.grasps
         return {} if g.cands is None or g.scored is None else part_effects(draft, g.cands, g.scored)

@@ -10,9 +10,11 @@ from typing import Callable
 
 import numpy as np
 
-from ..objects import ObjectModel
-from ..scene import Human, Scene, SceneObject, scene_with, scene_with_robot
-from ..store import DataStore, Zone
+from ..objects.model import ObjectModel
+from ..world.person import Human
+from ..world.scene import Scene, SceneObject, scene_with, scene_with_robot
+from ..serving.store import DataStore
+from ..world.zones import Zone
 from .context import fresh_name
 
 
@@ -43,7 +45,7 @@ class Stage:
         """The scene as ``spec`` (a SceneSpec, paths relative to ``folder``) has it — built and
         checked as a file would be (a StudioError changes nothing) — with the robot on the stage and
         the object where it now lies. Plans need it saved first (``edited``)."""
-        from ..scene import build_scene
+        from ..world.scene import build_scene
 
         scene = build_scene(spec, folder, self.base_scene.source)
         if scene.robot.name != self.robot.name:

@@ -10,7 +10,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import StudioError
-from ..store import Zone
+from ..world.zones import Zone
 from .context import SessionContext, wxyz
 from .stage import Stage
 

@@ -1,6 +1,6 @@
 """What plans are made with: the robots (arms, joints, limits, home, TCP, gripper) and the scenes
 (table, obstacles, objects, receiver), by name; robots and scenes uploaded as a zip into the
-workspace (``studio.bundles``), and deleted from it."""
+workspace (``studio.serving.bundles``), and deleted from it."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ from typing import Annotated, Optional
 
 from fastapi import APIRouter, File, Form, Response, UploadFile
 
-from ... import bundles
-from ...meshio import parse_slot
-from ...report import robot_document, scene_document
+from ...serving import bundles
+from ...objects.meshio import parse_slot
+from ...grasps.document import robot_document, scene_document
 from ...robots import load_robot, robot_names
-from ...scene import load_scene, scene_names
+from ...world.scene import load_scene, scene_names
 from ..deps import MULTIPART, StoreDep
 from ..documents import RobotOut, RobotUploadOut, SceneOut, SceneUploadOut
 from ..problems import responses

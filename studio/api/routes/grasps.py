@@ -8,8 +8,8 @@ from ...config import load_gripper
 from ...errors import StudioError
 from ...gc5 import score_grasps
 from ...grasps import compute_grasps
-from ...report import grasps_document
-from ...store import NAME_RE
+from ...grasps.document import grasps_document
+from ...serving.uploads import NAME_RE
 from ..deps import JSON_BODY, ConfigDep, GraspLockDep, SettingsDep, StoreDep
 from ..documents import GraspsOut
 from ..problems import responses

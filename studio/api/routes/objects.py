@@ -7,10 +7,10 @@ from typing import Annotated, Literal, Optional
 from fastapi import APIRouter, File, Form, Response, UploadFile
 from fastapi.responses import FileResponse
 
-from ...meshio import parse_slot
-from ...objects import ObjectModel, list_objects
-from ...report import object_document
-from ...store import UPLOAD_SUFFIXES
+from ...objects.meshio import parse_slot
+from ...objects.model import ObjectModel, list_objects
+from ...grasps.document import object_document
+from ...serving.uploads import UPLOAD_SUFFIXES
 from ..deps import MULTIPART, StoreDep
 from ..documents import ObjectOut
 from ..problems import ApiError, responses

@@ -11,7 +11,7 @@ from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.responses import FileResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
 
-from ...paths import data_root
+from ...workspace import data_root
 from ..deps import StoreDep
 from ..problems import ApiError
 
@@ -57,7 +57,7 @@ def report(plan_id: str, request: Request, store: StoreDep):
 @router.get("/batches/{name}")
 def batch_report(name: str, store: StoreDep):
     """A batch's report (``hstudio batch``, default output ``<data folder>/batches/<name>``)."""
-    from ...store import check_name
+    from ...serving.uploads import check_name
 
     try:
         check_name(name, "batch name")

@@ -1,5 +1,5 @@
 """Plan jobs (``/plans``): submit, list, poll, export and import plan JSON documents, and the plan
-JSON Schema. Planning runs in the worker pool (``studio.jobs``); nothing here plans."""
+JSON Schema. Planning runs in the worker pool (``studio.serving.jobs``); nothing here plans."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from fastapi import APIRouter, Body, Response
 
 from ...planner.plan_json import PlanDoc
 from ...robots import robot_names
-from ...scene import scene_names
-from ...store import DataStore
+from ...world.scene import scene_names
+from ...serving.store import DataStore
 from ..deps import JSON_BODY, JobsDep, StoreDep
 from ..problems import ApiError, responses
 from ..schemas import JobOut, PlanRequest, PlanSchema

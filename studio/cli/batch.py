@@ -1,5 +1,5 @@
-"""``hstudio batch``: plan a whole dataset (``studio.batch``), resumable, with a report
-(registered on ``studio.cli.app``)."""
+"""``hstudio batch``: plan a whole dataset (``studio.batch.tasks``), resumable, with a report
+(registered on the app by ``studio.cli``)."""
 
 from __future__ import annotations
 
@@ -8,15 +8,14 @@ from typing import Optional
 
 import typer
 
-from .cli import _fail, app, console
-from .errors import StudioError
+from ..errors import StudioError
+from .common import console, fail
 
 
 def _list(text: str) -> tuple[str, ...]:
     return tuple(x.strip() for x in text.split(",") if x.strip())
 
 
-@app.command()
 def batch(source: str = typer.Argument(..., help="a folder of object.yaml files or meshes, a manifest "
                                        "(.yaml/.json/.csv: object, robot, scene, mode, seed, placement, class), "
                                        "or library names (mug,book)"),
@@ -36,15 +35,22 @@ def batch(source: str = typer.Argument(..., help="a folder of object.yaml files 
                                                  "better or worse"),
           report: bool = typer.Option(True, help="write report.html")) -> None:
     """Plan every object x robot x scene x mode x seed; each result is written as it finishes."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
-    from .batch import tasks_from
-    from .batch_exec import run_batch
+    from ..batch.executors import run_batch
+    from ..batch.tasks import tasks_from
 
     try:
         tasks = tasks_from(source, _list(robots), _list(scenes), _list(modes), tuple(int(s) for s in _list(seeds)))
     except (StudioError, OSError, ValueError) as exc:
-        _fail(StudioError(str(exc)))
+        fail(StudioError(str(exc)))
     import re
 
     name = Path(source.rstrip("/")).stem if ("/" in source or Path(source).exists()) else source.replace(",", "-")
@@ -68,7 +74,7 @@ def batch(source: str = typer.Argument(..., help="a folder of object.yaml files 
             summary = run_batch(tasks, root, executor=executor, workers=workers, address=address, on_done=on_done,
                                 task_timeout=task_timeout or None)
         except StudioError as exc:
-            _fail(exc)
+            fail(exc)
     rows = [r for r in (root / "index.jsonl").read_text().splitlines() if r]
     import json
 
@@ -82,7 +88,10 @@ def batch(source: str = typer.Argument(..., help="a folder of object.yaml files 
     for f in summary["failed_groups"]:
         console.print(f"[red]a worker died[/] on {f}; a rerun plans what it left")
     if report:
-        from .batch_report import write_report
+        from ..batch.report import write_report
 
         path = write_report(root, compare)
         console.print(f"index: {root / 'index.csv'}\nreport: {path}")
+
+
+COMMANDS = {"batch": batch}

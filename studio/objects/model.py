@@ -8,7 +8,6 @@ once, here. Annotated parts are oriented boxes in the mesh frame, in metres.
 from __future__ import annotations
 
 import os
-import tempfile
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -20,12 +19,13 @@ import trimesh
 import yaml
 from pydantic import Field, field_validator
 
-from .config import PlannerConfig, load_planner_config, read_yaml_mapping, validate_model
-from .errors import AnnotationError, MeshError, StudioError, UnknownNameError
-from .geometry import points_in_obb, rpy_to_matrix, unit
+from ..config import PlannerConfig, load_planner_config, read_yaml_mapping, validate_model
+from ..errors import AnnotationError, MeshError, StudioError, UnknownNameError
+from ..fileio import atomic_write_text
+from ..geometry import points_in_obb, rpy_to_matrix, unit
 from .meshio import MESH_SUFFIXES, read_mesh_file
-from .paths import inside, named
-from .schema import Pos, Strict, Vec3
+from ..workspace import inside, named
+from ..schema import Pos, Strict, Vec3
 
 ROLES = ("receiver", "hazard", "functional", "robot")
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -276,7 +276,7 @@ def _scaled(mesh: trimesh.Trimesh, units: str, source: str, limits=None) -> trim
     largest extent within ``limits.min_extent``..``max_extent``, its thinnest (``_thinnest``) at
     least ``limits.min_thickness`` — a single triangle, a flat sheet or a 10 m sphere is not one
     (and a flat mesh would stall the resting-pose search)."""
-    from .config import Limits
+    from ..config import Limits
 
     limits = limits or Limits()
     if UNITS[units] != 1.0:
@@ -332,19 +332,3 @@ def save_annotation(obj: ObjectModel, extra_parts: list[Part] | tuple[Part, ...]
     Annotation.model_validate(data)  # never write a file we could not read back
     atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
     return path
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write via a temp file in the same folder, fsync, then ``os.replace``."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import make_T, unit
+from ..geometry import make_T, unit
 
 STATUSES = ("reachable", "no IK solution", "in collision")
 

@@ -4,7 +4,7 @@
 whole pool and every other task with it. Here each worker has its own pipe and a thread in the
 parent that feeds it one task at a time; a task past its time limit has its worker killed and
 replaced (the new one warms up again), and only that task fails, with ``TaskTimeout`` naming the
-stage it was in (``studio.progress``). Workers keep their caches between tasks.
+stage it was in (``studio.serving.progress``). Workers keep their caches between tasks.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from concurrent.futures import Future
 from dataclasses import dataclass
 from typing import Any, Callable, Optional
 
-from .errors import StudioError
+from ..errors import StudioError
 
 log = logging.getLogger(__name__)
 

@@ -1,54 +1,18 @@
-"""``hstudio``: the command-line shell over the planner core."""
+"""``hstudio grasps``, ``ik``, ``bench ik``, ``plan``, ``validate``: the planner's commands."""
 
 from __future__ import annotations
 
-import os
-import sys
 from pathlib import Path
 from typing import Optional
 
 import typer
-from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from .errors import ConfigError, StudioError
-
-app = typer.Typer(help="Handover Studio: plan polite, safe robot-to-human handovers.", no_args_is_help=True,
-                  add_completion=False)
-console = Console(width=max(Console().width, 110))
+from ..errors import ConfigError, StudioError
+from .common import console, fail, figure, warn_scene
 
 
-@app.callback()
-def _workspace(workspace: Optional[Path] = typer.Option(
-        None, "--workspace", help="a folder of your own objects/, robots/, scenes/ and grippers/, merged with the "
-        "built-in library (its entries shadow built-ins of the same name); default: $HSTUDIO_WORKSPACE")) -> None:
-    """Handover Studio: plan polite, safe robot-to-human handovers."""
-    if workspace is not None:
-        if not workspace.is_dir():
-            _fail(StudioError(f"--workspace {workspace}: no such folder (it holds objects/, robots/, scenes/, "
-                              "grippers/)"))
-        os.environ["HSTUDIO_WORKSPACE"] = str(workspace.resolve())
-
-
-def _warn_scene(scene, robot=None) -> None:
-    """Print the scene's warnings (``Scene.warnings``: the robot's body inside the table…)."""
-    from .robots import load_robot
-    from .scene import Scene, load_scene, scene_with_robot
-
-    sc = scene if isinstance(scene, Scene) else load_scene(scene)
-    if robot is not None:
-        sc = scene_with_robot(sc, robot if not isinstance(robot, str) else load_robot(robot))
-    for w in sc.warnings:
-        console.print(f"[yellow]warning:[/] {escape(w)}", soft_wrap=True)
-
-
-def _fail(exc: Exception) -> None:
-    console.print(f"[bold red]error:[/] {exc}")
-    raise typer.Exit(2)
-
-
-@app.command()
 def grasps(
     obj: str = typer.Argument("mug", help="library name, object.yaml or mesh file"),
     gripper: Optional[str] = typer.Option(None, help="gripper name in configs/grippers or a YAML path"),
@@ -59,11 +23,11 @@ def grasps(
     show_infeasible: bool = typer.Option(False, "--infeasible", help="print infeasible grasps too"),
 ) -> None:
     """Compute grasp sites of OBJECT, score them with GC5 and print the ranking and the funnel."""
-    from .config import load_gripper, load_planner_config
-    from .gc5 import score_grasps
-    from .grasps import compute_grasps
-    from .objects import load_object
-    from .report import grasps_document, write_json
+    from ..config import load_gripper, load_planner_config
+    from ..gc5 import score_grasps
+    from ..grasps import compute_grasps
+    from ..grasps.document import grasps_document, write_json
+    from ..objects.model import load_object
 
     try:
         cfg = load_planner_config(config)
@@ -73,7 +37,7 @@ def grasps(
             cands = compute_grasps(o, g, config=cfg, support=None if mid_air else "rest")
             scored = score_grasps(o, cands, config=cfg)
     except StudioError as exc:
-        _fail(exc)
+        fail(exc)
     for w in o.warnings:
         console.print(f"[yellow]warning:[/] {w}")
     n_feas = int(scored.feasible.sum())
@@ -103,7 +67,6 @@ def grasps(
         console.print(f"wrote {json_out}")
 
 
-@app.command()
 def ik(
     robot: str = typer.Argument(..., help="robot name or robot.yaml"),
     arm: str = typer.Argument(..., help="arm name (see hstudio robots)"),
@@ -115,8 +78,8 @@ def ik(
     """Solve IK for the TCP of ARM at position x y z [m] and orientation quaternion qw qx qy qz (world)."""
     import numpy as np
 
-    from .geometry import make_T, matrix_from_quat_wxyz
-    from .robots import load_robot
+    from ..geometry import make_T, matrix_from_quat_wxyz
+    from ..robots import load_robot
 
     try:
         r = load_robot(robot)
@@ -126,7 +89,7 @@ def ik(
         T = make_T(matrix_from_quat_wxyz(q / np.linalg.norm(q)), np.array([x, y, z]))
         res = r.ik(arm, T, timeout=timeout)
     except StudioError as exc:
-        _fail(exc)
+        fail(exc)
     a = r.arm_info(arm)
     state = "[green]solved[/]" if res.success else "[red]not solved[/]"
     if np.isfinite(res.rot_err):
@@ -146,17 +109,17 @@ def ik(
         raise typer.Exit(1)
 
 
+
+
 bench_app = typer.Typer(help="Benchmarks (figures printed, nothing asserted).", no_args_is_help=True)
-app.add_typer(bench_app, name="bench")
 
 
-@bench_app.command("ik")
 def bench_ik(n: int = typer.Option(10_000, help="targets per arm"),
              arms: Optional[str] = typer.Option(None, help="robot:arm,... (default: humanoid both arms, panda, baxter left)")) -> None:
     """The IK benchmark (TRAC-IK protocol), as bench/ik.py."""
     import runpy
 
-    script = Path(__file__).resolve().parent.parent / "bench" / "ik.py"
+    script = Path(__file__).resolve().parents[2] / "bench" / "ik.py"
     argv = ["--n", str(n)] + (["--arms", arms] if arms else [])
     if script.is_file():
         import sys
@@ -164,10 +127,9 @@ def bench_ik(n: int = typer.Option(10_000, help="targets per arm"),
         sys.argv = [str(script), *argv]
         runpy.run_path(str(script), run_name="__main__")
     else:
-        _fail(StudioError(f"bench/ik.py not found next to the package ({script})"))
+        fail(StudioError(f"bench/ik.py not found next to the package ({script})"))
 
 
-@app.command()
 def plan(
     obj: str = typer.Argument("mug", help="scene object name, library name, object.yaml or mesh file"),
     robot: Optional[str] = typer.Option(None, help="robot name (default: the scene's)"),
@@ -182,18 +144,18 @@ def plan(
                                           "resting pose (also X,Y[,YAW])"),
 ) -> None:
     """Plan the handover of OBJECT: grasp(s), presentation, the six-segment (or H2G2) motion."""
-    from .planner import plan_handover
-    from .planner.plan_json import write_plan
+    from ..planner import plan_handover
+    from ..planner.plan_json import write_plan
 
     try:
         target, sc = obj, scene
         if at is not None:
-            target, sc = _placed(obj, robot, scene, at)
-        _warn_scene(sc, robot)
+            target, sc = placed(obj, robot, scene, at)
+        warn_scene(sc, robot)
         with console.status(f"planning the handover of {obj} ({mode})…"):
             p = plan_handover(target, robot, sc, mode=mode, seed=seed)
     except StudioError as exc:
-        _fail(exc)
+        fail(exc)
     colour = "green" if p.ok else "red"
     console.print(f"[bold]{p.object_name}[/] by {p.robot_name}: mode [bold]{p.mode}[/], status [{colour}]{p.status}[/]"
                   + (f" — {p.reason}" if p.reason else ""))
@@ -231,7 +193,6 @@ def plan(
         raise typer.Exit(1)
 
 
-@app.command()
 def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstudio plan or the API"),
              config: Optional[Path] = typer.Option(None, help="planner config YAML (default configs/planner.yaml)"),
              obj: Optional[Path] = typer.Option(None, "--object", help="the object.yaml or mesh the plan was made "
@@ -240,10 +201,10 @@ def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstud
     """Referee a plan JSON: the schema, its status, the robot and base it names, FK replay, time,
     joint steps, continuity, position and velocity limits, a collision re-check against its scene,
     and the etiquette. Prints every check with its figure; exits 0 only when all pass."""
-    from .config import load_planner_config
-    from .objects import list_objects, load_object
-    from .planner.plan_json import load_plan
-    from .planner.referee import referee
+    from ..config import load_planner_config
+    from ..objects.model import list_objects, load_object
+    from ..planner.plan_json import load_plan
+    from ..planner.referee import referee
 
     try:
         doc = load_plan(path)
@@ -256,14 +217,14 @@ def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstud
             objects = {model.name: model}.get
         verdict = referee(doc, cfg, objects)
     except StudioError as exc:
-        _fail(exc)
+        fail(exc)
     t = Table(title=f"{escape(str(path))}: {doc.object.name} by {doc.robot.name}, {doc.mode}, "
                     f"{len(doc.segments)} segments")
     for col in ("check", "", "figure", "limit"):
         t.add_column(col, no_wrap=True)
     t.add_column("detail")
     for c in verdict.checks:
-        t.add_row(escape(c.name), "[green]ok[/]" if c.ok else "[bold red]FAIL[/]", escape(_figure(c.figure)),
+        t.add_row(escape(c.name), "[green]ok[/]" if c.ok else "[bold red]FAIL[/]", escape(figure(c.figure)),
                   escape(c.limit), escape(c.detail))
     console.print(t)
     if verdict.ok:
@@ -279,117 +240,14 @@ def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstud
     raise typer.Exit(1)
 
 
-def _figure(x) -> str:
-    return "—" if x is None else x if isinstance(x, str) else f"{x:.4g}"
 
 
-JOB_TIMEOUT_HELP = "seconds one plan job may run before its worker is stopped (default 120, or HSTUDIO_JOB_TIMEOUT)"
-
-
-def _settings(**flags):
-    """API settings from the flags that were given (the rest from HSTUDIO_* or the defaults); a
-    server process also gives large freed blocks back to the system (``studio.memory``)."""
-    from .api import Settings
-    from .memory import give_back_freed_memory
-
-    give_back_freed_memory()
-    try:
-        settings = Settings(**{k: v for k, v in flags.items() if v is not None})
-    except Exception as exc:  # noqa: BLE001 - pydantic's message names the bad setting
-        _fail(StudioError(str(exc)))
-    # the servers' workspace: --workspace / HSTUDIO_WORKSPACE, else their data folder (uploads live in
-    # its objects/; robots/, scenes/ and grippers/ put there are seen too)
-    if not os.environ.get("HSTUDIO_WORKSPACE"):
-        settings.data_dir.mkdir(parents=True, exist_ok=True)
-        os.environ["HSTUDIO_WORKSPACE"] = str(settings.data_dir.resolve())
-    return settings
-
-
-@app.command()
-def api(host: Optional[str] = typer.Option(None, help="interface (default 127.0.0.1, or HSTUDIO_HOST)"),
-        port: Optional[int] = typer.Option(None, help="port (default 8000, or HSTUDIO_PORT)"),
-        data_dir: Optional[Path] = typer.Option(None, help="data folder (default ./hstudio-data, or HSTUDIO_DATA_DIR)"),
-        workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)"),
-        job_timeout: Optional[float] = typer.Option(None, help=JOB_TIMEOUT_HELP)) -> None:
-    """Serve the REST API alone (uvicorn). Settings also come from HSTUDIO_* variables (docs/api.md)."""
-    import uvicorn
-
-    from .api import create_app
-
-    settings = _settings(host=host, port=port, data_dir=data_dir, workers=workers, job_timeout=job_timeout)
-    console.print(f"Handover Studio API on [bold]http://{settings.host}:{settings.port}/api/v1[/] "
-                  f"(docs: http://{settings.host}:{settings.port}/docs; data: {settings.data_dir.resolve()}; "
-                  f"workspace: {os.environ['HSTUDIO_WORKSPACE']})")
-    from .api.http import ProblemH11Protocol
-
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning",
-                http=ProblemH11Protocol)
-
-
-@app.command()
-def serve(host: Optional[str] = typer.Option(None, help="interface for both servers (default 127.0.0.1)"),
-          port: int = typer.Option(8080, help="3D studio port"),
-          api_port: Optional[int] = typer.Option(None, help="REST API and web pages port (default 8000)"),
-          data_dir: Optional[Path] = typer.Option(None, help="data folder (default ./hstudio-data)"),
-          workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)"),
-          job_timeout: Optional[float] = typer.Option(None, help=JOB_TIMEOUT_HELP)) -> None:
-    """Start the 3D studio and the REST API in one process (default robot, scene and objects)."""
-    import signal
-    import time
-
-    from .launch import launch
-
-    settings = _settings(host=host, port=api_port, data_dir=data_dir, workers=workers, job_timeout=job_timeout)
-    try:
-        running = launch(settings, studio_port=port)
-    except (StudioError, RuntimeError, OSError) as exc:
-        _fail(StudioError(str(exc)))
-    api_url = running.api_url
-    console.print(f"[bold green]Handover Studio[/]\n  3D studio:  [bold]{running.studio.url}[/]\n"
-                  f"  web pages:  {api_url}/\n  REST API:   {api_url}/api/v1  (docs: {api_url}/docs)\n"
-                  f"  data:       {settings.data_dir.resolve()}\n  workspace:  {os.environ['HSTUDIO_WORKSPACE']}\n"
-                  "Ctrl+C stops.")
-    def _stop(signum, frame):  # SIGTERM (systemd, docker, kill) stops as Ctrl+C does: workers included
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, _stop)
-    try:
-        while True:
-            time.sleep(1)
-    except KeyboardInterrupt:
-        running.stop()
-
-
-@app.command()
-def version() -> None:
-    """Print the version."""
-    from . import __version__
-
-    console.print(__version__)
-
-
-@app.command("config")
-def config_cmd(
-    path: Optional[Path] = typer.Option(None, "--config", help="planner config YAML (default configs/planner.yaml)"),
-) -> None:
-    """Print the effective planner configuration (built-in defaults merged with the YAML) as YAML."""
-    import yaml
-
-    from .config import load_planner_config
-
-    try:
-        cfg = load_planner_config(path)
-    except StudioError as exc:
-        _fail(exc)
-    print(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False), end="")
-
-
-def _placed(obj: str, robot: Optional[str], scene: str, at: str):
+def placed(obj: str, robot: Optional[str], scene: str, at: str):
     """(object name, scene) with the object resting on the scene's table where ``--at`` says."""
-    from .objects import load_object
-    from .planner.placement import on_table
-    from .robots import load_robot
-    from .scene import load_scene, scene_with, scene_with_robot
+    from ..objects.model import load_object
+    from ..robots import load_robot
+    from ..world.placement import on_table
+    from ..world.scene import load_scene, scene_with, scene_with_robot
 
     try:
         vals = [float(v) for v in at.replace(",", " ").split()]
@@ -407,40 +265,5 @@ def _placed(obj: str, robot: Optional[str], scene: str, at: str):
     return name, scene_with(sc, object_name=name, object_model=model, T_world_object=T)
 
 
-from . import cli_library  # noqa: E402,F401  (registers objects, robots, scenes)
-from . import cli_robot  # noqa: E402,F401  (registers robot init)
-from . import cli_batch  # noqa: E402,F401  (registers batch)
-
-
-def main() -> None:
-    """The ``hstudio`` command: ``--at X Y [YAW]`` may be given as separate numbers."""
-    app(args=_join_at(sys.argv[1:]), prog_name="hstudio")
-
-
-def _join_at(argv: list[str]) -> list[str]:
-    """``--at 0.4 0.1 30`` → ``--at '0.4 0.1 30'`` (a typer option takes one value)."""
-    out, k = [], 0
-    while k < len(argv):
-        out.append(argv[k])
-        if argv[k] == "--at" and k + 1 < len(argv) and _is_number(argv[k + 1]):
-            vals = []
-            while k + 1 < len(argv) and len(vals) < 3 and _is_number(argv[k + 1]):
-                vals.append(argv[k + 1])
-                k += 1
-            out.append(" ".join(vals))
-        k += 1
-    return out
-
-
-def _is_number(s: str) -> bool:
-    try:
-        float(s)
-        return True
-    except ValueError:
-        return False
-
-
-if __name__ == "__main__":  # python -m studio.cli: run the imported module's app, which the
-    from studio.cli import main as _main  # cli_* modules registered their commands on
-
-    _main()
+COMMANDS = {"grasps": grasps, "ik": ik, "plan": plan, "validate": validate}
+BENCH_COMMANDS = {"ik": bench_ik}

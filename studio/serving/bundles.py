@@ -30,12 +30,12 @@ from pathlib import Path, PurePosixPath
 
 import yaml
 
-from .config import PlannerConfig, read_yaml_mapping
-from .errors import ConfigError, PathEscapeError, StudioError, UnknownNameError
-from .meshio import parse_slot, read_mesh_file
-from .paths import inside, named, workspace_dir
-from .scene import is_path
-from .store import ConflictError, check_name, guard_archive
+from ..config import PlannerConfig, read_yaml_mapping
+from ..errors import ConfigError, PathEscapeError, StudioError, UnknownNameError
+from ..objects.meshio import parse_slot, read_mesh_file
+from ..workspace import inside, named, workspace_dir
+from ..world.scene import is_path
+from .uploads import ConflictError, check_name, guard_archive
 
 MESH_SUFFIXES = ("stl", "dae", "obj", "ply", "off", "glb", "gltf")
 KEPT_SUFFIXES = {
@@ -212,11 +212,11 @@ def _check_refs(kind: str, raw: dict, folder: Path, source: str) -> None:
 def _load(kind: str, path: Path) -> None:
     """Load the unpacked robot or scene (the full check: URDF, meshes, chains, placements)."""
     if kind == "robots":
-        from .robots import load_robot
+        from ..robots import load_robot
 
         load_robot(path)
     else:
-        from .scene import load_scene
+        from ..world.scene import load_scene
 
         load_scene(path)
 

@@ -12,14 +12,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .config import read_yaml_mapping
-from .errors import ConfigError, StudioError
-from .geometry import make_T, matrix_to_rpy
-from .objects import atomic_write_text
-from .paths import named, workspace_dir
+from ..config import read_yaml_mapping
+from ..errors import ConfigError, StudioError
+from ..geometry import make_T, matrix_to_rpy
+from ..fileio import atomic_write_text
+from ..workspace import named, workspace_dir
 from .scene import Scene, is_path
 from .scene_spec import SceneSpec
-from .store import check_name
+from ..serving.uploads import check_name
 
 
 def spec_of(scene: Scene) -> tuple[SceneSpec, Path]:

@@ -1,6 +1,6 @@
 """The ``configs/scenes/*.yaml`` format (documented in ``docs/scenes.md``), validated by pydantic.
 
-``studio.scene`` builds a ``Scene`` from a ``SceneSpec``. Lengths in metres, angles in radians
+``studio.world.scene`` builds a ``Scene`` from a ``SceneSpec``. Lengths in metres, angles in radians
 except ``human.facing`` (degrees), poses as ``{xyz, rpy}`` (``studio.schema.PoseSpec``).
 """
 
@@ -10,7 +10,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
-from .schema import F, Pos, PoseSpec, Strict
+from ..schema import F, Pos, PoseSpec, Strict
 
 
 class RobotPlacement(Strict):

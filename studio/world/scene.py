@@ -1,11 +1,11 @@
-"""Scenes (``configs/scenes/*.yaml``; the format is ``studio.scene_spec``, documented in
+"""Scenes (``configs/scenes/*.yaml``; the format is ``studio.world.scene_spec``, documented in
 ``docs/scenes.md``): the table, obstacles, objects at rest, the robot at its base pose and the human
 receiver, loaded into a ``Scene``.
 
 From the human's position, facing, height and handedness follow the receiving hand, the shoulders
 and a comfortable handover region: in front of the chest, around elbow height, within the person's
 reach (anthropometric ratios of body height). ``Scene.handover_region`` is that box; what the robot
-can reach of it is for ``studio.reach``.
+can reach of it is for ``studio.world.reach``.
 """
 
 from __future__ import annotations
@@ -15,87 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import read_yaml_mapping, validate_model
-from .errors import ConfigError, StudioError, UnknownNameError
-from .geometry import make_T, rpy_to_matrix, transform_points
-from .objects import ObjectModel, load_object
-from .paths import configs_dir, inside, named
-from .scene_spec import (HumanSpec, ObstacleSpec, PoseSpec, RobotPlacement, SceneObjectSpec,  # noqa: F401
-                         SceneSpec, TableSpec)  # (the format's models, importable from here too)
-
-# anthropometric ratios of body height H (Drillis & Contini; Winter, Biomechanics of Human Movement)
-SHOULDER_HEIGHT = 0.818
-ELBOW_HEIGHT = 0.630
-CHEST_HEIGHT = 0.720
-SHOULDER_HALF_WIDTH = 0.129
-ARM_REACH = 0.40  # shoulder to the centre of the grip, arm outstretched
-
-
-@dataclass(frozen=True)
-class Box:
-    """An oriented box: centre (3,), rotation R (3, 3), full size (3,), in the world."""
-
-    name: str
-    center: np.ndarray
-    R: np.ndarray
-    size: np.ndarray
-
-    @property
-    def T(self) -> np.ndarray:
-        return make_T(self.R, self.center)
-
-
-@dataclass(frozen=True)
-class Human:
-    """The receiver. position (3,) feet on the floor; facing (3,) unit, horizontal; height [m];
-    handedness; derived: shoulders (2, 3) [right, left], chest (3,), elbow_height [m], hand (3,)
-    the receiving hand's comfortable position, reach [m] shoulder to grip; region: the handover box."""
-
-    position: np.ndarray
-    facing: np.ndarray
-    height: float
-    handedness: str
-    shoulders: np.ndarray
-    chest: np.ndarray
-    elbow_height: float
-    hand: np.ndarray
-    reach: float
-    region: Box
-
-    @property
-    def receiving_shoulder(self) -> np.ndarray:
-        return self.shoulders[0 if self.handedness == "right" else 1]
-
-    def within_reach(self, points: np.ndarray) -> np.ndarray:
-        """(N,) whether points (N, 3) are within the receiving arm's reach and in front of the body."""
-        p = np.atleast_2d(points)
-        d = np.linalg.norm(p - self.receiving_shoulder, axis=1)
-        ahead = (p - self.position) @ self.facing
-        return (d <= self.reach) & (ahead > 0.1)
-
-
-def make_human(spec: HumanSpec) -> Human:
-    H = spec.height
-    yaw = np.radians(spec.facing)
-    f = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-    left = np.array([-f[1], f[0], 0.0])
-    base = np.array([spec.position[0], spec.position[1], 0.0])
-    up = np.array([0, 0, 1.0])
-    sh_r = base + SHOULDER_HEIGHT * H * up - SHOULDER_HALF_WIDTH * H * left
-    sh_l = base + SHOULDER_HEIGHT * H * up + SHOULDER_HALF_WIDTH * H * left
-    side = -1.0 if spec.handedness == "right" else 1.0
-    elbow = ELBOW_HEIGHT * H
-    chest = base + CHEST_HEIGHT * H * up
-    # the receiving hand, forearm forward at elbow height: ~0.35 m ahead, a little to its side
-    hand = base + 0.20 * H * f + 0.05 * H * side * left + elbow * up
-    # the handover region: in front of the chest beyond the resting hand (the person reaches out a
-    # little and takes the part nearest them), around elbow height, towards the receiving side
-    centre = base + 0.27 * H * f + 0.04 * H * side * left + (elbow + 0.02 * H) * up
-    R = np.column_stack([f, left, up])
-    size = np.array([0.10 * H, 0.20 * H, 0.14 * H])
-    return Human(base, f, H, spec.handedness, np.array([sh_r, sh_l]), chest, elbow, hand,
-                 ARM_REACH * H, Box("handover_region", centre, R, size))
-
+from ..config import read_yaml_mapping, validate_model
+from ..errors import ConfigError, StudioError, UnknownNameError
+from ..geometry import Box, make_T, rpy_to_matrix, transform_points
+from ..objects.model import ObjectModel, load_object
+from ..workspace import configs_dir, inside, named
+from .person import Human, make_human
+from .scene_spec import HumanSpec, ObstacleSpec, PoseSpec, RobotPlacement, SceneObjectSpec, SceneSpec, TableSpec  # (the format's models, importable from here too)
 
 @dataclass(frozen=True)
 class SceneObject:
@@ -161,7 +87,7 @@ class Scene:
 
     def checker(self):
         """Robot self- and robot–world collision checks for this scene (built once)."""
-        from .robots.collision import CollisionChecker
+        from ..robots.collision import CollisionChecker
 
         if "checker" not in self.cache:
             self.cache["checker"] = CollisionChecker(self.robot, self.world_shapes())
@@ -222,7 +148,7 @@ def load_scene(name_or_path="default") -> Scene:
 
 
 def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Scene:
-    from .robots import load_robot, robot_names
+    from ..robots import load_robot, robot_names
 
     robot_ref = spec.robot.name
     if Path(robot_ref).suffix:  # a robot.yaml path: relative to the scene file's folder
@@ -248,14 +174,14 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Sc
         if ob.box is not None:
             obstacles.append(Box(ob.name, T[:3, 3], T[:3, :3], np.asarray(ob.box, float)))
         else:
-            from .meshio import read_mesh_file
+            from ..objects.meshio import read_mesh_file
 
             mp = folder / ob.mesh
             if not inside(mp, folder):
-                from .errors import PathEscapeError
+                from ..errors import PathEscapeError
 
                 raise PathEscapeError(f"scene {spec.name}: obstacle mesh {ob.mesh!r} is outside the scene's folder")
-            from .config import load_planner_config
+            from ..config import load_planner_config
 
             limits = load_planner_config().limits
             mesh, _ = read_mesh_file(mp, folder, max_faces=limits.max_faces, max_bytes=limits.max_file_bytes)
@@ -410,7 +336,7 @@ def scene_with(scene: Scene, *, human_xy=None, human_facing_deg: float | None = 
 
 
 def _overlap_xy(o: SceneObject, model: ObjectModel, T: np.ndarray, margin: float = 0.02) -> bool:
-    from .geometry import transform_points
+    from ..geometry import transform_points
 
     a = transform_points(T, model.mesh.vertices)
     b = transform_points(o.T_world_object, o.model.mesh.vertices)

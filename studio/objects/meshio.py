@@ -19,8 +19,8 @@ import numpy as np
 import trimesh
 from trimesh.resolvers import Resolver
 
-from .errors import Busy, MeshError, PathEscapeError
-from .paths import inside
+from ..errors import Busy, MeshError, PathEscapeError
+from ..workspace import inside
 
 MESH_SUFFIXES = ("stl", "obj", "ply", "off", "glb", "gltf", "dae", "3mf")
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .objects import ObjectModel
+from .model import ObjectModel
 
 SLICES = 24
 SAMPLES = 6000  # surface points the profiles are read from

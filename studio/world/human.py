@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import PlannerConfig, load_planner_config
-from .geometry import point_obb_distance, unit
-from .grasps.prep import ray_hits, smoothed_normals, surface_samples
-from .objects import ObjectModel, Part
+from ..config import PlannerConfig, load_planner_config
+from ..geometry import point_obb_distance, unit
+from ..grasps.prep import ray_hits, smoothed_normals, surface_samples
+from ..objects.model import ObjectModel, Part
 
 
 @dataclass(frozen=True)
@@ -165,11 +165,11 @@ def human_grasp_site(obj: ObjectModel, P_ic, direction=None, zones: Sequence[Par
 
 def make_zone(name: str, center, size=(0.03, 0.03, 0.03), rpy=(0.0, 0.0, 0.0)) -> Part:
     """A user-marked human grasp zone: an oriented box in the object frame, saved as a receiver part."""
-    from .geometry import rpy_to_matrix
+    from ..geometry import rpy_to_matrix
 
     size = np.asarray(size, float)
     if size.shape != (3,) or np.any(size <= 0) or not np.all(np.isfinite(size)):
-        from .errors import StudioError
+        from ..errors import StudioError
 
         raise StudioError(f"zone {name!r}: size must be three positive finite numbers [m], got {size.tolist()}")
     return Part(name, "receiver", np.asarray(center, float), size, rpy_to_matrix(rpy))

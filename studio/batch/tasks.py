@@ -6,7 +6,7 @@ task (inputs, status, reason, chosen mode, times, the funnel's counts, the refer
 for a plan, ``plans/<id>.json``; each file is written atomically, so a killed run loses only the
 tasks in flight, and a rerun skips every task that has its row. ``index.jsonl`` and ``index.csv``
 gather the rows when a run ends. ``run_group`` is the one task function of every executor
-(``studio.batch_exec``): the tasks of one object, in one worker, so that its per-object caches
+(``studio.batch.executors``): the tasks of one object, in one worker, so that its per-object caches
 (grasp candidates, BVHs, seed tables) pay off.
 """
 
@@ -20,9 +20,10 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from . import progress
-from .errors import StudioError
-from .objects import MESH_SUFFIXES, atomic_write_text
+from ..serving import progress
+from ..errors import StudioError
+from ..objects.model import MESH_SUFFIXES
+from ..fileio import atomic_write_text
 
 MODES = ("auto", "direct", "h2g2")
 MANIFEST_SUFFIXES = (".yaml", ".yml", ".json", ".csv")
@@ -203,9 +204,9 @@ def run_task(task: Task, out: Output) -> dict:
     is a row with status 'error' and the exception: the batch goes on."""
     import os
 
-    from .planner import plan_handover
-    from .planner.plan_json import plan_json
-    from .planner.referee import referee
+    from ..planner import plan_handover
+    from ..planner.plan_json import plan_json
+    from ..planner.referee import referee
 
     cold = task.object not in _WARM
     t0 = time.perf_counter()
@@ -214,8 +215,8 @@ def run_task(task: Task, out: Output) -> dict:
         obj = task.object
         scene = task.scene
         if task.placement is not None:
-            from .objects import load_object
-            from .scene import load_scene, scene_with
+            from ..objects.model import load_object
+            from ..world.scene import load_scene, scene_with
 
             model = load_object(obj)
             scene = scene_with(load_scene(scene), object_name=model.name, object_model=model,
@@ -223,7 +224,7 @@ def run_task(task: Task, out: Output) -> dict:
             obj = model.name
         plan = plan_handover(obj, task.robot, scene, mode=task.mode, seed=task.seed)
         text = plan_json(plan, include_timing=False)
-        from .planner.plan_json import PlanDoc
+        from ..planner.plan_json import PlanDoc
 
         verdict = referee(PlanDoc.model_validate_json(text))
         cand, feas = _counts(plan)

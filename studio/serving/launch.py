@@ -9,9 +9,9 @@ import threading
 import time
 from dataclasses import dataclass
 
-from .api import Settings, create_app
-from .api.http import ProblemH11Protocol
-from .viewer.server import Studio
+from ..api import Settings, create_app
+from ..api.http import ProblemH11Protocol
+from ..viewer.server import Studio
 
 
 @dataclass

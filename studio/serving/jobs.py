@@ -1,5 +1,5 @@
 """Plan jobs: planning runs in a pool of worker processes behind a bounded queue, and every job and
-its finished plan are kept in the data folder (``studio.store``), so a client that disconnects or a
+its finished plan are kept in the data folder (``studio.serving.store``), so a client that disconnects or a
 server that restarts loses nothing: jobs found unfinished at start-up are run again (once: a job
 that was started ``MAX_ATTEMPTS`` times and never finished is not). A job past its wall-clock limit
 has its worker killed and replaced, and ends with status 'timeout' and the stage it was in.
@@ -20,8 +20,9 @@ from concurrent.futures import CancelledError, Future
 from pathlib import Path
 
 from . import progress
-from .errors import Busy, StudioError
-from .store import DataStore, Zone
+from ..errors import Busy, StudioError
+from .store import DataStore
+from ..world.zones import Zone
 from .workers import TaskTimeout, WorkerDied, WorkerPool
 
 STATES = ("queued", "running", "done", "error")
@@ -54,7 +55,7 @@ def _warm(workspace: str | None = None) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         import studio.planner  # noqa: F401  (pinocchio, coal, toppra)
-        from .scene import load_scene
+        from ..world.scene import load_scene
 
         sc = load_scene("default")
         for arm in sc.robot.arms:
@@ -67,9 +68,9 @@ def plan_request(store: DataStore, request: dict):
     """Plan one request: {object, robot, scene, mode, seed, human_zones (zone dicts or None: the
     object's stored zones), T_world_object (4x4, optional: where the object is), human (optional:
     {xy, facing_deg})}. The API's jobs and the studio's run this."""
-    from .objects import load_object
-    from .planner import plan_handover
-    from .scene import load_scene, scene_with
+    from ..objects.model import load_object
+    from ..planner import plan_handover
+    from ..world.scene import load_scene, scene_with
 
     progress.stage("loading the object and the scene")
     name = request["object"]
@@ -101,7 +102,7 @@ def plan_timing(plan) -> dict:
 def run_plan_job(root: str, job_id: str, request: dict) -> dict:
     """In a worker process: plan ``request`` and write plans/<job_id>.json atomically. Returns a
     summary; bad input (a StudioError) is returned as {'error': message}, not raised."""
-    from .planner.plan_json import write_plan
+    from ..planner.plan_json import write_plan
 
     store = DataStore(Path(root))
     rec = store.read_job(job_id)

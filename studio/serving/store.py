@@ -15,119 +15,24 @@ reach outside its folder.
 
 from __future__ import annotations
 
-import io
 import json
 import re
 import time
 import uuid
-import zipfile
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import yaml
 
-from .config import PlannerConfig, load_planner_config, validate_model, yaml_load
-from .errors import AnnotationError, ConfigError, MeshError, StudioError, UnknownNameError
-from .objects import Annotation, ObjectModel, Part, atomic_write_text, list_objects, load_object
+from ..config import PlannerConfig, load_planner_config, yaml_load
+from ..errors import AnnotationError, ConfigError, MeshError, StudioError, UnknownNameError
+from ..objects.model import ObjectModel, list_objects, load_object
+from ..fileio import atomic_write_text
+from ..world.zones import Zone
+from .uploads import (NAME_RE, UPLOAD_SUFFIXES, ConflictError, NotFoundError, annotation_mapping, validate_annotation,
+                      check_name, guard_archive)
 
-NAME_RE = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")  # fullmatch: "mug\n" is not "mug"
 JOB_ID_RE = re.compile(r"^[0-9a-f]{32}$")
 RECORD_LAG = 5.0  # [s] a plan file this old whose job record still says running: its server died in between
-UPLOAD_SUFFIXES = ("stl", "obj", "ply", "off", "glb", "gltf", "3mf")
-ZONE_SHAPES = ("box", "sphere")
-MAX_INFLATE_RATIO = 200  # archive bombs: refuse a zip whose content is > 200x its size…
-MAX_INFLATED_BYTES = 200_000_000  # …or over 200 MB inflated
-
-
-class ConflictError(StudioError):
-    """A name that is taken (a library object, or an upload of the same name)."""
-
-
-class NotFoundError(StudioError, LookupError):
-    """Something that does not exist in the data folder (a plan id, an object)."""
-
-
-@dataclass(frozen=True)
-class Zone:
-    """A human grasp zone in the object frame: a box (size (3,) full extents) or a sphere (radius)."""
-
-    name: str
-    shape: str
-    center: tuple
-    size: tuple = (0.0, 0.0, 0.0)
-    radius: float = 0.0
-    rpy: tuple = (0.0, 0.0, 0.0)
-
-    def as_part(self) -> Part:
-        """GC5 reads zones as boxes; a sphere counts as its bounding cube."""
-        from .geometry import rpy_to_matrix
-
-        size = np.full(3, 2 * self.radius) if self.shape == "sphere" else np.asarray(self.size, float)
-        return Part(self.name, "receiver", np.asarray(self.center, float), size, rpy_to_matrix(self.rpy))
-
-    def to_dict(self) -> dict:
-        d = {"name": self.name, "shape": self.shape, "center": [float(c) for c in self.center],
-             "rpy": [float(a) for a in self.rpy]}
-        if self.shape == "sphere":
-            d["radius"] = float(self.radius)
-        else:
-            d["size"] = [float(s) for s in self.size]
-        return d
-
-    @staticmethod
-    def from_dict(d: dict) -> "Zone":
-        shape = d.get("shape", "box")
-        if shape not in ZONE_SHAPES:
-            raise StudioError(f"zone {d.get('name')!r}: unknown shape {shape!r}; valid: {', '.join(ZONE_SHAPES)}")
-        vals = [*d["center"], *d.get("size", (0, 0, 0)), d.get("radius", 0.0), *d.get("rpy", (0, 0, 0))]
-        if not np.all(np.isfinite(np.asarray(vals, float))):
-            raise StudioError(f"zone {d.get('name')!r}: every number must be finite")
-        if shape == "sphere" and not d.get("radius", 0) > 0:
-            raise StudioError(f"zone {d.get('name')!r}: a sphere needs a radius > 0 [m]")
-        if shape == "box" and not (len(d.get("size", ())) == 3 and min(d["size"]) > 0):
-            raise StudioError(f"zone {d.get('name')!r}: a box needs size [x, y, z] > 0 [m]")
-        return Zone(str(d["name"]), shape, tuple(map(float, d["center"])), tuple(map(float, d.get("size", (0, 0, 0)))),
-                    float(d.get("radius", 0.0)), tuple(map(float, d.get("rpy", (0, 0, 0)))))
-
-
-def check_name(name: str, what: str = "name") -> str:
-    if not isinstance(name, str) or not NAME_RE.fullmatch(name):
-        raise StudioError(f"invalid {what} {str(name)[:80]!r}: use 1-64 characters a-z, 0-9, '_' or '-', "
-                          "starting with a letter or digit")
-    return name
-
-
-def guard_archive(data: bytes, file_type: str, source: str) -> None:
-    """Refuse zip-based uploads (3MF) that would inflate past MAX_INFLATED_BYTES or more than
-    MAX_INFLATE_RATIO times their size — checked from the zip directory, before inflating anything."""
-    if file_type != "3mf" and not data[:4] == b"PK\x03\x04":
-        return
-    try:
-        with zipfile.ZipFile(io.BytesIO(data)) as z:
-            total = sum(i.file_size for i in z.infolist())
-    except zipfile.BadZipFile as e:
-        raise MeshError(f"{source}: not a valid zip archive ({e})") from None
-    if total > MAX_INFLATED_BYTES or total > MAX_INFLATE_RATIO * max(len(data), 1):
-        raise MeshError(f"{source}: the archive would inflate to {total} bytes from {len(data)} "
-                        f"(limits: {MAX_INFLATED_BYTES} bytes, {MAX_INFLATE_RATIO}x); refused before inflating")
-
-
-def _annotation_mapping(text: str) -> dict:
-    """An uploaded object.yaml's text as a mapping, or AnnotationError saying what is wrong."""
-    try:
-        data = yaml_load(text)
-    except yaml.YAMLError as e:
-        raise AnnotationError(f"object.yaml: not valid YAML: {str(e)[:300]}") from None
-    except ValueError as e:  # e.g. an integer of thousands of digits
-        raise AnnotationError(f"object.yaml: a value cannot be read: {str(e)[:200]}") from None
-    if not isinstance(data, dict):
-        raise AnnotationError("object.yaml: the document must be a mapping (name, mesh, parts…)")
-    return data
-
-
-def _validate_annotation(data: dict) -> None:
-    validate_model(Annotation, data, "object.yaml", error=AnnotationError)
 
 
 class DataStore:
@@ -171,7 +76,7 @@ class DataStore:
                       name: str | None = None, units: str = "m") -> ObjectModel:
         """Validate and store an uploaded mesh (plus optional object.yaml text). Nothing is written
         unless the object loads; returns the loaded object."""
-        from .meshio import parse_slot
+        from ..objects.meshio import parse_slot
 
         suffix = Path(filename or "").suffix.lower().lstrip(".")
         if suffix not in UPLOAD_SUFFIXES:
@@ -185,18 +90,18 @@ class DataStore:
 
     def _upload_checked(self, mesh_bytes: bytes, suffix: str, filename: str, annotation_text: str | None,
                         name: str | None, units: str) -> ObjectModel:
-        from .meshio import mesh_from_bytes
+        from ..objects.meshio import mesh_from_bytes
 
         mesh_from_bytes(mesh_bytes, suffix, resolver=None, max_faces=self.config.limits.max_faces,
                         source=filename)  # validates; raises MeshError
         if annotation_text is not None:
-            data = _annotation_mapping(annotation_text)
+            data = annotation_mapping(annotation_text)
         else:
             data = {"name": name or Path(filename).stem.lower(), "mesh": filename, "units": units}
         data = dict(data)
         data["name"] = check_name(str(name or data.get("name", "")).lower(), "object name")
         data["mesh"] = f"mesh.{suffix}"
-        _validate_annotation(data)
+        validate_annotation(data)
         if data["name"] in list_objects() and not self.is_uploaded(data["name"]):
             raise ConflictError(f"{data['name']!r} is a library object; upload under another name")
         folder = self.root / "objects" / data["name"]
@@ -235,12 +140,12 @@ class DataStore:
             raise UnknownNameError("uploaded object", str(name)[:80], self.uploaded_names())
         folder = self.root / "objects" / name
         old = yaml_load((folder / "object.yaml").read_text())
-        given = _annotation_mapping(annotation_text)
+        given = annotation_mapping(annotation_text)
         new = str(given.get("name") or name).lower() if take_name else name
         if new != name:
             self._check_free(new)
         data = {**given, "name": new, "mesh": old["mesh"]}
-        _validate_annotation(data)
+        validate_annotation(data)
         check = folder / f".check-{time.time_ns()}.yaml"
         try:
             check.write_text(yaml.safe_dump(data, sort_keys=False))
@@ -377,8 +282,8 @@ class DataStore:
         does not follow the schema, or one that fails a check of the referee (``planner.referee``:
         replay, continuity, limits, collisions, etiquette). A failed plan is stored as the failure it
         reports (its status is the job's); the rest of its checks must pass all the same."""
-        from .planner.plan_json import load_plan
-        from .planner.referee import STATUS, referee
+        from ..planner.plan_json import load_plan
+        from ..planner.referee import STATUS, referee
 
         _check_plan_version(doc.get("schema_version"))
         try:
@@ -402,7 +307,7 @@ class DataStore:
 
 def _check_plan_version(version) -> None:
     """ConfigError unless ``version`` has this studio's major plan schema version."""
-    from .planner.plan_json import SCHEMA_VERSION
+    from ..planner.plan_json import SCHEMA_VERSION
 
     major = SCHEMA_VERSION.split(".")[0]
     if not isinstance(version, str):

@@ -15,7 +15,7 @@ import trimesh
 from ..config import PlannerConfig, load_planner_config
 from ..errors import StudioError
 from ..geometry import make_T, rotation_about
-from ..objects import ObjectModel
+from ..objects.model import ObjectModel
 
 GRID_STEP = 0.03  # [m] candidate spots on the table top
 KEEP_BASE = 0.8  # the near-half centre is kept while its worst arm reaches this share of the best spot's grasps
@@ -56,8 +56,8 @@ def reachable(scene, obj: ObjectModel, R: np.ndarray, spots: np.ndarray, config:
     ``reach_margin`` of its reach sphere, approached from its side). The candidates are the
     planner's own (``grasp_policy.cached_grasps``: the same cache), computed once: at rest on the
     table they do not depend on where on the table the object lies."""
-    from .grasp_policy import cached_grasps, table_plane
-    from .moves import reach_pretest
+    from ..planner.grasp_policy import cached_grasps, table_plane
+    from ..planner.moves import reach_pretest
 
     hc, robot = config.handover, scene.robot
     T0 = _resting_at(obj, R, spots[0], _table_top(_table(scene)))

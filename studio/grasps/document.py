@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .gc5 import TERMS, ScoredGrasps
-from .grasps.candidates import REJECT_REASONS
-from .objects import atomic_write_text
+from ..gc5 import TERMS, ScoredGrasps
+from .candidates import REJECT_REASONS
+from ..fileio import atomic_write_text
 
 SCHEMA_VERSION = "1.0"
 

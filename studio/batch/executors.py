@@ -1,5 +1,5 @@
-"""Where a batch runs (``studio.batch``): in this process (``serial``), on the local worker pool
-(``local``, ``studio.workers.WorkerPool``: the pool the plan jobs use), or on Ray (``ray``: a local
+"""Where a batch runs (``studio.batch.tasks``): in this process (``serial``), on the local worker pool
+(``local``, ``studio.serving.workers.WorkerPool``: the pool the plan jobs use), or on Ray (``ray``: a local
 Ray started here, or an existing cluster at ``address``). The same task function, ``run_group``,
 runs everywhere; each worker (a pool process or a Ray actor) keeps its per-object caches across
 the groups it is given. Ray is an optional extra (``pip install -e '.[ray]'``)."""
@@ -12,10 +12,10 @@ import time
 from pathlib import Path
 from typing import Callable, Optional
 
-from . import progress
-from .batch import Output, Task, by_object, record_stopped, run_group
-from .errors import StudioError
-from .objects import atomic_write_text
+from ..serving import progress
+from .tasks import Output, Task, by_object, record_stopped, run_group
+from ..errors import StudioError
+from ..fileio import atomic_write_text
 
 EXECUTORS = ("serial", "local", "ray")
 
@@ -68,8 +68,8 @@ def _local(groups: list[list[dict]], out: Output, workers: int, stage, task_time
     """On the worker pool. A task past ``task_timeout`` has its worker stopped: that task (the one
     its worker announced last) gets a row with status 'timeout' (so no rerun repeats it) and the
     rest of its object's tasks go back to the pool."""
-    from .jobs import _warm
-    from .workers import TaskTimeout, WorkerPool
+    from ..serving.jobs import _warm
+    from ..serving.workers import TaskTimeout, WorkerPool
 
     ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
     pool = WorkerPool(max(1, workers), ctx, initializer=_warm)

@@ -12,11 +12,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .config import validate_model
-from .errors import AnnotationError, ConfigError
-from .geometry import rpy_to_matrix, unit
-from .objects import UNITS, Annotation, ObjectModel, Part, PartSpec, atomic_write_text
-from .paths import workspace_dir
+from ..config import validate_model
+from ..errors import AnnotationError, ConfigError
+from ..geometry import rpy_to_matrix, unit
+from .model import UNITS, Annotation, ObjectModel, Part, PartSpec
+from ..fileio import atomic_write_text
+from ..workspace import workspace_dir
 
 
 def edited(obj: ObjectModel, *, parts=None, up=None, front=None, keep_upright=None, mass=None,

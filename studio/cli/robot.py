@@ -1,5 +1,5 @@
 """``hstudio robot init URDF [--srdf SRDF]``: draft a robot.yaml into the workspace (registered on
-``studio.cli.app``; the drafting is ``studio.robots.draft``)."""
+the app (``studio.cli``); the drafting is ``studio.robots.draft``)."""
 
 from __future__ import annotations
 
@@ -10,11 +10,10 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from .cli import _fail, app, console
-from .errors import ConfigError, StudioError
+from ..errors import ConfigError, StudioError
+from .common import console, fail
 
 robot_app = typer.Typer(help="Bring your own robot: draft a robot.yaml from a URDF.", no_args_is_help=True)
-app.add_typer(robot_app, name="robot")
 
 
 @robot_app.command("init")
@@ -25,10 +24,10 @@ def init(urdf: Path = typer.Argument(..., help="the robot's URDF"),
          package: list[str] = typer.Option([], help="NAME=DIR: where package://NAME/ meshes are (repeatable)"),
          force: bool = typer.Option(False, help="replace an existing robot.yaml")) -> None:
     """Write a draft robot.yaml for URDF, load it, and say what it could not decide."""
-    from .paths import workspace_dir
-    from .robots import load_robot
-    from .robots.draft import draft_robot, write_draft
-    from .robots.draft_fit import hand_tcp, rest_pose, stand_on_floor
+    from ..robots import load_robot
+    from ..robots.draft import draft_robot, write_draft
+    from ..robots.draft_fit import hand_tcp, rest_pose, stand_on_floor
+    from ..workspace import workspace_dir
 
     try:
         dirs = {}
@@ -71,7 +70,7 @@ def init(urdf: Path = typer.Argument(..., help="the robot's URDF"),
             write_draft(d, out, overwrite=True)  # and self-collision pairs do not depend on them
         contacts = robot.collision().home_contacts
     except StudioError as exc:
-        _fail(exc)
+        fail(exc)
     t = Table(title=f"{escape(d.name)}: {escape(str(path))}")
     for col in ("arm", "DoF", "URDF joints", "tip", "gripper", "home", "arm from"):
         t.add_column(col, overflow="fold")

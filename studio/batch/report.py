@@ -11,8 +11,8 @@ import statistics
 from collections import Counter, defaultdict
 from pathlib import Path
 
-from .batch import Output, object_label
-from .objects import atomic_write_text
+from .tasks import Output, object_label
+from ..fileio import atomic_write_text
 
 CSS = """body{font:14px system-ui,sans-serif;margin:24px;color:#222}table{border-collapse:collapse;margin:8px 0 24px}
 th,td{border:1px solid #ccc;padding:3px 8px;text-align:left}th{background:#f2f2f2;cursor:pointer}
@@ -161,7 +161,7 @@ def write_report(root: str | Path, previous: str | Path | None = None, title: st
     """``root``/report.html from its index (and, given, a previous batch's folder)."""
     import json
 
-    from .batch import Task
+    from .tasks import Task
 
     out = Output(Path(root))
     listed = out.root / "tasks.json"  # (the last run's tasks: as the index, not every row ever written)

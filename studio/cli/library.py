@@ -1,18 +1,18 @@
 """``hstudio objects``, ``robots``, ``scenes``: what the built-in library and the workspace hold,
-and where each entry comes from (registered on ``studio.cli.app``)."""
+and where each entry comes from (registered on the app by ``studio.cli``)."""
 
 from __future__ import annotations
 
 from rich.markup import escape
 from rich.table import Table
 
-from .cli import app, console
-from .errors import StudioError
+from ..errors import StudioError
+from .common import console
 
 
 def _origin(kind: str, name: str) -> str:
     """'workspace' or 'built-in', with the shadowing noted (``paths.named``)."""
-    from .paths import named
+    from ..workspace import named
 
     origin = named(kind)[name][0]
     if origin == "workspace" and name in named(kind, only="built-in"):
@@ -34,10 +34,9 @@ def _loaded(kind: str, names, load, t: Table, style: str = "red"):
         yield name, origin, item
 
 
-@app.command()
 def objects() -> None:
     """List the object library."""
-    from .objects import list_objects, load_object
+    from ..objects.model import list_objects, load_object
 
     t = Table(title="objects (the library's objects/ and the workspace's)")
     for col in ("name", "from", "faces", "mass [kg]", "extents [m]", "parts"):
@@ -48,10 +47,9 @@ def objects() -> None:
     console.print(t)
 
 
-@app.command()
 def robots() -> None:
     """List the robots: arms, DoF, TCP frames and grippers."""
-    from .robots import load_robot, robot_names
+    from ..robots import load_robot, robot_names
 
     t = Table(title="robots (robots/<name>/robot.yaml, the library's and the workspace's)")
     for col in ("robot", "from", "kind", "arm", "DoF", "TCP frame", "gripper", "TCP at home [m]", "note"):
@@ -65,10 +63,9 @@ def robots() -> None:
     console.print(t)
 
 
-@app.command()
 def scenes() -> None:
     """List the scenes: robot, table, objects and the human receiver."""
-    from .scene import load_scene, scene_names
+    from ..world.scene import load_scene, scene_names
 
     t = Table(title="scenes (configs/scenes/*.yaml and the workspace's scenes/*.yaml, scenes/*/scene.yaml)")
     for col in ("scene", "from", "robot", "objects", "human", "handover region centre [m]"):
@@ -81,3 +78,6 @@ def scenes() -> None:
                   f"{h.height:.2f} m, {h.handedness}-handed at ({h.position[0]:.2f}, {h.position[1]:.2f})",
                   " ".join(f"{v:+.3f}" for v in h.region.center))
     console.print(t)
+
+
+COMMANDS = {"objects": objects, "robots": robots, "scenes": scenes}

@@ -1,0 +1,5 @@
+"""``python -m studio.cli``: the ``hstudio`` command."""
+
+from . import main
+
+main()

@@ -1,0 +1,57 @@
+"""Human grasp zones: the parts of an object a user marks for the person's hand (a box or a sphere in
+the object frame), kept per object in the data folder (``serving.store``) and read by GC5 as
+receiver parts."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import StudioError
+from ..objects.model import Part
+
+ZONE_SHAPES = ("box", "sphere")
+
+
+@dataclass(frozen=True)
+class Zone:
+    """A human grasp zone in the object frame: a box (size (3,) full extents) or a sphere (radius)."""
+
+    name: str
+    shape: str
+    center: tuple
+    size: tuple = (0.0, 0.0, 0.0)
+    radius: float = 0.0
+    rpy: tuple = (0.0, 0.0, 0.0)
+
+    def as_part(self) -> Part:
+        """GC5 reads zones as boxes; a sphere counts as its bounding cube."""
+        from ..geometry import rpy_to_matrix
+
+        size = np.full(3, 2 * self.radius) if self.shape == "sphere" else np.asarray(self.size, float)
+        return Part(self.name, "receiver", np.asarray(self.center, float), size, rpy_to_matrix(self.rpy))
+
+    def to_dict(self) -> dict:
+        d = {"name": self.name, "shape": self.shape, "center": [float(c) for c in self.center],
+             "rpy": [float(a) for a in self.rpy]}
+        if self.shape == "sphere":
+            d["radius"] = float(self.radius)
+        else:
+            d["size"] = [float(s) for s in self.size]
+        return d
+
+    @staticmethod
+    def from_dict(d: dict) -> "Zone":
+        shape = d.get("shape", "box")
+        if shape not in ZONE_SHAPES:
+            raise StudioError(f"zone {d.get('name')!r}: unknown shape {shape!r}; valid: {', '.join(ZONE_SHAPES)}")
+        vals = [*d["center"], *d.get("size", (0, 0, 0)), d.get("radius", 0.0), *d.get("rpy", (0, 0, 0))]
+        if not np.all(np.isfinite(np.asarray(vals, float))):
+            raise StudioError(f"zone {d.get('name')!r}: every number must be finite")
+        if shape == "sphere" and not d.get("radius", 0) > 0:
+            raise StudioError(f"zone {d.get('name')!r}: a sphere needs a radius > 0 [m]")
+        if shape == "box" and not (len(d.get("size", ())) == 3 and min(d["size"]) > 0):
+            raise StudioError(f"zone {d.get('name')!r}: a box needs size [x, y, z] > 0 [m]")
+        return Zone(str(d["name"]), shape, tuple(map(float, d["center"])), tuple(map(float, d.get("size", (0, 0, 0)))),
+                    float(d.get("radius", 0.0)), tuple(map(float, d.get("rpy", (0, 0, 0)))))
