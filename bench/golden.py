@@ -99,7 +99,6 @@ def run_entry_points() -> dict[str, str]:
 
     from studio.datasets.ycb import ycb_objects
     from studio.objects.model import load_object
-    from studio.planner import plan_handover
     from studio.world.placement import default_pose
     from studio.world.scene import load_scene
 
@@ -134,15 +133,24 @@ def run_entry_points() -> dict[str, str]:
                 out[f"jobs/{k}"] = _plan_sha(plan_request(store, r))
             except Exception as exc:  # noqa: BLE001 - a refusal is a result too
                 out[f"jobs/{k}"] = "error: " + _sha(f"{type(exc).__name__}: {exc}")
-    from studio.cli.plan import placed as _placed
+    from typer.testing import CliRunner
+
+    from studio.cli import app, join_at
 
     for obj, robot, at in (("spatula", None, "0.45 -0.05 90"), ("mug", None, "0.5 0.1"), ("book", None, "0.42,0.0,45"),
                            ("hammer", "baxter", "0.5 0.05 30")):
-        try:
-            name, scene = _placed(obj, robot, "default", at)
-            out[f"cli-at/{obj}/{robot}/{at}"] = _plan_sha(plan_handover(name, robot, scene, mode="auto", seed=0))
-        except Exception as exc:  # noqa: BLE001 - a refusal is a result too
-            out[f"cli-at/{obj}/{robot}/{at}"] = "error: " + _sha(f"{type(exc).__name__}: {exc}")
+        key = f"cli-at/{obj}/{robot}/{at}"
+        with tempfile.TemporaryDirectory() as tmp:
+            out_file = Path(tmp) / "plan.json"
+            args = ["plan", obj, "--at", *at.split(), "-o", str(out_file)] + (["--robot", robot] if robot else [])
+            r = CliRunner().invoke(app, join_at(args))
+            if out_file.is_file():
+                doc = json.loads(out_file.read_text())
+                for k in STRIP:
+                    doc.pop(k, None)
+                out[key] = _sha(json.dumps(doc, sort_keys=True))
+            else:
+                out[key] = "error: exit " + str(r.exit_code)
     with tempfile.TemporaryDirectory() as tmp:
         from studio.batch.tasks import Output, Task, run_task
 

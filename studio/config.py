@@ -15,7 +15,7 @@ import yaml
 from pydantic import Field, ValidationError, model_validator
 
 from .errors import ConfigError, UnknownNameError, format_pydantic_error
-from .workspace import configs_dir, named
+from .workspace import Workspace, configs_dir, named
 from .schema import F, NonNeg, Pos, Strict
 
 PosInt = Annotated[int, Field(ge=1)]
@@ -246,18 +246,18 @@ def _parse_config(p: Path, overrides: dict, read: bool) -> PlannerConfig:
     return validate_model(PlannerConfig, data, p)
 
 
-def gripper_names() -> list[str]:
-    """The grippers of the built-in library and the workspace (``paths.named``)."""
-    return list(named("grippers"))
+def gripper_names(workspace: Workspace | None = None) -> list[str]:
+    """The grippers of the built-in library and the workspace (``Workspace.named``)."""
+    return list(named("grippers", workspace=workspace))
 
 
-def load_gripper(name_or_path: str | Path) -> GripperSpec:
+def load_gripper(name_or_path: str | Path, workspace: Workspace | None = None) -> GripperSpec:
     """A gripper by name (``configs/grippers/<name>.yaml`` or the workspace's ``grippers/``) or by
     path to a YAML file."""
     p = Path(name_or_path)
     if p.suffix not in (".yaml", ".yml"):
-        entry = named("grippers").get(str(name_or_path))
+        entry = named("grippers", workspace=workspace).get(str(name_or_path))
         if entry is None:
-            raise UnknownNameError("gripper", str(name_or_path), gripper_names())
+            raise UnknownNameError("gripper", str(name_or_path), gripper_names(workspace))
         p = entry[1]
     return validate_model(GripperSpec, read_yaml_mapping(p), p)

@@ -15,7 +15,8 @@ from fastapi.testclient import TestClient
 
 from studio.api import Settings, create_app
 from studio.errors import ConfigError
-from studio.planner.plan_json import SCHEMA_VERSION, load_plan, validate_plan
+from studio.planner.plan_json import SCHEMA_VERSION, load_plan
+from studio.planner.referee import validate_plan
 from studio.serving.store import DataStore
 
 API = "/api/v1"

@@ -14,7 +14,8 @@ from typer.testing import CliRunner
 from studio.cli import app
 from studio.world.human import default_direction
 from studio.planner import plan_handover
-from studio.planner.plan_json import load_plan, plan_document, plan_json, validate_plan, write_plan
+from studio.planner.plan_json import load_plan, plan_document, plan_json, write_plan
+from studio.planner.referee import validate_plan
 from studio.robots.collision import CollisionChecker
 from tests.conftest import write_object
 
@@ -171,7 +172,7 @@ def test_an_object_wider_than_the_gripper_returns_no_grasp(tmp_path):
 def test_plan_json_round_trips_and_replays(tmp_path, mug_plan):
     path = write_plan(tmp_path / "plan.json", mug_plan)
     doc = load_plan(path)
-    assert doc.status == "ok" and doc.schema_version == "1.3" and len(doc.segments) == 6
+    assert doc.status == "ok" and doc.schema_version == "1.4" and len(doc.segments) == 6
     assert [s.kind for s in doc.segments] == ["move", "approach", "decide_grasp_site", "grip", "lift", "handover"]
     assert "NaN" not in path.read_text()
     assert validate_plan(doc) == []

@@ -14,7 +14,8 @@ from studio.cli import app
 from studio.errors import ConfigError
 from studio.objects.model import load_object
 from studio.planner import plan_handover
-from studio.planner.plan_json import SCHEMA_VERSION, load_plan, plan_json, validate_plan
+from studio.planner.plan_json import SCHEMA_VERSION, load_plan, plan_json
+from studio.planner.referee import validate_plan
 from studio.planner.referee import Verdict, referee
 from studio.robots.collision import CollisionChecker
 from studio.world.scene import load_scene
@@ -72,7 +73,7 @@ def test_a_good_plan_passes_every_check(fixture, request):
 
 def test_the_plan_names_its_scene_and_base(mug_plan):
     raw = _raw(mug_plan)
-    assert raw["schema_version"] == SCHEMA_VERSION == "1.3"
+    assert raw["schema_version"] == SCHEMA_VERSION == "1.4"
     assert raw["scene"]["name"] == "default" and len(raw["scene"]["sha256"]) == 64
     assert np.allclose(raw["robot"]["T_world_base"], load_scene("default").robot.base)
 

@@ -267,7 +267,8 @@ def test_zone_click_records_a_zone_at_the_clicked_point(studio, browser):
 
 
 def test_plan_play_export(studio, browser, tmp_path):
-    from studio.planner.plan_json import load_plan, validate_plan
+    from studio.planner.plan_json import load_plan
+    from studio.planner.referee import validate_plan
 
     page, s = open_page(studio, browser)
     tl, robot = s.timeline, s.stage.robot

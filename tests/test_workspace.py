@@ -12,6 +12,7 @@ import yaml
 from typer.testing import CliRunner
 
 from studio.cli import app
+from studio.planner.plan_json import SCHEMA_VERSION
 from tests.conftest import said
 
 REPO = Path(__file__).resolve().parent.parent
@@ -59,7 +60,7 @@ def test_the_cli_lists_plans_and_validates_with_a_workspace(workspace, tmp_path,
     assert r.exit_code == 0, r.output
     r = runner.invoke(app, ["--workspace", str(workspace), "validate", str(plan)])
     assert r.exit_code == 0 and "all 17 checks passed" in said(r), r.output
-    monkeypatch.delenv("HSTUDIO_WORKSPACE", raising=False)  # (the callback set it for this process)
+    assert "HSTUDIO_WORKSPACE" not in __import__("os").environ  # (given to the commands, never written)
     r = runner.invoke(app, ["robots"])
     assert "twin" not in r.output
     r = runner.invoke(app, ["--workspace", str(tmp_path / "nowhere"), "robots"])
@@ -126,7 +127,7 @@ def test_a_plan_pins_its_robot_and_names_it_where_the_robot_is_missing_or_anothe
     r = runner.invoke(app, ["--workspace", str(workspace), "plan", "mug", "--robot", "twin", "-o", str(plan)])
     assert r.exit_code == 0, r.output
     doc = __import__("json").loads(plan.read_text())
-    assert doc["schema_version"] == "1.3" and len(doc["robot"]["sha256"]) == 64
+    assert doc["schema_version"] == SCHEMA_VERSION and len(doc["robot"]["sha256"]) == 64
     assert doc["robot"]["arms"]["left"][0]  # the joint names
     monkeypatch.delenv("HSTUDIO_WORKSPACE")
     r = runner.invoke(app, ["validate", str(plan)])  # no workspace: the robot is not here
@@ -170,24 +171,28 @@ def test_the_rest_api_lists_and_plans_with_workspace_robots_scenes_and_objects(w
 
 def test_the_servers_data_folder_is_their_workspace_by_default(workspace, monkeypatch):
     """``hstudio serve``/``api`` without --workspace: the data folder is the workspace, so robots and
-    scenes put there are seen, and its uploads (its objects/) are listed once."""
+    scenes put there are seen, and its uploads (its objects/) are listed once. The workspace is the
+    services' value, built once; the environment is never written."""
+    import os
+
     import trimesh
 
-    from studio.cli.serve import server_settings as _settings
+    from studio.api.app import services_for
+    from studio.api.settings import Settings
     from studio.robots import robot_names
-    from studio.serving.store import DataStore
+    from studio.workspace import Workspace
 
-    monkeypatch.setenv("HSTUDIO_WORKSPACE", "")  # (not set; restored after the test)
-    _settings(data_dir=workspace)
-    assert Path(__import__("os").environ["HSTUDIO_WORKSPACE"]) == workspace.resolve()
-    assert "twin" in robot_names()
-    store = DataStore(workspace)
+    monkeypatch.delenv("HSTUDIO_WORKSPACE", raising=False)
+    services = services_for(Settings(data_dir=workspace), Workspace.from_env(), data_is_workspace=True)
+    assert services.workspace.user == workspace.resolve() and "HSTUDIO_WORKSPACE" not in os.environ
+    assert "twin" in robot_names(services.workspace) and "twin" not in robot_names()
+    store = services.store
     store.upload_object(trimesh.creation.box([0.05, 0.04, 0.1]).export(file_type="stl"), "brick.stl")
     names = store.object_names()
     assert names.count("brick") == 1 and names.count("my_cup") == 1 and "mug" in names
     assert store.load("brick").name == "brick"
     store.delete_object("brick")
     assert "brick" not in store.object_names()
-    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(workspace))  # --workspace given: kept
-    _settings(data_dir=workspace / "elsewhere")
-    assert Path(__import__("os").environ["HSTUDIO_WORKSPACE"]) == workspace
+    given = Workspace.from_env().with_user(workspace)  # --workspace given: kept, the data folder elsewhere
+    assert services_for(Settings(data_dir=workspace / "elsewhere"), given, data_is_workspace=True).workspace.user \
+        == workspace.resolve()

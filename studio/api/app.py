@@ -9,7 +9,6 @@ JSON and the core's functions; nothing here plans. Errors are RFC 9457 problem+j
 
 from __future__ import annotations
 
-import os
 import threading
 from contextlib import asynccontextmanager
 
@@ -17,10 +16,9 @@ from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
 from .. import __version__
-from ..config import load_planner_config
-from ..serving.store import DataStore
-from .deps import JobPool
-from .problems import PROBLEM, BodyLimit, CatchAll, hide_folders, install
+from ..serving.services import Services, build_services
+from ..workspace import Workspace
+from .problems import PROBLEM, BodyLimit, CatchAll, FolderMask, install
 from .routes import PREFIX, catalog, grasps, health, objects, pages, plans, zones
 from .settings import Settings
 
@@ -31,22 +29,25 @@ DESCRIPTION = ("Grasp sites with GC5 scores, and direct or H2G2 robot-to-human h
 
 @asynccontextmanager
 async def lifespan(app: FastAPI):
-    app.state.jobs_factory()  # unfinished jobs of an earlier run start again now, not on the first request
+    app.state.services.jobs()  # unfinished jobs of an earlier run start again now, not on the first request
     yield
-    app.state.jobs_factory.shutdown()
+    app.state.services.jobs.shutdown()
 
 
-def _store(settings: Settings) -> DataStore:
-    """The data folder, with the planner config's limits set from the settings."""
-    config = load_planner_config()
-    config = config.model_copy(update={"limits": config.limits.model_copy(update={
-        "max_faces": settings.max_faces, "max_file_bytes": settings.max_body_bytes})})
-    return DataStore(settings.data_dir, config)
+def services_for(settings: Settings, workspace: Workspace | None = None, *, data_is_workspace: bool = False) -> Services:
+    """The services of an API with these settings: its data folder, the planner config with the
+    settings' input limits, the job pool's size and time limit (``serving.services``)."""
+    return build_services(settings.data_dir, workspace=workspace, max_faces=settings.max_faces,
+                          max_file_bytes=settings.max_body_bytes, workers=settings.workers,
+                          queue_size=settings.queue_size, job_timeout=settings.job_timeout,
+                          data_is_workspace=data_is_workspace)
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
-    """The API app. Its store and its worker pool start with the app's lifespan."""
+def create_app(settings: Settings | None = None, services: Services | None = None) -> FastAPI:
+    """The API app over ``services`` (built once where the process starts; default: from
+    ``settings``, the workspace from the environment). The job pool starts with the app's lifespan."""
     settings = settings or Settings()
+    services = services or services_for(settings)
     app = FastAPI(title="Handover Studio API", version=__version__, lifespan=lifespan, docs_url=None,
                   description=DESCRIPTION)
     install(app)
@@ -54,9 +55,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"], allow_headers=["*"])
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
-    app.state.settings, app.state.store = settings, _store(settings)
-    hide_folders(data=settings.data_dir, workspace=os.environ.get("HSTUDIO_WORKSPACE"))
-    app.state.jobs_factory = JobPool(app.state.store, settings, app.state)
+    app.state.settings, app.state.services = settings, services
+    app.state.store, app.state.jobs_factory = services.store, services.jobs  # (the routes' dependencies)
+    app.state.mask = FolderMask.of(**services.folders)  # the server's folders no answer shows
     app.state.grasp_lock = threading.Lock()  # object caches (BVHs, samples) are built by one thread at a time
     for module in API_ROUTERS:
         app.include_router(module.router, prefix=PREFIX)
@@ -65,4 +66,4 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     return app
 
 
-__all__ = ["create_app", "Settings", "PROBLEM"]
+__all__ = ["create_app", "services_for", "Settings", "PROBLEM"]

@@ -1,6 +1,6 @@
-"""The routes' dependencies, as ``Annotated`` aliases over ``app.state`` (set by ``create_app``):
-the settings, the data store, the planner config, the plan worker pool, the grasp lock, and the
-media-type checks of request bodies."""
+"""The routes' dependencies, as ``Annotated`` aliases over ``app.state`` (set by ``create_app`` from
+the process's ``Services``): the settings, the data store, the planner config, the plan worker pool,
+the grasp lock, and the media-type checks of request bodies."""
 
 from __future__ import annotations
 
@@ -14,34 +14,6 @@ from ..serving.jobs import PlanJobs
 from ..serving.store import DataStore
 from .problems import ApiError
 from .settings import Settings
-
-
-class JobPool:
-    """The plan worker pool, started on first use (it also resumes the jobs a previous run left).
-    Calling it returns the running pool (``app.state.jobs_factory``, which the studio uses too)."""
-
-    def __init__(self, store: DataStore, settings: Settings, app_state):
-        self.store, self.settings, self.app_state = store, settings, app_state
-        self._jobs: Optional[PlanJobs] = None
-        self._lock = threading.Lock()
-
-    def __call__(self) -> PlanJobs:
-        with self._lock:
-            if self._jobs is None:
-                self._jobs = self.app_state.jobs = PlanJobs(self.store, self.settings.workers,
-                                                            self.settings.queue_size,
-                                                            timeout=self.settings.job_timeout)
-            return self._jobs
-
-    def started(self) -> Optional[PlanJobs]:
-        """The pool if it runs, without starting it."""
-        return self._jobs
-
-    def shutdown(self) -> None:
-        with self._lock:
-            if self._jobs is not None:
-                self._jobs.shutdown()
-                self._jobs = None
 
 
 async def _settings(request: Request) -> Settings:

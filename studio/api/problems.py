@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 import logging
 
 from fastapi import FastAPI, Request
@@ -32,43 +33,56 @@ class Problem(BaseModel):
     errors: list[dict] | None = None
 
 
-_ROOTS: dict[str, str] = {}  # server folders an answer must not show -> what it says instead
+@dataclass(frozen=True)
+class FolderMask:
+    """The server's folders an answer must not show, each with what it says instead (``<label>``),
+    longest first: no message of the core (which names files in full for the CLI's user) tells a
+    client where the server keeps its data. The package, the Python prefix, the home and
+    temporary folders are always hidden. Built once per app (``app.state.mask``)."""
+
+    roots: tuple[tuple[str, str], ...] = ()
+
+    @staticmethod
+    def of(**folders) -> FolderMask:
+        import os
+        import sys
+        import tempfile
+        from pathlib import Path
+
+        defaults = {"install": Path(__file__).resolve().parents[2], "python": sys.prefix,
+                    "tmp": tempfile.gettempdir(), "home": os.path.expanduser("~")}
+        roots: dict[str, str] = {}
+        for label, folder in {**defaults, **folders}.items():
+            if folder:
+                for p in {str(Path(folder).resolve()), str(folder)}:
+                    if p.startswith("/") and len(p) > 1:  # (absolute paths only: 'data' is also a word)
+                        roots[p.rstrip("/")] = f"<{label}>"
+        return FolderMask(tuple(sorted(roots.items(), key=lambda kv: len(kv[0]), reverse=True)))
+
+    def __call__(self, text: str) -> str:
+        """``text`` with the folders replaced (longest first), each where a path begins and ends
+        (``/root`` is not hidden inside ``/rootfs``)."""
+        import re
+
+        for root, label in self.roots:
+            if root in text:
+                text = re.sub(r"(?<![\w.-])" + re.escape(root) + r"(?![\w.-])", label, text)
+        return text
 
 
-def hide_folders(**folders) -> None:
-    """Register the server's folders (label=path): every problem's detail shows ``<label>`` in
-    their place, so that no message of the core (which names files in full for the CLI's user)
-    tells a client where the server keeps its data. The package, the Python prefix, the home and
-    temporary folders are always hidden."""
-    import os
-    import sys
-    import tempfile
-    from pathlib import Path
-
-    defaults = {"install": Path(__file__).resolve().parents[2], "python": sys.prefix, "tmp": tempfile.gettempdir(),
-                "home": os.path.expanduser("~")}
-    for label, folder in {**defaults, **folders}.items():
-        if folder:
-            for p in {str(Path(folder).resolve()), str(folder)}:
-                if p.startswith("/") and len(p) > 1:  # (absolute paths only: 'data' is also a word)
-                    _ROOTS[p.rstrip("/")] = f"<{label}>"
+_DEFAULT_MASK = FolderMask.of()
 
 
-def hidden(text: str) -> str:
-    """``text`` with the registered server folders replaced (longest first), each where a path
-    begins and ends (``/root`` is not hidden inside ``/rootfs``)."""
-    import re
-
-    for root in sorted(_ROOTS, key=len, reverse=True):
-        if root in text:
-            text = re.sub(r"(?<![\w.-])" + re.escape(root) + r"(?![\w.-])", _ROOTS[root], text)
-    return text
+def mask_of(request_or_scope) -> FolderMask:
+    """The app's mask (``app.state.mask``), else the default one."""
+    app = request_or_scope.get("app") if isinstance(request_or_scope, dict) else request_or_scope.app
+    return getattr(getattr(app, "state", None), "mask", None) or _DEFAULT_MASK
 
 
 def problem(status: int, detail: str, *, title: str | None = None, headers: dict | None = None,
-            instance: str | None = None, errors: list | None = None) -> JSONResponse:
+            instance: str | None = None, errors: list | None = None, mask: FolderMask | None = None) -> JSONResponse:
     body = {"type": "about:blank", "title": title or TITLES.get(status, "Error"), "status": status,
-            "detail": hidden(detail)[:2000]}
+            "detail": (mask or _DEFAULT_MASK)(detail)[:2000]}
     if instance:
         body["instance"] = instance
     if errors is not None:
@@ -88,20 +102,25 @@ class ApiError(Exception):
         self.status, self.detail, self.headers = status, detail, headers
 
 
+def _problem(request, *args, **kw) -> JSONResponse:
+    """``problem`` with the request's app's folder mask."""
+    return problem(*args, mask=mask_of(request), **kw)
+
+
 def install(app: FastAPI) -> None:
     @app.exception_handler(ApiError)
     async def _api(request: Request, exc: ApiError):
-        return problem(exc.status, exc.detail, headers=exc.headers, instance=request.url.path)
+        return _problem(request, exc.status, exc.detail, headers=exc.headers, instance=request.url.path)
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException):
         if isinstance(exc.__cause__, _TooLarge):  # FastAPI wraps body-read errors in a 400
-            return problem(413, str(exc.__cause__), instance=request.url.path[:200])
+            return _problem(request, 413, str(exc.__cause__), instance=request.url.path[:200])
         if exc.status_code == 400 and exc.detail == "There was an error parsing the body":
-            return problem(422, "the body could not be parsed: send UTF-8 JSON (or multipart/form-data for uploads)",
+            return _problem(request, 422, "the body could not be parsed: send UTF-8 JSON (or multipart/form-data for uploads)",
                            instance=request.url.path[:200])
         if exc.status_code == 400 and "multipart" in str(exc.detail).lower():  # Starlette's form parser
-            return problem(422, f"the body is not valid multipart/form-data ({str(exc.detail).rstrip('.')}): send "
+            return _problem(request, 422, f"the body is not valid multipart/form-data ({str(exc.detail).rstrip('.')}): send "
                            "the file as a form field, e.g. curl -F mesh=@mug.stl", instance=request.url.path[:200])
         detail = exc.detail if isinstance(exc.detail, str) else TITLES.get(exc.status_code, "error")
         headers = getattr(exc, "headers", None)
@@ -115,7 +134,7 @@ def install(app: FastAPI) -> None:
                 methods |= set(r.methods)
             headers = {"Allow": ", ".join(sorted(methods))}
             detail = f"{request.method} is not allowed on {request.url.path[:200]}; allowed: {headers['Allow']}"
-        return problem(exc.status_code, detail, headers=headers, instance=request.url.path[:200])
+        return _problem(request, exc.status_code, detail, headers=headers, instance=request.url.path[:200])
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError):
@@ -125,15 +144,15 @@ def install(app: FastAPI) -> None:
                            "type": str(e.get("type", ""))})
         more = len(exc.errors()) - len(errors)
         detail = "; ".join(f"{'.'.join(x['loc'])}: {x['msg']}" for x in errors) + (f"; … and {more} more" if more > 0 else "")
-        return problem(422, detail or "invalid request", errors=errors, instance=request.url.path[:200])
+        return _problem(request, 422, detail or "invalid request", errors=errors, instance=request.url.path[:200])
 
     @app.exception_handler(UnknownNameError)
     async def _unknown(request: Request, exc: UnknownNameError):
-        return problem(404, str(exc), instance=request.url.path[:200])
+        return _problem(request, 404, str(exc), instance=request.url.path[:200])
 
     @app.exception_handler(PathEscapeError)
     async def _escape(request: Request, exc: PathEscapeError):
-        return problem(422, f"refused: {exc}", instance=request.url.path[:200])
+        return _problem(request, 422, f"refused: {exc}", instance=request.url.path[:200])
 
     @app.exception_handler(StudioError)
     async def _studio(request: Request, exc: StudioError):
@@ -142,19 +161,19 @@ def install(app: FastAPI) -> None:
         from ..serving.uploads import ConflictError, NotFoundError
 
         if isinstance(exc, QueueFull):
-            return problem(429, str(exc), headers={"Retry-After": str(exc.retry_after)}, instance=request.url.path)
+            return _problem(request, 429, str(exc), headers={"Retry-After": str(exc.retry_after)}, instance=request.url.path)
         if isinstance(exc, Busy):
-            return problem(503, str(exc), headers={"Retry-After": str(exc.retry_after)}, instance=request.url.path)
+            return _problem(request, 503, str(exc), headers={"Retry-After": str(exc.retry_after)}, instance=request.url.path)
         if isinstance(exc, NotFoundError):
-            return problem(404, str(exc), instance=request.url.path[:200])
+            return _problem(request, 404, str(exc), instance=request.url.path[:200])
         if isinstance(exc, ConflictError):
-            return problem(409, str(exc), instance=request.url.path[:200])
-        return problem(422, str(exc), instance=request.url.path[:200])
+            return _problem(request, 409, str(exc), instance=request.url.path[:200])
+        return _problem(request, 422, str(exc), instance=request.url.path[:200])
 
     @app.exception_handler(Exception)
     async def _internal(request: Request, exc: Exception):
         log.exception("unhandled error on %s", request.url.path)
-        return problem(500, INTERNAL, instance=request.url.path[:200])
+        return _problem(request, 500, INTERNAL, instance=request.url.path[:200])
 
 
 INTERNAL = "the server hit an unexpected error; it is logged on the server"
@@ -184,7 +203,7 @@ class CatchAll:
             if started:  # half a response is out: nothing valid can follow on this connection
                 raise
             log.exception("unhandled error on %s", scope.get("path", "")[:200])
-            await problem(500, INTERNAL, instance=scope.get("path", "")[:200])(scope, receive, send)
+            await problem(500, INTERNAL, instance=scope.get("path", "")[:200], mask=mask_of(scope))(scope, receive, send)
 
 
 class BodyLimit:

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from ..serving import progress
+from ..workspace import Workspace, current
 from .tasks import Output, Task, by_object, record_stopped, run_group
 from ..errors import StudioError
 from ..fileio import atomic_write_text
@@ -28,12 +29,14 @@ def ray_available() -> bool:
 
 def run_batch(tasks: list[Task], root: str | Path, *, executor: str = "local", workers: int = 2,
               address: Optional[str] = None, on_done: Optional[Callable[[str], None]] = None,
-              task_timeout: Optional[float] = 300.0) -> dict:
+              task_timeout: Optional[float] = 300.0, workspace: Workspace | None = None) -> dict:
     """Run the tasks that have no row yet in ``root``; then write the index. ``on_done(id)`` is
     called as each task finishes (for a progress bar). ``task_timeout`` [s] bounds a task on the
     local pool (its row says 'timeout'; Ray's tasks are not bounded here). Returns a summary: tasks, skipped (done
     before), ran, failed groups (a worker that died: their remaining tasks are left for a rerun),
-    wall time [s], executor."""
+    wall time [s], executor. ``workspace``: where names are looked up (default: the environment's),
+    passed to every worker."""
+    ws = current(workspace)
     if executor not in EXECUTORS:
         raise StudioError(f"unknown executor {executor!r}; valid: {', '.join(EXECUTORS)}")
     out = Output(Path(root))
@@ -53,18 +56,19 @@ def run_batch(tasks: list[Task], root: str | Path, *, executor: str = "local", w
     if executor == "serial":
         with progress.listening(stage):
             for g in groups:
-                run_group(g, str(out.root))
+                run_group(g, str(out.root), ws)
     elif executor == "local":
-        failed = _local(groups, out, workers, stage, task_timeout)
+        failed = _local(groups, out, workers, stage, task_timeout, ws)
     else:
-        failed = _ray(groups, out, workers, address, stage)
+        failed = _ray(groups, out, workers, address, stage, ws)
     rows = out.write_index(tasks)
     return {"tasks": len(tasks), "skipped": len(tasks) - len(todo), "ran": len(rows) - (len(tasks) - len(todo)),
             "failed_groups": failed, "wall": round(time.perf_counter() - t0, 3), "executor": executor,
             "workers": 1 if executor == "serial" else workers}
 
 
-def _local(groups: list[list[dict]], out: Output, workers: int, stage, task_timeout: float | None) -> list[str]:
+def _local(groups: list[list[dict]], out: Output, workers: int, stage, task_timeout: float | None,
+           ws: Workspace) -> list[str]:
     """On the worker pool. A task past ``task_timeout`` has its worker stopped: that task (the one
     its worker announced last) gets a row with status 'timeout' (so no rerun repeats it) and the
     rest of its object's tasks go back to the pool."""
@@ -72,7 +76,7 @@ def _local(groups: list[list[dict]], out: Output, workers: int, stage, task_time
     from ..serving.workers import TaskTimeout, WorkerPool
 
     ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
-    pool = WorkerPool(max(1, workers), ctx, initializer=_warm)
+    pool = WorkerPool(max(1, workers), ctx, initializer=_warm, initargs=(ws,))
     failed = []
 
     def submit(g):
@@ -83,7 +87,7 @@ def _local(groups: list[list[dict]], out: Output, workers: int, stage, task_time
                 current[:] = [name[6:]]
             stage(name)
 
-        return g, current, pool.submit(run_group, g, str(out.root), on_stage=listen, timeout=task_timeout,
+        return g, current, pool.submit(run_group, g, str(out.root), ws, on_stage=listen, timeout=task_timeout,
                                        renew="start ")
 
     try:
@@ -116,11 +120,12 @@ def _local(groups: list[list[dict]], out: Output, workers: int, stage, task_time
 class _RayWorker:
     """A Ray actor: one long-lived process that runs groups (its caches stay warm between them)."""
 
-    def run(self, tasks: list[dict], root: str) -> list[str]:
-        return run_group(tasks, root)
+    def run(self, tasks: list[dict], root: str, ws: Workspace) -> list[str]:
+        return run_group(tasks, root, ws)
 
 
-def _ray(groups: list[list[dict]], out: Output, workers: int, address: Optional[str], stage) -> list[str]:
+def _ray(groups: list[list[dict]], out: Output, workers: int, address: Optional[str], stage,
+         ws: Workspace) -> list[str]:
     try:
         import ray
     except ImportError:
@@ -146,7 +151,7 @@ def _ray(groups: list[list[dict]], out: Output, workers: int, address: Optional[
         for a in actors:
             if pending:
                 g = pending.pop(0)
-                running[a.run.remote(g, str(out.root))] = (a, g)
+                running[a.run.remote(g, str(out.root), ws)] = (a, g)
         while running:
             ready, _ = ray.wait(list(running), num_returns=1, timeout=0.5)
             poll()
@@ -159,7 +164,7 @@ def _ray(groups: list[list[dict]], out: Output, workers: int, address: Optional[
                     a = actor.remote()
                 if pending:
                     g = pending.pop(0)
-                    running[a.run.remote(g, str(out.root))] = (a, g)
+                    running[a.run.remote(g, str(out.root), ws)] = (a, g)
         poll()
     finally:
         for a in actors:

@@ -21,6 +21,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from ..serving import progress
+from ..workspace import Workspace
+from ..world.request import PlanRequest
 from ..errors import StudioError
 from ..objects.model import MESH_SUFFIXES
 from ..fileio import atomic_write_text
@@ -52,6 +54,11 @@ class Task:
     def from_dict(d: dict) -> "Task":
         return Task(d["object"], d["robot"], d["scene"], d["mode"], int(d["seed"]),
                     None if d.get("placement") is None else tuple(tuple(r) for r in d["placement"]), d.get("cls", ""))
+
+    def request(self) -> PlanRequest:
+        """The task as a plan request (its placement, when given, is the object's pose)."""
+        return PlanRequest(object=self.object, robot=self.robot, scene=self.scene, mode=self.mode, seed=self.seed,
+                           T_world_object=self.placement)
 
     def as_dict(self) -> dict:
         return {**asdict(self), "id": self.id, "placement": None if self.placement is None else
@@ -199,34 +206,25 @@ def _counts(plan) -> tuple[int | None, int | None]:
     return cand, feas
 
 
-def run_task(task: Task, out: Output) -> dict:
+def run_task(task: Task, out: Output, workspace: Workspace | None = None) -> dict:
     """Plan one task; write its plan (if any) and then its row, atomically. A task that raises
     is a row with status 'error' and the exception: the batch goes on."""
     import os
 
-    from ..planner import plan_handover
+    from ..planner import plan_world
     from ..planner.plan_json import plan_json
     from ..planner.referee import referee
+    from ..world.builder import build_world
 
     cold = task.object not in _WARM
     t0 = time.perf_counter()
     row = _row(task, worker=os.getpid(), cold=cold)
     try:
-        obj = task.object
-        scene = task.scene
-        if task.placement is not None:
-            from ..objects.model import load_object
-            from ..world.scene import load_scene, scene_with
-
-            model = load_object(obj)
-            scene = scene_with(load_scene(scene), object_name=model.name, object_model=model,
-                               T_world_object=[list(r) for r in task.placement])
-            obj = model.name
-        plan = plan_handover(obj, task.robot, scene, mode=task.mode, seed=task.seed)
+        plan = plan_world(build_world(task.request(), workspace=workspace))
         text = plan_json(plan, include_timing=False)
         from ..planner.plan_json import PlanDoc
 
-        verdict = referee(PlanDoc.model_validate_json(text))
+        verdict = referee(PlanDoc.model_validate_json(text), workspace=workspace)
         cand, feas = _counts(plan)
         atomic_write_text(out.plans / f"{task.id}.json", text + "\n")
         row.update(status=plan.status, reason=plan.reason, mode=plan.mode, candidates=cand, feasible=feas,
@@ -256,7 +254,7 @@ def record_stopped(out: Output, task: Task, reason: str) -> None:
     atomic_write_text(out.rows / f"{task.id}.json", json.dumps(row, sort_keys=True, default=str))
 
 
-def run_group(tasks: list[dict], root: str) -> list[str]:
+def run_group(tasks: list[dict], root: str, workspace: Workspace | None = None) -> list[str]:
     """In a worker (any executor): the tasks (``Task.as_dict``) of one object, in order, each
     announced as it starts and when done (``progress.stage('start <id>')``, ``'done <id>'``); tasks
     with a row already are skipped.
@@ -268,7 +266,7 @@ def run_group(tasks: list[dict], root: str) -> list[str]:
         if t.id in done:
             continue
         progress.stage(f"start {t.id}")
-        run_task(t, out)
+        run_task(t, out, workspace)
         ran.append(t.id)
         progress.stage(f"done {t.id}")
     return ran

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 from typing import Optional
@@ -12,6 +11,7 @@ import typer
 
 from ..errors import StudioError
 from . import batch, library, plan, robot, serve
+from ..workspace import Workspace
 from .common import fail
 
 app = typer.Typer(help="Handover Studio: plan polite, safe robot-to-human handovers.", no_args_is_help=True,
@@ -19,7 +19,7 @@ app = typer.Typer(help="Handover Studio: plan polite, safe robot-to-human handov
 
 
 @app.callback()
-def _workspace(workspace: Optional[Path] = typer.Option(
+def _workspace(ctx: typer.Context, workspace: Optional[Path] = typer.Option(
         None, "--workspace", help="a folder of your own objects/, robots/, scenes/ and grippers/, merged with the "
         "built-in library (its entries shadow built-ins of the same name); default: $HSTUDIO_WORKSPACE")) -> None:
     """Handover Studio: plan polite, safe robot-to-human handovers."""
@@ -27,7 +27,8 @@ def _workspace(workspace: Optional[Path] = typer.Option(
         if not workspace.is_dir():
             fail(StudioError(f"--workspace {workspace}: no such folder (it holds objects/, robots/, scenes/, "
                               "grippers/)"))
-        os.environ["HSTUDIO_WORKSPACE"] = str(workspace.resolve())
+    # the process's workspace, built once here and handed to each command (never through os.environ)
+    ctx.obj = Workspace.from_env() if workspace is None else Workspace.from_env().with_user(workspace)
 
 
 

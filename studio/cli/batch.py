@@ -9,14 +9,14 @@ from typing import Optional
 import typer
 
 from ..errors import StudioError
-from .common import console, fail
+from .common import console, fail, workspace_of
 
 
 def _list(text: str) -> tuple[str, ...]:
     return tuple(x.strip() for x in text.split(",") if x.strip())
 
 
-def batch(source: str = typer.Argument(..., help="a folder of object.yaml files or meshes, a manifest "
+def batch(ctx: typer.Context, source: str = typer.Argument(..., help="a folder of object.yaml files or meshes, a manifest "
                                        "(.yaml/.json/.csv: object, robot, scene, mode, seed, placement, class), "
                                        "or library names (mug,book)"),
           out: Optional[Path] = typer.Option(None, help="output folder (default: hstudio-data/batches/<source name>); "
@@ -72,6 +72,7 @@ def batch(source: str = typer.Argument(..., help="a folder of object.yaml files 
 
         try:
             summary = run_batch(tasks, root, executor=executor, workers=workers, address=address, on_done=on_done,
+                                workspace=workspace_of(ctx),
                                 task_timeout=task_timeout or None)
         except StudioError as exc:
             fail(exc)

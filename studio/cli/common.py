@@ -7,22 +7,24 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
+from ..workspace import Workspace
+
 _probe = Console()
 # tables at least 110 columns wide; text never wrapped by rich when the output is a pipe or a file (a
 # log gets each message on one line: "unknown\nkey" broke a test and would break a user's grep)
 console = Console(width=max(_probe.width, 110), soft_wrap=not _probe.is_terminal)
 
 
-def warn_scene(scene, robot=None) -> None:
+def warn_scene(sc) -> None:
     """Print the scene's warnings (``Scene.warnings``: the robot's body inside the table…)."""
-    from ..robots import load_robot
-    from ..world.scene import Scene, load_scene, scene_with_robot
-
-    sc = scene if isinstance(scene, Scene) else load_scene(scene)
-    if robot is not None:
-        sc = scene_with_robot(sc, robot if not isinstance(robot, str) else load_robot(robot))
     for w in sc.warnings:
         console.print(f"[yellow]warning:[/] {escape(w)}", soft_wrap=True)
+
+
+def workspace_of(ctx: typer.Context) -> Workspace:
+    """The workspace the app's callback built (``--workspace``, else ``HSTUDIO_WORKSPACE``)."""
+    obj = ctx.find_root().obj
+    return obj if isinstance(obj, Workspace) else Workspace.from_env()
 
 
 def fail(exc: Exception) -> None:

@@ -10,10 +10,11 @@ from rich.markup import escape
 from rich.table import Table
 
 from ..errors import ConfigError, StudioError
-from .common import console, fail, figure, warn_scene
+from .common import console, fail, figure, warn_scene, workspace_of
 
 
 def grasps(
+    ctx: typer.Context,
     obj: str = typer.Argument("mug", help="library name, object.yaml or mesh file"),
     gripper: Optional[str] = typer.Option(None, help="gripper name in configs/grippers or a YAML path"),
     config: Optional[Path] = typer.Option(None, help="planner config YAML (default configs/planner.yaml)"),
@@ -31,8 +32,9 @@ def grasps(
 
     try:
         cfg = load_planner_config(config)
-        o = load_object(obj, config=cfg)
-        g = load_gripper(gripper or cfg.default_gripper)
+        ws = workspace_of(ctx)
+        o = load_object(obj, config=cfg, workspace=ws)
+        g = load_gripper(gripper or cfg.default_gripper, ws)
         with console.status(f"computing grasps of {o.name} ({len(o.mesh.faces)} faces)…"):
             cands = compute_grasps(o, g, config=cfg, support=None if mid_air else "rest")
             scored = score_grasps(o, cands, config=cfg)
@@ -68,6 +70,7 @@ def grasps(
 
 
 def ik(
+    ctx: typer.Context,
     robot: str = typer.Argument(..., help="robot name or robot.yaml"),
     arm: str = typer.Argument(..., help="arm name (see hstudio robots)"),
     x: float = typer.Argument(...), y: float = typer.Argument(...), z: float = typer.Argument(...),
@@ -82,7 +85,7 @@ def ik(
     from ..robots import load_robot
 
     try:
-        r = load_robot(robot)
+        r = load_robot(robot, workspace_of(ctx))
         q = np.array([qw, qx, qy, qz], float)
         if not np.isfinite(q).all() or np.linalg.norm(q) < 1e-9:
             raise StudioError("the quaternion qw qx qy qz must be finite and non-zero")
@@ -131,6 +134,7 @@ def bench_ik(n: int = typer.Option(10_000, help="targets per arm"),
 
 
 def plan(
+    ctx: typer.Context,
     obj: str = typer.Argument("mug", help="scene object name, library name, object.yaml or mesh file"),
     robot: Optional[str] = typer.Option(None, help="robot name (default: the scene's)"),
     scene: str = typer.Option("default", help="scene name or YAML"),
@@ -144,16 +148,19 @@ def plan(
                                           "resting pose (also X,Y[,YAW])"),
 ) -> None:
     """Plan the handover of OBJECT: grasp(s), presentation, the six-segment (or H2G2) motion."""
-    from ..planner import plan_handover
+    from ..planner import plan_world
     from ..planner.plan_json import write_plan
+    from ..world.builder import build_world
+    from ..world.request import PlanRequest
 
     try:
-        target, sc = obj, scene
-        if at is not None:
-            target, sc = placed(obj, robot, scene, at)
-        warn_scene(sc, robot)
+        request = PlanRequest(object=obj, robot=robot, scene=scene, mode=mode, seed=seed,
+                              at=None if at is None else table_spot(at))
+        with console.status(f"loading {obj} and the scene…"):
+            world = build_world(request, workspace=workspace_of(ctx))
+        warn_scene(world.scene)
         with console.status(f"planning the handover of {obj} ({mode})…"):
-            p = plan_handover(target, robot, sc, mode=mode, seed=seed)
+            p = plan_world(world)
     except StudioError as exc:
         fail(exc)
     colour = "green" if p.ok else "red"
@@ -193,7 +200,7 @@ def plan(
         raise typer.Exit(1)
 
 
-def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstudio plan or the API"),
+def validate(ctx: typer.Context, path: Path = typer.Argument(..., help="a plan JSON written by hstudio plan or the API"),
              config: Optional[Path] = typer.Option(None, help="planner config YAML (default configs/planner.yaml)"),
              obj: Optional[Path] = typer.Option(None, "--object", help="the object.yaml or mesh the plan was made "
                                                 "from, when it is not in the library (a scan)")
@@ -211,11 +218,11 @@ def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstud
         cfg = load_planner_config(config)
         objects = None
         if obj is not None:
-            model = load_object(obj, config=cfg)
+            model = load_object(obj, config=cfg, workspace=workspace_of(ctx))
             if model.name != doc.object.name:
                 raise StudioError(f"{path} is a plan of {doc.object.name!r}; --object {obj} is {model.name!r}")
             objects = {model.name: model}.get
-        verdict = referee(doc, cfg, objects)
+        verdict = referee(doc, cfg, objects, workspace_of(ctx))
     except StudioError as exc:
         fail(exc)
     t = Table(title=f"{escape(str(path))}: {doc.object.name} by {doc.robot.name}, {doc.mode}, "
@@ -234,7 +241,7 @@ def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstud
                   f"in {escape(str(path))}:")
     for c in verdict.failed:
         console.print(f"  - {escape(c.message)}", soft_wrap=True)
-    if obj is None and doc.object.name not in list_objects():
+    if obj is None and doc.object.name not in list_objects(workspace=workspace_of(ctx)):
         console.print(f"(the plan's object {doc.object.name!r} is not in the library: give the file it was made "
                       f"from with --object PATH)", soft_wrap=True)
     raise typer.Exit(1)
@@ -242,27 +249,15 @@ def validate(path: Path = typer.Argument(..., help="a plan JSON written by hstud
 
 
 
-def placed(obj: str, robot: Optional[str], scene: str, at: str):
-    """(object name, scene) with the object resting on the scene's table where ``--at`` says."""
-    from ..objects.model import load_object
-    from ..robots import load_robot
-    from ..world.placement import on_table
-    from ..world.scene import load_scene, scene_with, scene_with_robot
-
+def table_spot(at: str) -> tuple[float, ...]:
+    """``--at``'s X Y [YAW] (spaces or commas) as numbers, or ConfigError saying what it takes."""
     try:
-        vals = [float(v) for v in at.replace(",", " ").split()]
+        vals = tuple(float(v) for v in at.replace(",", " ").split())
     except ValueError:
-        vals = []
+        vals = ()
     if len(vals) not in (2, 3):
         raise ConfigError(f"--at takes X Y [YAW]: two or three numbers (metres, degrees), got {at!r}")
-    sc = load_scene(scene)
-    if robot is not None:
-        sc = scene_with_robot(sc, load_robot(robot))
-    in_scene = any(o.name == obj for o in sc.objects)
-    model = sc.object(obj).model if in_scene else load_object(obj)
-    T = on_table(sc, model, *vals)
-    name = obj if in_scene else model.name
-    return name, scene_with(sc, object_name=name, object_model=model, T_world_object=T)
+    return vals
 
 
 COMMANDS = {"grasps": grasps, "ik": ik, "plan": plan, "validate": validate}

@@ -11,13 +11,13 @@ from rich.markup import escape
 from rich.table import Table
 
 from ..errors import ConfigError, StudioError
-from .common import console, fail
+from .common import console, fail, workspace_of
 
 robot_app = typer.Typer(help="Bring your own robot: draft a robot.yaml from a URDF.", no_args_is_help=True)
 
 
 @robot_app.command("init")
-def init(urdf: Path = typer.Argument(..., help="the robot's URDF"),
+def init(ctx: typer.Context, urdf: Path = typer.Argument(..., help="the robot's URDF"),
          srdf: Optional[Path] = typer.Option(None, help="its SRDF: arm groups, group states, disabled collision pairs"),
          name: Optional[str] = typer.Option(None, help="the robot's name (default: the URDF's robot name)"),
          out: Optional[Path] = typer.Option(None, help="the robot's folder (default: <workspace>/robots/<name>)"),
@@ -27,7 +27,6 @@ def init(urdf: Path = typer.Argument(..., help="the robot's URDF"),
     from ..robots import load_robot
     from ..robots.draft import draft_robot, write_draft
     from ..robots.draft_fit import hand_tcp, rest_pose, stand_on_floor
-    from ..workspace import workspace_dir
 
     try:
         dirs = {}
@@ -38,13 +37,13 @@ def init(urdf: Path = typer.Argument(..., help="the robot's URDF"),
             dirs[k] = Path(v).expanduser().resolve()
         d = draft_robot(urdf, srdf, name, dirs)
         if out is None:
-            ws = workspace_dir()
+            ws = workspace_of(ctx).user
             if ws is None:
                 raise ConfigError("where should the robot go? give --workspace DIR (before 'robot'), set "
                                   "HSTUDIO_WORKSPACE, or give --out FOLDER")
             out = ws / "robots" / d.name
         path = write_draft(d, out, overwrite=force)
-        robot = load_robot(path)
+        robot = load_robot(path, workspace_of(ctx))
         from pinocchio.rpy import matrixToRpy  # (R = Rz Ry Rx, as URDF)
 
         for arm in d.needs_tcp:  # no end-effector frame: a TCP from the hand's geometry
@@ -53,11 +52,11 @@ def init(urdf: Path = typer.Argument(..., help="the robot's URDF"),
                 d.yaml["arms"][arm]["tcp"] = {"xyz": [round(float(v), 4) for v in T[:3, 3]],
                                               "rpy": [round(float(v), 4) for v in matrixToRpy(T[:3, :3])]}
         if d.needs_tcp:
-            robot = load_robot(write_draft(d, out, overwrite=True))
+            robot = load_robot(write_draft(d, out, overwrite=True), workspace_of(ctx))
         if d.needs_home:  # no SRDF state: sample a resting pose (with the TCP above) and write the draft again
             for arm in d.needs_home:
                 d.yaml["arms"][arm]["home"] = [round(float(v), 4) for v in rest_pose(robot, arm)]
-            robot = load_robot(write_draft(d, out, overwrite=True))
+            robot = load_robot(write_draft(d, out, overwrite=True), workspace_of(ctx))
         z, shoulder = stand_on_floor(robot)
         if abs(z) > 1e-4:
             d.yaml["base"]["xyz"][2] = round(z, 4)

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Optional
 
 import typer
 
 from ..errors import StudioError
-from .common import console, fail
+from .common import console, fail, workspace_of
 
 JOB_TIMEOUT_HELP = "seconds one plan job may run before its worker is stopped (default 120, or HSTUDIO_JOB_TIMEOUT)"
 
@@ -25,17 +24,21 @@ def server_settings(**flags):
         settings = Settings(**{k: v for k, v in flags.items() if v is not None})
     except Exception as exc:  # noqa: BLE001 - pydantic's message names the bad setting
         fail(StudioError(str(exc)))
-    # the servers' workspace: --workspace / HSTUDIO_WORKSPACE, else their data folder (uploads live in
-    # its objects/; robots/, scenes/ and grippers/ put there are seen too)
-    if not os.environ.get("HSTUDIO_WORKSPACE"):
-        settings.data_dir.mkdir(parents=True, exist_ok=True)
-        os.environ["HSTUDIO_WORKSPACE"] = str(settings.data_dir.resolve())
     return settings
 
 
+def server_services(ctx: typer.Context, settings):
+    """The servers' services, built once here (the composition root): the workspace (--workspace /
+    HSTUDIO_WORKSPACE, else the data folder: uploads live in its objects/; robots/, scenes/ and
+    grippers/ put there are seen too), the data store, the planner config and the plan-job pool."""
+    from ..api.app import services_for
+
+    return services_for(settings, workspace_of(ctx), data_is_workspace=True)
 
 
-def api(host: Optional[str] = typer.Option(None, help="interface (default 127.0.0.1, or HSTUDIO_HOST)"),
+
+
+def api(ctx: typer.Context, host: Optional[str] = typer.Option(None, help="interface (default 127.0.0.1, or HSTUDIO_HOST)"),
         port: Optional[int] = typer.Option(None, help="port (default 8000, or HSTUDIO_PORT)"),
         data_dir: Optional[Path] = typer.Option(None, help="data folder (default ./hstudio-data, or HSTUDIO_DATA_DIR)"),
         workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)"),
@@ -46,16 +49,17 @@ def api(host: Optional[str] = typer.Option(None, help="interface (default 127.0.
     from ..api import create_app
 
     settings = server_settings(host=host, port=port, data_dir=data_dir, workers=workers, job_timeout=job_timeout)
+    services = server_services(ctx, settings)
     console.print(f"Handover Studio API on [bold]http://{settings.host}:{settings.port}/api/v1[/] "
                   f"(docs: http://{settings.host}:{settings.port}/docs; data: {settings.data_dir.resolve()}; "
-                  f"workspace: {os.environ['HSTUDIO_WORKSPACE']})")
+                  f"workspace: {services.workspace.user})")
     from ..api.http import ProblemH11Protocol
 
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning",
+    uvicorn.run(create_app(settings, services), host=settings.host, port=settings.port, log_level="warning",
                 http=ProblemH11Protocol)
 
 
-def serve(host: Optional[str] = typer.Option(None, help="interface for both servers (default 127.0.0.1)"),
+def serve(ctx: typer.Context, host: Optional[str] = typer.Option(None, help="interface for both servers (default 127.0.0.1)"),
           port: int = typer.Option(8080, help="3D studio port"),
           api_port: Optional[int] = typer.Option(None, help="REST API and web pages port (default 8000)"),
           data_dir: Optional[Path] = typer.Option(None, help="data folder (default ./hstudio-data)"),
@@ -68,14 +72,15 @@ def serve(host: Optional[str] = typer.Option(None, help="interface for both serv
     from ..serving.launch import launch
 
     settings = server_settings(host=host, port=api_port, data_dir=data_dir, workers=workers, job_timeout=job_timeout)
+    services = server_services(ctx, settings)
     try:
-        running = launch(settings, studio_port=port)
+        running = launch(settings, studio_port=port, services=services)
     except (StudioError, RuntimeError, OSError) as exc:
         fail(StudioError(str(exc)))
     api_url = running.api_url
     console.print(f"[bold green]Handover Studio[/]\n  3D studio:  [bold]{running.studio.url}[/]\n"
                   f"  web pages:  {api_url}/\n  REST API:   {api_url}/api/v1  (docs: {api_url}/docs)\n"
-                  f"  data:       {settings.data_dir.resolve()}\n  workspace:  {os.environ['HSTUDIO_WORKSPACE']}\n"
+                  f"  data:       {settings.data_dir.resolve()}\n  workspace:  {services.workspace.user}\n"
                   "Ctrl+C stops.")
     def _stop(signum, frame):  # SIGTERM (systemd, docker, kill) stops as Ctrl+C does: workers included
         raise KeyboardInterrupt

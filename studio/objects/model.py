@@ -24,7 +24,7 @@ from ..errors import AnnotationError, MeshError, StudioError, UnknownNameError
 from ..fileio import atomic_write_text
 from ..geometry import points_in_obb, rpy_to_matrix, unit
 from .meshio import MESH_SUFFIXES, read_mesh_file
-from ..workspace import inside, named
+from ..workspace import Workspace, inside, named
 from ..schema import Pos, Strict, Vec3
 
 ROLES = ("receiver", "hazard", "functional", "robot")
@@ -159,16 +159,16 @@ class ObjectModel:
         }
 
 
-def list_objects(root: Path | None = None) -> list[str]:
+def list_objects(root: Path | None = None, workspace: Workspace | None = None) -> list[str]:
     """Names of the objects in the library and the workspace (folders holding an ``object.yaml``;
     ``paths.named``), or only those under ``root`` when given."""
     if root is not None:
         return sorted(p.parent.name for p in Path(root).glob("*/object.yaml"))
-    return list(named("objects"))
+    return list(named("objects", workspace=workspace))
 
 
 def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig | None = None,
-                units: str = "m", cache: bool = True) -> ObjectModel:
+                units: str = "m", cache: bool = True, workspace: Workspace | None = None) -> ObjectModel:
     """Load an object by library name, ``object.yaml`` path or bare mesh path.
 
     ``units`` applies to bare meshes only (an object.yaml says its own). ``cache``: keep the loaded
@@ -186,13 +186,13 @@ def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig |
     if suffix in MESH_SUFFIXES:
         return _load_bare(p, config, units)
     if suffix == "" and "/" not in s and "\\" not in s:
-        entry = named("objects").get(s)
+        entry = named("objects", workspace=workspace).get(s)
         if entry is None:
-            raise UnknownNameError("object", s, list_objects())
+            raise UnknownNameError("object", s, list_objects(workspace=workspace))
         return _load_annotated(entry[1], config)
     if p.is_dir() and (p / "object.yaml").is_file():
         return _load_annotated(p / "object.yaml", config)
-    raise StudioError(f"cannot load {s!r}: give a library name ({', '.join(list_objects())}), a path to "
+    raise StudioError(f"cannot load {s!r}: give a library name ({', '.join(list_objects(workspace=workspace))}), a path to "
                       f"an object.yaml, or a mesh file ({', '.join(MESH_SUFFIXES)})")
 
 

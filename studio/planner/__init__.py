@@ -12,8 +12,8 @@
 """
 
 from .failures import STATUSES, Failure
-from .handover import MODES, HandoverPlan, plan_handover
+from .handover import MODES, HandoverPlan, plan_handover, plan_world
 from .motion import Segment
 from .outcome import UsedGrasp
 
-__all__ = ["MODES", "STATUSES", "Failure", "HandoverPlan", "UsedGrasp", "plan_handover", "Segment"]
+__all__ = ["MODES", "STATUSES", "Failure", "HandoverPlan", "UsedGrasp", "plan_handover", "plan_world", "Segment"]

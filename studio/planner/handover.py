@@ -8,26 +8,27 @@ from a typed ``Failure``, never exceptions.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..serving import progress
-from ..config import PlannerConfig, load_planner_config
-from ..errors import StudioError
+from ..config import PlannerConfig
 from ..geometry import make_T
-from ..objects.model import load_object
+from ..objects.model import ObjectModel
+from ..serving import progress
+from ..world.builder import World
+from ..world.request import MODES, PlanRequest
+from ..world.zones import zone_dict
 from .context import PlanContext
 from .direct import plan_direct
 from .failures import STATUSES, Failure, plan_status
 from .h2g2 import plan_h2g2
 from .h2g2.search import pose_stage_id
 from .outcome import Outcome, UsedGrasp
-from ..world.placement import default_pose
 
-MODES = ("auto", "direct", "h2g2")
-__all__ = ["MODES", "STATUSES", "HandoverPlan", "UsedGrasp", "plan_handover", "default_pose"]
+__all__ = ["MODES", "STATUSES", "HandoverPlan", "UsedGrasp", "plan_handover", "plan_world"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,7 @@ class HandoverPlan:
     funnel: tuple = ()
     failures: tuple = ()
     timing: dict = field(default_factory=dict)
+    request: PlanRequest | None = None
 
     @property
     def ok(self) -> bool:
@@ -115,21 +117,6 @@ def run_passes(ctx: PlanContext, search, name: str) -> Outcome:
     return out
 
 
-def _place(obj, sc, config):
-    """(scene with the object, its name, model, T_world_object): a scene object's own pose, else
-    the default spot."""
-    from ..world.scene import scene_with
-
-    if isinstance(obj, str) and any(o.name == obj for o in sc.objects):
-        so = sc.object(obj)
-        return sc, so.name, so.model, so.T_world_object
-    model = load_object(obj, config=config)
-    name = model.name if not any(o.name == model.name for o in sc.objects) else f"{model.name}_planned"
-    progress.stage("resting pose on the table")
-    T_obj = default_pose(sc, model, config)
-    return scene_with(sc, object_name=name, object_model=model, T_world_object=T_obj), name, model, T_obj
-
-
 def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zones=None, seed: int = 0,
                   config: PlannerConfig | None = None) -> HandoverPlan:
     """Plan the handover of ``obj`` (a scene object's name, a library name, an object.yaml or a mesh
@@ -137,21 +124,32 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
 
     mode: 'direct', 'h2g2' or 'auto' (direct when a single grasp satisfies GC5 at the pick and the
     presentation, else H2G2). Deterministic for a given seed. Returns a HandoverPlan whose status
-    says what happened; raises StudioError only for misuse (unknown names, bad files).
+    says what happened; raises StudioError only for misuse (unknown names, bad files). The library
+    call over ``PlanRequest`` -> ``world.builder.build_world`` -> ``plan_world``.
     """
-    from ..robots import Robot, load_robot
-    from ..world.scene import Scene, load_scene, scene_with_robot
+    from ..robots import Robot
+    from ..world.builder import build_world
+    from ..world.scene import Scene
 
     t_start = time.perf_counter()
-    if mode not in MODES:
-        raise StudioError(f"unknown mode {mode!r}; valid: {', '.join(MODES)}")
-    config = config or load_planner_config()
-    sc = scene if isinstance(scene, Scene) else load_scene(scene or "default")
-    if robot is not None:
-        sc = scene_with_robot(sc, robot if isinstance(robot, Robot) else load_robot(robot))
-    sc, name, model, T_obj = _place(obj, sc, config)
-    base = _identity(sc, name, T_obj, seed)
-    ctx = PlanContext(sc, sc.robot, name, model, T_obj, human_zones, config, seed)
+    model = obj if isinstance(obj, ObjectModel) else None
+    request = PlanRequest(object=model.name if model is not None else os.fspath(obj),
+                          robot=robot.name if isinstance(robot, Robot) else robot,
+                          scene=scene.name if isinstance(scene, Scene) else (scene or "default"), mode=mode, seed=seed,
+                          zones=None if human_zones is None else tuple(zone_dict(p) for p in human_zones))
+    world = build_world(request, config=config, scene=scene if isinstance(scene, Scene) else None,
+                        robot=robot if isinstance(robot, Robot) else None, model=model, parts=human_zones or ())
+    return plan_world(world, t_start)
+
+
+def plan_world(world: World, t_start: float | None = None) -> HandoverPlan:
+    """Plan in ``world`` (``world.builder.build_world``): the payload rule, then direct mode and/or
+    H2G2 as the request's mode says, each in two search passes."""
+    t_start = time.perf_counter() if t_start is None else t_start
+    sc, name, model, T_obj = world.scene, world.object_name, world.model, world.T_world_object
+    mode, seed = world.request.mode, world.request.seed
+    base = {**_identity(sc, name, T_obj, seed), "request": world.request}
+    ctx = PlanContext(sc, sc.robot, name, model, T_obj, list(world.zones), world.config, seed)
     ctx.tick("setup", t_start)
     heavy = _too_heavy(sc.robot, model)
     if heavy is not None:

@@ -10,17 +10,17 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Any, Optional
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..errors import ConfigError, StudioError, format_pydantic_error
+from ..errors import ConfigError, format_pydantic_error
 from ..schema import F, Vec3
 
-SCHEMA_VERSION = "1.3"  # 1.3: the robot's content sha256; 1.2: the scene and the robot base named; 1.1: typed
-#                         funnel stages and failures
-READABLE = ("1.1", "1.2", "1.3")  # as read: a 1.0 document is upgraded to 1.1; 1.1 names no scene and no robot base
+SCHEMA_VERSION = "1.4"  # 1.4: the request the plan answers; 1.3: the robot's content sha256; 1.2: the scene and
+#                         the robot base named; 1.1: typed funnel stages and failures
+READABLE = ("1.1", "1.2", "1.3", "1.4")  # as read: a 1.0 document is upgraded to 1.1; 1.1 names no scene and no robot base
 Mat4 = Annotated[list[Annotated[list[F], Field(min_length=4, max_length=4)]], Field(min_length=4, max_length=4)]
 
 
@@ -50,6 +50,37 @@ class SceneDoc(_M):
 
     name: str
     sha256: str = ""
+
+
+class ZoneDoc(_M):
+    """A human grasp zone of the request (``world.zones.Zone.to_dict``): a box (size, full extents
+    [m]) or a sphere (radius [m]), in the object frame."""
+
+    name: str
+    shape: str
+    center: Vec3
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+    size: Optional[Vec3] = None
+    radius: Optional[F] = None
+
+
+class RequestDoc(_M):
+    """What was asked (``world.request.PlanRequest``): the object as it was named, the robot (None:
+    the scene's), the scene, mode, seed, where the object lies (a pose or a spot on the table,
+    x y [m] yaw [deg]), the person (floor x y [m], facing [deg]), the zones (None: the object's
+    stored ones), config overrides. The rest of the document pins what these resolved to."""
+
+    object: str
+    robot: Optional[str] = None
+    scene: str = "default"
+    mode: str = "auto"
+    seed: int = 0
+    T_world_object: Optional[Mat4] = None
+    at: Optional[Annotated[list[F], Field(min_length=2, max_length=3)]] = None
+    human_xy: Optional[Annotated[list[F], Field(min_length=2, max_length=2)]] = None
+    human_facing_deg: Optional[F] = None
+    zones: Optional[list[ZoneDoc]] = None
+    config: dict[str, dict[str, Any]] = {}
 
 
 class HumanDoc(_M):
@@ -133,6 +164,7 @@ class PlanDoc(_M):
     object: ObjectDoc
     robot: RobotDoc
     scene: Optional[SceneDoc] = None
+    request: Optional[RequestDoc] = None
     human: HumanDoc
     grasps: list[GraspDoc]
     human_grasp: HumanGraspDoc
@@ -212,6 +244,7 @@ def plan_document(plan, include_timing: bool = True) -> PlanDoc:
                        T_world_base=None if plan.T_world_base is None else _r(plan.T_world_base),
                        sha256=plan.robot_sha256),
         scene=SceneDoc(name=plan.scene_name, sha256=plan.scene_sha256),
+        request=None if plan.request is None else RequestDoc.model_validate(_clean(plan.request.to_dict())),
         human=HumanDoc(T_world_human=_r(plan.T_world_human), hand_position=_r(plan.hand_position)),
         grasps=g,
         human_grasp=HumanGraspDoc(point_object=None if plan.human_grasp_point_object is None
@@ -275,78 +308,3 @@ def file_sha256(path) -> str:
 
     p = Path(path) if path else None
     return hashlib.sha256(p.read_bytes()).hexdigest() if p is not None and p.is_file() else ""
-
-
-def plan_scene(doc: PlanDoc, objects=None, config=None):
-    """The scene as the plan had it: (scene, object model, why no scene, why no model), a missing
-    one None with its reason. The scene the plan names (with the plan's robot where the scene puts
-    robots), the person where ``T_world_human`` says, the object (when its model is found) at
-    ``T_world_object_initial``. The model is the scene's object of that name, else
-    ``objects(name)`` (default ``load_object``)."""
-    from ..errors import UnknownNameError
-    from ..robots import load_named_robot
-    from ..world.scene import load_scene, scene_names, scene_with_robot
-
-    sc, why = None, f"the plan (schema {doc.schema_version}) does not name its scene"
-    if doc.scene is not None:
-        try:  # by name only: a plan's names never make the studio open a file they point at
-            if doc.scene.name not in scene_names():
-                raise UnknownNameError("scene", doc.scene.name, scene_names())
-            sc, why = load_scene(doc.scene.name), ""
-        except StudioError as exc:
-            why = f"scene {doc.scene.name!r} cannot be loaded: {exc}"
-    if sc is not None and sc.robot.name != doc.robot.name:
-        sc = scene_with_robot(sc, load_named_robot(doc.robot.name))
-    model, model_why = _object_model(doc, sc, objects, config)
-    if sc is not None:
-        sc, why = _placed(doc, sc, model)
-    return sc, model, why, model_why
-
-
-def _object_model(doc: PlanDoc, scene, objects, config):
-    """(model, '') or (None, why): the scene's object of the plan's name, else by name (also without
-    the '_planned' that the planner adds to a library object that shares a scene object's name)."""
-    from ..errors import UnknownNameError
-    from ..objects.model import list_objects, load_object
-
-    name, why = doc.object.name, ""
-    if scene is not None and any(o.name == name for o in scene.objects):
-        return scene.object(name).model, ""
-    def by_name(x):  # a library or workspace name, never a path the plan names
-        if x not in list_objects():
-            raise UnknownNameError("object", x, list_objects())
-        return load_object(x, config=config)
-
-    for n in dict.fromkeys((name, name.removesuffix("_planned"))):
-        try:
-            model = (objects or by_name)(n)
-        except StudioError as exc:
-            why = why or f"object {name!r} cannot be loaded: {exc}"
-            continue
-        if model is not None:
-            return model, ""
-        why = why or f"object {name!r} is not known here"
-    return None, why
-
-
-def _placed(doc: PlanDoc, scene, model):
-    """(scene, '') with the person and the object (when its model is known) placed as the plan
-    says, or (None, why)."""
-    from ..world.scene import scene_with
-
-    Th = np.asarray(doc.human.T_world_human, float)
-    obj = {} if model is None else dict(object_name=doc.object.name, object_model=model,
-                                        T_world_object=np.asarray(doc.object.T_world_object_initial, float))
-    try:
-        return scene_with(scene, human_xy=Th[:2, 3], human_facing_deg=float(np.degrees(np.arctan2(Th[1, 0], Th[0, 0]))),
-                          **obj), ""
-    except StudioError as exc:
-        return None, f"the plan's object or person cannot be placed in scene {scene.name!r}: {exc}"
-
-
-def validate_plan(doc: PlanDoc, config=None) -> list[str]:
-    """The messages of the referee's failed checks (``planner.referee``): [] when the plan is sound.
-    A failed or empty plan is not sound."""
-    from .referee import referee
-
-    return [c.message for c in referee(doc, config).checks if not c.ok]

@@ -58,11 +58,11 @@ class Verdict:
         return tuple(c for c in self.checks if not c.ok)
 
 
-def referee(doc: PlanDoc, config=None, objects=None) -> Verdict:
+def referee(doc: PlanDoc, config=None, objects=None, workspace=None) -> Verdict:
     """Judge a plan document. ``config``: the planner config (default ``configs/planner.yaml``);
     ``objects``: name -> ObjectModel for objects outside the library (the data store's uploads).
     Raises UnknownNameError only for a robot this studio does not have."""
-    r = replay(doc, config, objects)
+    r = replay(doc, config, objects, workspace)
     checks = tuple(f(r) for f in CHECKS)
     return Verdict(checks, all(c.ok for c in checks))
 
@@ -366,3 +366,9 @@ def _human_grasp(r: Replay):
     why = "; ".join(w for w in (d is not None and d > C_TOL and f"C is {d * 1e3:.1f} mm off the receiver part",
                                 on and f"C is on the hazard {', '.join(on)}") if w)
     return not why, d, why or ("on " + ", ".join(p.name for p in rec) if rec else "no receiver part; not on a hazard")
+
+
+def validate_plan(doc: PlanDoc, config=None, workspace=None) -> list[str]:
+    """The messages of the referee's failed checks (``planner.referee``): [] when the plan is sound.
+    A failed or empty plan is not sound."""
+    return [c.message for c in referee(doc, config, workspace=workspace).checks if not c.ok]

@@ -1,6 +1,7 @@
 """A plan JSON replayed for the referee (``planner.referee``): the robot at the plan's base (named,
 or for an old plan the one its first sample implies), its well-formed segments as arrays (and why
-the others are not), the scene rebuilt from the plan and the object model, the presented pose."""
+the others are not), the world rebuilt from the plan by the world builder's steps (by name only),
+the object model, the presented pose."""
 
 from __future__ import annotations
 
@@ -8,9 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import UnknownNameError
+from ..errors import StudioError, UnknownNameError
 from .etiquette import held_segments
-from .plan_json import PlanDoc, plan_scene
+from .plan_json import PlanDoc
 
 
 @dataclass(frozen=True)
@@ -51,13 +52,13 @@ class Replay:
         return [self.doc.segments[s.k] for s in self.segs]
 
 
-def replay(doc: PlanDoc, config=None, objects=None) -> Replay:
+def replay(doc: PlanDoc, config=None, objects=None, workspace=None) -> Replay:
     from ..config import load_planner_config
     from ..robots import load_named_robot
 
     config = config or load_planner_config()
     try:
-        robot = load_named_robot(doc.robot.name)  # (a name, never a path: a plan must not open files)
+        robot = load_named_robot(doc.robot.name, workspace)  # (a name, never a path: a plan must not open files)
     except UnknownNameError as exc:  # say what the plan needs, not only what there is
         made = f" (content sha256 {doc.robot.sha256[:12]})" if doc.robot.sha256 else ""
         exc.args = (f"{exc.args[0]}. The plan was made with robot {doc.robot.name!r}{made}: put its folder in "
@@ -66,7 +67,7 @@ def replay(doc: PlanDoc, config=None, objects=None) -> Replay:
     segs, malformed = segments(doc, robot)
     base = None if doc.robot.T_world_base is None else np.asarray(doc.robot.T_world_base, float)
     at = base if base is not None else recovered_base(robot, segs)
-    scene, model, scene_why, model_why = plan_scene(doc, objects, config)
+    scene, model, scene_why, model_why = plan_scene(doc, objects, config, workspace)
     presented = None
     for s, holder, T_tcp_obj in held_segments([doc.segments[s.k] for s in segs], doc.grasps):
         if s.arm == holder:
@@ -97,3 +98,85 @@ def recovered_base(robot, segs) -> np.ndarray | None:
         return None
     s = segs[0]
     return s.T[0] @ np.linalg.inv(robot.fk(s.arm, s.q[0])) @ robot.base
+
+
+def plan_request_of(doc: PlanDoc):
+    """The request that rebuilds the plan's world, from what the document pins (never from the
+    paths a request may name): the scene and robot by name, the object by name at its initial
+    pose, the person where ``T_world_human`` puts them."""
+    from ..world.request import PlanRequest
+
+    Th = np.asarray(doc.human.T_world_human, float)
+    return PlanRequest(object=doc.object.name, robot=doc.robot.name,
+                       scene=doc.scene.name if doc.scene is not None else "default",
+                       mode=doc.mode if doc.mode in ("auto", "direct", "h2g2") else "auto", seed=doc.seed,
+                       T_world_object=tuple(map(tuple, doc.object.T_world_object_initial)),
+                       human_xy=(float(Th[0, 3]), float(Th[1, 3])),
+                       human_facing_deg=float(np.degrees(np.arctan2(Th[1, 0], Th[0, 0]))))
+
+
+def plan_scene(doc: PlanDoc, objects=None, config=None, workspace=None):
+    """The scene as the plan had it: (scene, object model, why no scene, why no model), a missing
+    one None with its reason — built by the world builder's steps from ``plan_request_of(doc)``:
+    the scene the plan names (with the plan's robot where the scene puts robots), the person, the
+    object (when its model is found) at its initial pose. The model is the scene's object of that
+    name, else ``objects(name)`` (default: by a library or workspace name)."""
+    from ..world.builder import scene_for, with_robot
+
+    try:
+        req = plan_request_of(doc)
+    except StudioError as exc:
+        return None, None, f"the plan's world cannot be rebuilt: {exc}", f"the plan's world cannot be rebuilt: {exc}"
+    sc, why = None, f"the plan (schema {doc.schema_version}) does not name its scene"
+    if doc.scene is not None:
+        try:  # by name only: a plan's names never make the studio open a file they point at
+            sc, why = scene_for(req, names_only=True, workspace=workspace), ""
+        except StudioError as exc:
+            why = f"scene {doc.scene.name!r} cannot be loaded: {exc}"
+    if sc is not None and sc.robot.name != doc.robot.name:
+        sc = with_robot(sc, doc.robot.name, names_only=True, workspace=workspace)
+    model, model_why = _object_model(doc, sc, objects, config, workspace)
+    if sc is not None:
+        sc, why = _placed(req, sc, model, config)
+    return sc, model, why, model_why
+
+
+def _object_model(doc: PlanDoc, scene, objects, config, workspace=None):
+    """(model, '') or (None, why): the scene's object of the plan's name, else by name (also without
+    the '_planned' that the planner adds to a library object that shares a scene object's name)."""
+    from ..errors import UnknownNameError
+    from ..objects.model import list_objects, load_object
+
+    name, why = doc.object.name, ""
+    if scene is not None and any(o.name == name for o in scene.objects):
+        return scene.object(name).model, ""
+    def by_name(x):  # a library or workspace name, never a path the plan names
+        if x not in list_objects(workspace=workspace):
+            raise UnknownNameError("object", x, list_objects(workspace=workspace))
+        return load_object(x, config=config, workspace=workspace)
+
+    for n in dict.fromkeys((name, name.removesuffix("_planned"))):
+        try:
+            model = (objects or by_name)(n)
+        except StudioError as exc:
+            why = why or f"object {name!r} cannot be loaded: {exc}"
+            continue
+        if model is not None:
+            return model, ""
+        why = why or f"object {name!r} is not known here"
+    return None, why
+
+
+def _placed(req, scene, model, config):
+    """(scene, '') with the person and the object (when its model is known) placed as the plan
+    says (``world.builder``'s steps), or (None, why)."""
+    from ..world.builder import with_object, with_person
+
+    try:
+        sc = with_person(scene, req.human_xy, req.human_facing_deg)
+        if model is not None:
+            sc = with_object(sc, req.object, config, model=model, T_world_object=np.asarray(req.T_world_object, float),
+                             name=req.object)[0]
+        return sc, ""
+    except StudioError as exc:
+        return None, f"the plan's object or person cannot be placed in scene {scene.name!r}: {exc}"

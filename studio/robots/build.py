@@ -10,31 +10,22 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..config import GripperSpec, load_gripper
-from ..errors import ConfigError, PathEscapeError, UnknownNameError
-from ..workspace import data_root, inside, named
+from ..errors import ConfigError, UnknownNameError
+from ..workspace import Workspace, data_root, named
 from .dh import joint_placements, link_segments
 from .model import ArmInfo, Robot
-from .shapes import coal_shape, frame_with_z, gripper_shapes, se3
+from .shapes import (
+    add_gripper,
+    coal_shape,
+    frame_with_z,
+    gripper_spec,
+    se3,
+)
 from .spec import RobotSpec, read_robot_spec
 
 
 def robots_dir() -> Path:
     return data_root() / "robots"
-
-
-def gripper_spec(name_or_path: str, folder: Path) -> GripperSpec:
-    """An arm's gripper: a name (the library's or the workspace's), or a YAML path relative to the
-    robot.yaml's folder and inside it."""
-    if Path(name_or_path).suffix.lower() not in (".yaml", ".yml"):
-        return load_gripper(name_or_path)
-    p = Path(name_or_path)
-    p = p if p.is_absolute() else Path(folder) / p
-    if not inside(p, folder):
-        raise PathEscapeError(f"gripper {name_or_path!r} lies outside the robot's folder {folder}")
-    if not p.is_file():
-        raise ConfigError(f"gripper file not found: {p} (a path is relative to the robot.yaml's folder)")
-    return load_gripper(p)
 
 
 def content_sha256(path: Path, robot: Robot) -> str:
@@ -51,27 +42,27 @@ def content_sha256(path: Path, robot: Robot) -> str:
     return h.hexdigest()
 
 
-def load_named_robot(name: str) -> Robot:
+def load_named_robot(name: str, workspace: Workspace | None = None) -> Robot:
     """A robot by its name only (the library's or the workspace's), never by a path: for names that
     come from a document (a plan's robot), which must not make the studio read a file it names."""
-    entry = named("robots").get(name)
+    entry = named("robots", workspace=workspace).get(name)
     if entry is None:
-        raise UnknownNameError("robot", name, robot_names())
-    return load_robot(entry[1])
+        raise UnknownNameError("robot", name, robot_names(workspace))
+    return load_robot(entry[1], workspace=workspace)
 
 
-def robot_names() -> list[str]:
-    """The robots of the built-in library and the workspace (``paths.named``)."""
-    return list(named("robots"))
+def robot_names(workspace: Workspace | None = None) -> list[str]:
+    """The robots of the built-in library and the workspace (``Workspace.named``)."""
+    return list(named("robots", workspace=workspace))
 
 
-def unavailable(name: str) -> str | None:
+def unavailable(name: str, workspace: Workspace | None = None) -> str | None:
     """Why robot ``name`` cannot be loaded on this machine — its URDF's description package is not
     installed (Panda and Baxter without the ``robots`` extra) — or None. A robot.yaml with a mistake
     is not "unavailable": loading it says what the mistake is."""
     from .urdf import package_folder
 
-    entry = named("robots").get(name)
+    entry = named("robots", workspace=workspace).get(name)
     if entry is None:
         return f"no robot {name!r}"
     try:
@@ -86,15 +77,7 @@ def unavailable(name: str) -> str | None:
     return None
 
 
-def add_gripper(shapes, model, arm: str, g: GripperSpec):
-    import coal
-
-    f = model.frames[model.getFrameId(f"tcp_{arm}")]
-    for name, T, size in gripper_shapes(g):
-        shapes.append((f"{arm}/gripper/{name}", f.parentJoint, f.placement * se3(T), coal.Box(*size), arm))
-
-
-def build_dh(spec: RobotSpec, folder: Path) -> Robot:
+def build_dh(spec: RobotSpec, folder: Path, workspace: Workspace | None = None) -> Robot:
     import coal
 
     model = pin.Model()
@@ -129,7 +112,7 @@ def build_dh(spec: RobotSpec, folder: Path) -> Robot:
         upper = np.array([r.upper for r in arm.dh])
         idx = np.array([model.joints[model.getJointId(n)].idx_q for n in names])
         home = np.clip(np.array(arm.home, float), lower, upper) if arm.home else (lower + upper) / 2
-        g = gripper_spec(arm.gripper, folder)
+        g = gripper_spec(arm.gripper, folder, workspace)
         arms[arm_name] = ArmInfo(arm_name, tuple(names), idx, lower, upper,
                                  np.array([r.velocity for r in arm.dh]), np.array([r.acceleration for r in arm.dh]),
                                  home, g, f"tcp_{arm_name}")
@@ -142,7 +125,7 @@ _CACHE: dict[str, Robot] = {}
 _CACHE_LOCK = threading.Lock()
 
 
-def load_robot(name_or_path) -> Robot:
+def load_robot(name_or_path, workspace: Workspace | None = None) -> Robot:
     """A robot by name (``robots/<name>/robot.yaml`` of the library or the workspace) or by a path to a
     robot.yaml.
 
@@ -153,9 +136,9 @@ def load_robot(name_or_path) -> Robot:
     if p.suffix in (".yaml", ".yml") or p.is_file():
         path = p.resolve()
     else:
-        entry = named("robots").get(str(name_or_path))
+        entry = named("robots", workspace=workspace).get(str(name_or_path))
         if entry is None:
-            raise UnknownNameError("robot", str(name_or_path), robot_names())
+            raise UnknownNameError("robot", str(name_or_path), robot_names(workspace))
         path = entry[1]
     try:  # an edited robot.yaml is read again (a studio runs for hours while its user edits it)
         key = f"{path}@{path.stat().st_mtime_ns}"
@@ -166,11 +149,11 @@ def load_robot(name_or_path) -> Robot:
             return _CACHE[key]
     spec = read_robot_spec(path)
     if spec.kind == "dh":
-        robot = build_dh(spec, path.parent)
+        robot = build_dh(spec, path.parent, workspace)
     else:
         from .build_urdf import build_urdf
 
-        robot = build_urdf(spec, path.parent)
+        robot = build_urdf(spec, path.parent, workspace)
     robot.meta["sha256"] = content_sha256(path, robot)
     with _CACHE_LOCK:
         _CACHE[key] = robot

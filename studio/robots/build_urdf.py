@@ -11,13 +11,11 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError, PathEscapeError, UnknownNameError
-from ..workspace import inside
+from ..workspace import Workspace, inside
 from .model import ArmInfo, Robot
-from .shapes import coal_shape, se3
+from .shapes import add_gripper, coal_shape, gripper_spec, se3
 from .spec import RobotSpec
 from .urdf_gripper import gripper_links
-from .build import add_gripper, gripper_spec
-
 
 CONTINUOUS_RANGE = np.pi  # [rad] a continuous joint is planned within ±this (a full turn either way of zero)
 CONTINUOUS_VELOCITY = 3.14  # [rad/s] its velocity limit when the URDF gives none
@@ -130,7 +128,7 @@ def _urdf_grippers(spec: RobotSpec, full: pin.Model, mimic: dict, keep: set, urd
     return out
 
 
-def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
+def build_urdf(spec: RobotSpec, folder: Path, workspace: Workspace | None = None) -> Robot:
     import coal
 
     from .urdf import collision_shapes, package_folder
@@ -204,7 +202,7 @@ def build_urdf(spec: RobotSpec, folder: Path) -> Robot:
             raise ConfigError(f"{spec.name}: arm {arm_name!r}: home has {len(arm.home)} values for "
                               f"{len(names)} joints ({', '.join(names)})")
         home = np.clip(np.array(arm.home, float), lower, upper) if arm.home else (lower + upper) / 2
-        g = m.spec if m else gripper_spec(arm.gripper, folder)
+        g = m.spec if m else gripper_spec(arm.gripper, folder, workspace)
         arms[arm_name] = ArmInfo(arm_name, tuple(names), idx, lower, upper, vel, np.full(len(names), arm.acceleration),
                                  home, g, f"tcp_{arm_name}")
         for link in arm.collision_links or []:

@@ -21,7 +21,6 @@ from ..errors import ConfigError, UnknownNameError
 from .ik import DLSSolver, IKResult
 from .spec import RobotSpec
 
-
 _EYE3 = np.eye(3)
 
 

@@ -5,10 +5,14 @@ Shared by the robot builders (``build``), the collision checker and the studio's
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 
-from ..config import GripperSpec
+from ..config import GripperSpec, load_gripper
+from ..errors import ConfigError, PathEscapeError
+from ..workspace import Workspace, inside
 from .spec import ShapeSpec
 
 
@@ -49,3 +53,25 @@ def gripper_shapes(g: GripperSpec, opening: float | None = None) -> list[tuple[s
         T[:3, 3] = ci
         out.append((name, T, tuple(float(v) for v in si)))
     return out
+
+
+def gripper_spec(name_or_path: str, folder: Path, workspace: Workspace | None = None) -> GripperSpec:
+    """An arm's gripper: a name (the library's or the workspace's), or a YAML path relative to the
+    robot.yaml's folder and inside it."""
+    if Path(name_or_path).suffix.lower() not in (".yaml", ".yml"):
+        return load_gripper(name_or_path, workspace)
+    p = Path(name_or_path)
+    p = p if p.is_absolute() else Path(folder) / p
+    if not inside(p, folder):
+        raise PathEscapeError(f"gripper {name_or_path!r} lies outside the robot's folder {folder}")
+    if not p.is_file():
+        raise ConfigError(f"gripper file not found: {p} (a path is relative to the robot.yaml's folder)")
+    return load_gripper(p, workspace)
+
+
+def add_gripper(shapes, model, arm: str, g: GripperSpec):
+    import coal
+
+    f = model.frames[model.getFrameId(f"tcp_{arm}")]
+    for name, T, size in gripper_shapes(g):
+        shapes.append((f"{arm}/gripper/{name}", f.parentJoint, f.placement * se3(T), coal.Box(*size), arm))

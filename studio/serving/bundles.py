@@ -33,7 +33,7 @@ import yaml
 from ..config import PlannerConfig, read_yaml_mapping
 from ..errors import ConfigError, PathEscapeError, StudioError, UnknownNameError
 from ..objects.meshio import parse_slot, read_mesh_file
-from ..workspace import inside, named, workspace_dir
+from ..workspace import Workspace, current, inside
 from ..world.scene import is_path
 from .uploads import ConflictError, check_name, guard_archive
 
@@ -108,7 +108,7 @@ def _root(members: dict[str, bytes], kind: str, source: str) -> tuple[str, str]:
 
 
 def unpack(data: bytes, filename: str, kind: str, name: str | None, config: PlannerConfig,
-           workspace: Path | None = None) -> Bundle:
+           workspace: Workspace | None = None) -> Bundle:
     """Check an uploaded robot or scene (``kind`` 'robots' or 'scenes'; see the module docstring)
     and keep it in the workspace under ``name`` (default: the name in its robot.yaml or scene file).
     Raises StudioError subclasses saying what is wrong; ConflictError when the name is taken. One of
@@ -118,9 +118,10 @@ def unpack(data: bytes, filename: str, kind: str, name: str | None, config: Plan
 
 
 def _unpack(data: bytes, filename: str, kind: str, name: str | None, config: PlannerConfig,
-            workspace: Path | None) -> Bundle:
+            workspace: Workspace | None) -> Bundle:
     source = Path(str(filename or "upload")).name[:80]
-    ws = workspace or workspace_dir()
+    space = current(workspace)
+    ws = space.user
     if ws is None:
         raise ConfigError("no workspace is set: start the server with --workspace DIR (or its data folder)")
     if len(data) > config.limits.max_file_bytes:
@@ -158,10 +159,10 @@ def _unpack(data: bytes, filename: str, kind: str, name: str | None, config: Pla
         if raw.get("name") != final:
             raw["name"] = final
             main_path.write_text(yaml.safe_dump(raw, sort_keys=False))
-        if final in named(kind, only="built-in"):
+        if final in space.named(kind, only="built-in"):
             raise ConflictError(f"{final!r} is a built-in {kind[:-1]}; upload under another name")
         _check_refs(kind, raw, tmp, source)
-        _load(kind, main_path)
+        _load(kind, main_path, space)
         folder = parent / final
         if folder.exists():
             raise ConflictError(f"a {kind[:-1]} named {final!r} is in the workspace already; delete it first or "
@@ -209,26 +210,26 @@ def _check_refs(kind: str, raw: dict, folder: Path, source: str) -> None:
                                   "upload must be relative and stay inside it")
 
 
-def _load(kind: str, path: Path) -> None:
+def _load(kind: str, path: Path, space: Workspace) -> None:
     """Load the unpacked robot or scene (the full check: URDF, meshes, chains, placements)."""
     if kind == "robots":
         from ..robots import load_robot
 
-        load_robot(path)
+        load_robot(path, space)
     else:
         from ..world.scene import load_scene
 
-        load_scene(path)
+        load_scene(path, space)
 
 
-def delete(kind: str, name: str, workspace: Path | None = None) -> None:
+def delete(kind: str, name: str, workspace: Workspace | None = None) -> None:
     """Remove a robot or scene of the workspace (built-in ones cannot be removed)."""
-    ws = workspace or workspace_dir()
-    entry = named(kind, only="workspace").get(name) if ws is not None else None
+    space = current(workspace)
+    entry = space.named(kind, only="workspace").get(name) if space.user is not None else None
     if entry is None:
-        if name in named(kind, only="built-in"):
+        if name in space.named(kind, only="built-in"):
             raise ConflictError(f"{name!r} is a built-in {kind[:-1]}; only the workspace's can be deleted")
-        raise UnknownNameError(f"workspace {kind[:-1]}", str(name)[:80], list(named(kind, only="workspace")))
+        raise UnknownNameError(f"workspace {kind[:-1]}", str(name)[:80], list(space.named(kind, only="workspace")))
     path = entry[1]
     if kind == "robots" or path.name == "scene.yaml":
         shutil.rmtree(path.parent)

@@ -21,7 +21,9 @@ from pathlib import Path
 
 from . import progress
 from ..errors import Busy, StudioError
+from ..workspace import Workspace
 from .store import DataStore
+from ..world.request import PlanRequest
 from ..world.zones import Zone
 from .workers import TaskTimeout, WorkerDied, WorkerPool
 
@@ -43,51 +45,49 @@ class PoolUnavailable(Busy):
     """The worker pool is shutting down."""
 
 
-def _warm(workspace: str | None = None) -> None:
-    """A new worker takes the pool's ``workspace`` (``HSTUDIO_WORKSPACE`` when the pool was made:
-    a forkserver started earlier would hand down the environment of back then), imports the planner
-    and loads the default scene, its robot's IK seed tables and the library objects once, so that
-    its first plan is not 2-4 s slower than the next ones."""
-    if workspace:
-        os.environ["HSTUDIO_WORKSPACE"] = workspace
-    else:
-        os.environ.pop("HSTUDIO_WORKSPACE", None)
+def _warm(workspace: Workspace | None = None) -> None:
+    """A new worker imports the planner and loads the default scene of the pool's ``workspace``,
+    its robot's IK seed tables and the library objects once, so that its first plan is not 2-4 s
+    slower than the next ones (the workspace is passed: a forkserver started earlier would hand
+    down the environment of back then)."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         import studio.planner  # noqa: F401  (pinocchio, coal, toppra)
         from ..world.scene import load_scene
 
-        sc = load_scene("default")
+        sc = load_scene("default", workspace)
         for arm in sc.robot.arms:
             sc.robot.warm_ik(arm)
     except Exception:  # noqa: BLE001 - warming is best effort; a real error shows in the job
         pass
 
 
+def job_request(request: dict) -> PlanRequest:
+    """A plan job's stored request ({object, robot, scene, mode, seed, human_zones (zone dicts or
+    None: the object's stored zones), T_world_object (4x4, optional), human (optional: {xy,
+    facing_deg})}, as the REST API and the studio submit it) as a ``PlanRequest``."""
+    human = request.get("human") or {}
+    zones = request.get("human_zones")
+    xy = human.get("xy")
+    return PlanRequest(object=request["object"], robot=request.get("robot"), scene=request.get("scene") or "default",
+                       mode=request.get("mode", "auto"), seed=int(request.get("seed", 0)),
+                       T_world_object=None if request.get("T_world_object") is None else
+                       tuple(tuple(float(v) for v in r) for r in request["T_world_object"]),
+                       human_xy=None if xy is None else (float(xy[0]), float(xy[1])),
+                       human_facing_deg=human.get("facing_deg"),
+                       zones=None if zones is None else tuple(Zone.from_dict(z).to_dict() for z in zones))
+
+
 def plan_request(store: DataStore, request: dict):
-    """Plan one request: {object, robot, scene, mode, seed, human_zones (zone dicts or None: the
-    object's stored zones), T_world_object (4x4, optional: where the object is), human (optional:
-    {xy, facing_deg})}. The API's jobs and the studio's run this."""
-    from ..objects.model import load_object
-    from ..planner import plan_handover
-    from ..world.scene import load_scene, scene_with
+    """Plan one job's request (``job_request``) in the world the builder makes of it, with the data
+    folder's uploads and stored zones. The API's jobs and the studio's run this."""
+    from ..planner import plan_world
+    from ..world.builder import build_world
 
     progress.stage("loading the object and the scene")
-    name = request["object"]
-    ref = store.object_ref(name)
-    zones = request.get("human_zones")
-    zones = store.zones(name) if zones is None else [Zone.from_dict(z) for z in zones]
-    scene = load_scene(request.get("scene") or "default")
-    obj = ref
-    T, human = request.get("T_world_object"), request.get("human") or {}
-    if T is not None or human:
-        model = load_object(ref, config=store.config)
-        in_scene = any(o.name == name for o in scene.objects)
-        scene = scene_with(scene, human_xy=human.get("xy"), human_facing_deg=human.get("facing_deg"),
-                           object_name=name if in_scene else model.name, object_model=model, T_world_object=T)
-        obj = name if in_scene else (model.name if T is not None else model)
-    return plan_handover(obj, request.get("robot"), scene, mode=request.get("mode", "auto"),
-                         human_zones=[z.as_part() for z in zones], seed=int(request.get("seed", 0)))
+    world = build_world(job_request(request), config=store.config, resolve=store.object_ref,
+                        stored_zones=store.zones, workspace=store.workspace)
+    return plan_world(world)
 
 
 def plan_timing(plan) -> dict:
@@ -99,12 +99,13 @@ def plan_timing(plan) -> dict:
     return {"timing": {k: round(float(v), 6) for k, v in plan.timing.items()}, "funnel": funnel}
 
 
-def run_plan_job(root: str, job_id: str, request: dict) -> dict:
-    """In a worker process: plan ``request`` and write plans/<job_id>.json atomically. Returns a
-    summary; bad input (a StudioError) is returned as {'error': message}, not raised."""
+def run_plan_job(root: str, job_id: str, request: dict, workspace: Workspace | None = None) -> dict:
+    """In a worker process: plan ``request`` (names looked up in ``workspace``) and write
+    plans/<job_id>.json atomically. Returns a summary; bad input (a StudioError) is returned as
+    {'error': message}, not raised."""
     from ..planner.plan_json import write_plan
 
-    store = DataStore(Path(root))
+    store = DataStore(Path(root), workspace=workspace)
     rec = store.read_job(job_id)
     store.write_job(job_id, {**rec, "state": "running", "started": time.time(),
                              "attempts": int(rec.get("attempts", 0)) + 1})
@@ -139,15 +140,14 @@ class PlanJobs:
         self._closed = False
         self._pool = self._new_pool()
         if resume:
-            ws = os.environ.get("HSTUDIO_WORKSPACE")
-            gone = store.clean_stale(extra=tuple(Path(ws) / d for d in ("robots", "scenes")) if ws else ())
+            ws = store.workspace.user
+            gone = store.clean_stale(extra=tuple(ws / d for d in ("robots", "scenes")) if ws else ())
             if gone:
                 log.info("removed %d stale temporaries a killed run left: %s", len(gone), ", ".join(gone[:10]))
             self._resume()
 
     def _new_pool(self) -> WorkerPool:
-        return WorkerPool(self.workers, self._ctx, initializer=_warm,
-                          initargs=(os.environ.get("HSTUDIO_WORKSPACE") or None,))
+        return WorkerPool(self.workers, self._ctx, initializer=_warm, initargs=(self.store.workspace,))
 
     @property
     def limit(self) -> int:
@@ -178,7 +178,8 @@ class PlanJobs:
 
     def _start(self, job_id: str, request: dict) -> None:
         t0 = time.perf_counter()
-        fut = self._pool.submit(run_plan_job, str(self.store.root), job_id, request, timeout=self.timeout,
+        fut = self._pool.submit(run_plan_job, str(self.store.root), job_id, request, self.store.workspace,
+                                timeout=self.timeout,
                                 on_stage=lambda name, j=job_id: self._stage(j, name))
         self._active[job_id] = fut
         fut.add_done_callback(lambda f, j=job_id, r=request, t=t0: self._done(j, r, f, t))

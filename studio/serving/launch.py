@@ -10,8 +10,10 @@ import time
 from dataclasses import dataclass
 
 from ..api import Settings, create_app
+from ..api.app import services_for
 from ..api.http import ProblemH11Protocol
 from ..viewer.server import Studio
+from .services import Services
 
 
 @dataclass
@@ -31,11 +33,13 @@ class Launched:
         self.studio.stop()
 
 
-def launch(settings: Settings, *, studio_port: int = 8080, default_object: str = "mug") -> Launched:
-    """Start the API on ``settings.port`` and the studio on ``studio_port`` (0: any free port)."""
-    app = create_app(settings)
-    studio = Studio(app.state.store, app.state.jobs_factory, host=settings.host, port=studio_port,
-                    default_object=default_object)
+def launch(settings: Settings, *, studio_port: int = 8080, default_object: str = "mug",
+           services: Services | None = None) -> Launched:
+    """Start the API on ``settings.port`` and the studio on ``studio_port`` (0: any free port), both
+    over ``services`` (built once here when not given: ``api.app.services_for``)."""
+    services = services or services_for(settings)
+    app = create_app(settings, services)
+    studio = Studio(services, host=settings.host, port=studio_port, default_object=default_object)
     app.state.studio_url = studio.url  # the API's /studio link…
     app.state.studio_open = studio.open_next  # …and what it opens (?object=, ?plan=)
     try:

@@ -27,6 +27,7 @@ from ..config import PlannerConfig, load_planner_config, yaml_load
 from ..errors import AnnotationError, ConfigError, MeshError, StudioError, UnknownNameError
 from ..objects.model import ObjectModel, list_objects, load_object
 from ..fileio import atomic_write_text
+from ..workspace import Workspace, current
 from ..world.zones import Zone
 from .uploads import (NAME_RE, UPLOAD_SUFFIXES, ConflictError, NotFoundError, annotation_mapping, validate_annotation,
                       check_name, guard_archive)
@@ -39,9 +40,10 @@ class DataStore:
     """The data folder (see the module docstring). Safe to use from several threads and processes:
     every write is a temp file + fsync + rename."""
 
-    def __init__(self, root: Path, config: PlannerConfig | None = None):
+    def __init__(self, root: Path, config: PlannerConfig | None = None, workspace: Workspace | None = None):
         self.root = Path(root).resolve()
         self.config = config or load_planner_config()
+        self.workspace = current(workspace)  # where library and workspace names are looked up
         for sub in ("objects", "zones", "plans", "jobs"):
             (self.root / sub).mkdir(parents=True, exist_ok=True)
 
@@ -49,7 +51,7 @@ class DataStore:
     def object_names(self) -> list[str]:
         """Library (and workspace) objects first, then uploads; once each (the data folder may be the
         workspace, whose objects/ are the uploads)."""
-        return list(dict.fromkeys(list_objects() + self.uploaded_names()))
+        return list(dict.fromkeys(list_objects(workspace=self.workspace) + self.uploaded_names()))
 
     def uploaded_names(self) -> list[str]:
         return sorted(p.parent.name for p in (self.root / "objects").glob("*/object.yaml"))
@@ -61,12 +63,12 @@ class DataStore:
         """What load_object takes for ``name``: the library name or the upload's object.yaml path."""
         if self.is_uploaded(name):
             return str(self.root / "objects" / name / "object.yaml")
-        if name in list_objects():
+        if name in list_objects(workspace=self.workspace):
             return name
         raise UnknownNameError("object", str(name)[:80], self.object_names())
 
     def load(self, name: str) -> ObjectModel:
-        return load_object(self.object_ref(name), config=self.config)
+        return load_object(self.object_ref(name), config=self.config, workspace=self.workspace)
 
     def mesh_path(self, name: str) -> Path:
         obj = self.load(name)
@@ -102,7 +104,7 @@ class DataStore:
         data["name"] = check_name(str(name or data.get("name", "")).lower(), "object name")
         data["mesh"] = f"mesh.{suffix}"
         validate_annotation(data)
-        if data["name"] in list_objects() and not self.is_uploaded(data["name"]):
+        if data["name"] in list_objects(workspace=self.workspace) and not self.is_uploaded(data["name"]):
             raise ConflictError(f"{data['name']!r} is a library object; upload under another name")
         folder = self.root / "objects" / data["name"]
         if folder.exists():
@@ -159,7 +161,7 @@ class DataStore:
 
     def _check_free(self, new: str) -> None:
         check_name(new, "object name")
-        if new in list_objects() and not self.is_uploaded(new):
+        if new in list_objects(workspace=self.workspace) and not self.is_uploaded(new):
             raise ConflictError(f"{new!r} is a library object; the object.yaml must name the upload otherwise")
         if self.is_uploaded(new) or (self.root / "objects" / new).exists():
             raise ConflictError(f"an uploaded object named {new!r} exists already; delete it or change the "
@@ -176,7 +178,7 @@ class DataStore:
 
     def delete_object(self, name: str) -> None:
         if not self.is_uploaded(name):
-            if name in list_objects():
+            if name in list_objects(workspace=self.workspace):
                 raise ConflictError(f"{name!r} is a library object; only uploads can be deleted")
             raise UnknownNameError("uploaded object", str(name)[:80], self.uploaded_names())
         folder = self.root / "objects" / name
@@ -292,7 +294,7 @@ class DataStore:
             raise ConfigError("the document holds NaN or infinity (or a number too large for a double): every "
                               "number in a plan must be finite") from None
         parsed = load_plan(text)
-        verdict = referee(parsed, self.config, objects=self.load)
+        verdict = referee(parsed, self.config, objects=self.load, workspace=self.workspace)
         problems = [c.message for c in verdict.failed if c.name != STATUS or parsed.status == "ok"]
         if problems:
             raise ConfigError("the plan fails the referee's checks: " + "; ".join(problems[:8]))

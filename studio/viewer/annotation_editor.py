@@ -245,7 +245,7 @@ class AnnotationEditor:
     def save(self) -> None:
         if self.draft is None:
             raise StudioError("turn on annotation mode first")
-        path = annotate.save_to_workspace(self.draft)
+        path = annotate.save_to_workspace(self.draft, self.stage.store.workspace.user)
         self.ctx.notify("Saved", f"{self.draft.name}: {path}")
         name = self.draft.name
         self.cb_mode.value = False

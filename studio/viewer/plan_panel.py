@@ -93,11 +93,12 @@ class PlanPanel:
     def load_plan_text(self, text: str) -> None:
         """Show a plan JSON document: the stage switched to where it was made (scene, robot, object,
         person), its status, funnel and motion."""
-        from ..planner.plan_json import load_plan, validate_plan
+        from ..planner.plan_json import load_plan
+        from ..planner.referee import validate_plan
 
         doc = load_plan(text)
         self._use_plan(doc)
-        self.md_plan.content = _summary(doc, validate_plan(doc))
+        self.md_plan.content = _summary(doc, validate_plan(doc, workspace=self.stage.store.workspace))
         self._on_shown(True)
         self.timeline.show(doc)
         self.bt_export.disabled = False

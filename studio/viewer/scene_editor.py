@@ -127,7 +127,8 @@ class SceneEditor:
             spec = scene_edit.with_object(spec, self._names(), self.stage.object_name, None, self.stage.T_obj)
         name = str(name).strip().lower()
         path = scene_edit.save_scene(spec, folder, name,
-                                     overwrite=name == self.stage.scene_name and self.stage.scene_name != "default")
+                                     overwrite=name == self.stage.scene_name and self.stage.scene_name != "default",
+                                     workspace=self.stage.store.workspace)
         self.ctx.notify("Saved", f"scene {name!r}: {path}")
         self.on_saved(name)
 

@@ -75,7 +75,7 @@ class ScenePanel:
         if self._reverting:
             return
         with self._or_revert():
-            robot = load_robot(self.dd_robot.value)
+            robot = load_robot(self.dd_robot.value, self.stage.store.workspace)
         self.stage.set_robot(robot)
         self.on_robot()
 

@@ -7,27 +7,22 @@ import logging
 import os
 import threading
 import time
-from typing import Callable, Protocol
 
 import viser
 
-from ..serving.store import DataStore
+from ..serving.services import Services
 from .session import Session
 
 log = logging.getLogger(__name__)
 
 
-class JobPool(Protocol):
-    def submit(self, request: dict) -> str: ...
-
-
 class Studio:
-    """The viser server and its sessions. ``jobs()`` returns the plan-job pool (started on first
-    use by whoever owns it); ``host`` and ``port`` are the studio's own (port 0: any free one)."""
+    """The viser server and its sessions, over the process's ``services``: its data store, its
+    workspace, and ``jobs()`` the plan-job pool (started on first use by whoever owns it); ``host``
+    and ``port`` are the studio's own (port 0: any free one)."""
 
-    def __init__(self, store: DataStore, jobs: Callable[[], JobPool], *, host: str = "127.0.0.1", port: int = 8080,
-                 default_object: str = "mug"):
-        self.store, self.jobs = store, jobs
+    def __init__(self, services: Services, *, host: str = "127.0.0.1", port: int = 8080, default_object: str = "mug"):
+        self.store, self.jobs, self.workspace = services.store, services.jobs, services.workspace
         self.host = host
         self.default_object = default_object
         self._scenes: dict = {}
@@ -52,9 +47,7 @@ class Studio:
     def scene(self, name: str):
         from ..world.scene import load_scene
 
-        from ..workspace import named
-
-        entry = named("scenes").get(name)
+        entry = self.workspace.named("scenes").get(name)
         try:  # a scene file saved again (the scene editor, the user) is read again
             key = (name, entry[1].stat().st_mtime_ns) if entry else (name, 0)
         except OSError:
@@ -63,7 +56,7 @@ class Studio:
             if key not in self._scenes:
                 for old in [k for k in self._scenes if k[0] == name]:  # the file's earlier content
                     del self._scenes[old]
-                self._scenes[key] = load_scene(name)
+                self._scenes[key] = load_scene(name, self.workspace)
             return self._scenes[key]
 
     def robot_meshes(self, robot):
@@ -89,12 +82,12 @@ class Studio:
         """Every robot of the library and the workspace -> None, or why it cannot load here."""
         from ..robots import robot_names, unavailable
 
-        return {n: unavailable(n) for n in robot_names()}
+        return {n: unavailable(n, self.workspace) for n in robot_names(self.workspace)}
 
     def scene_names(self):
         from ..world.scene import scene_names
 
-        return scene_names()
+        return scene_names(self.workspace)
 
     def set_reset_view(self, position, look_at) -> None:
         """Where viser's *Reset view* goes: the first tab's framing of the robot and the person (set

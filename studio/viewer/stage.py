@@ -47,7 +47,7 @@ class Stage:
         the object where it now lies. Plans need it saved first (``edited``)."""
         from ..world.scene import build_scene
 
-        scene = build_scene(spec, folder, self.base_scene.source)
+        scene = build_scene(spec, folder, self.base_scene.source, self.store.workspace)
         if scene.robot.name != self.robot.name:
             scene = scene_with_robot(scene, self.robot)
         self.base_scene, self.edited = scene, True
@@ -59,7 +59,7 @@ class Stage:
 
     def set_object(self, name: str) -> None:
         """Load ``name``; it lies where the scene has it, else at the scene's default spot."""
-        from ..planner.handover import default_pose
+        from ..world.placement import default_pose
 
         self.obj: ObjectModel = self.store.load(name)
         self.object_name = name
@@ -81,9 +81,12 @@ class Stage:
 
     def planning_scene(self) -> Scene:
         """The scene as the planner gets it: the person moved, the object at ``T_obj`` (scene
-        objects it would overlap removed), the same call a plan job makes from ``plan_request``."""
-        return scene_with(self.base_scene, human_xy=self.human_xy, human_facing_deg=self.human_facing,
-                          object_name=self.planned_name, object_model=self.obj, T_world_object=self.T_obj)
+        objects it would overlap removed), by the world builder's steps, as a plan job's world is built."""
+        from ..world.builder import with_object, with_person
+
+        sc = with_person(self.base_scene, self.human_xy, self.human_facing)
+        return with_object(sc, self.object_name if self.in_scene else self.obj.name, self.store.config,
+                           model=None if self.in_scene else self.obj, T_world_object=self.T_obj)[0]
 
     def human(self) -> Human:
         return scene_with(self.base_scene, human_xy=self.human_xy, human_facing_deg=self.human_facing).human

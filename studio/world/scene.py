@@ -19,7 +19,7 @@ from ..config import read_yaml_mapping, validate_model
 from ..errors import ConfigError, StudioError, UnknownNameError
 from ..geometry import Box, make_T, rpy_to_matrix, transform_points
 from ..objects.model import ObjectModel, load_object
-from ..workspace import configs_dir, inside, named
+from ..workspace import Workspace, configs_dir, inside, named
 from .person import Human, make_human
 from .scene_spec import HumanSpec, ObstacleSpec, PoseSpec, RobotPlacement, SceneObjectSpec, SceneSpec, TableSpec  # (the format's models, importable from here too)
 
@@ -123,12 +123,12 @@ def scenes_dir() -> Path:
     return configs_dir() / "scenes"
 
 
-def scene_names() -> list[str]:
-    """The scenes of the built-in library and the workspace (``paths.named``)."""
-    return list(named("scenes"))
+def scene_names(workspace: Workspace | None = None) -> list[str]:
+    """The scenes of the built-in library and the workspace (``Workspace.named``)."""
+    return list(named("scenes", workspace=workspace))
 
 
-def load_scene(name_or_path="default") -> Scene:
+def load_scene(name_or_path="default", workspace: Workspace | None = None) -> Scene:
     """A scene by name (``configs/scenes/<name>.yaml``) or path. Raises ``StudioError`` subclasses
     for unknown keys, unknown robots or objects, and objects placed inside the table."""
     s = str(name_or_path)
@@ -136,26 +136,26 @@ def load_scene(name_or_path="default") -> Scene:
     if p.suffix in (".yaml", ".yml"):
         path = p
     else:
-        entry = named("scenes").get(s)
+        entry = named("scenes", workspace=workspace).get(s)
         if entry is None:
-            raise UnknownNameError("scene", s, scene_names())
+            raise UnknownNameError("scene", s, scene_names(workspace))
         path = entry[1]
     raw = read_yaml_mapping(path, "scene")
     spec = validate_model(SceneSpec, raw, path,
                           f"valid keys: {', '.join(SceneSpec.model_fields)}; objects: "
                           f"{', '.join(SceneObjectSpec.model_fields)}; human: {', '.join(HumanSpec.model_fields)}")
-    return build_scene(spec, path.parent, path)
+    return build_scene(spec, path.parent, path, workspace)
 
 
-def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Scene:
+def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None, workspace: Workspace | None = None) -> Scene:
     from ..robots import load_robot, robot_names
 
     robot_ref = spec.robot.name
     if Path(robot_ref).suffix:  # a robot.yaml path: relative to the scene file's folder
         robot_ref = str(Path(robot_ref) if Path(robot_ref).is_absolute() else Path(folder) / robot_ref)
-    elif robot_ref not in robot_names():
-        raise UnknownNameError("robot", spec.robot.name, robot_names())
-    robot = load_robot(robot_ref).with_base(spec.robot.base.matrix())
+    elif robot_ref not in robot_names(workspace):
+        raise UnknownNameError("robot", spec.robot.name, robot_names(workspace))
+    robot = load_robot(robot_ref, workspace=workspace).with_base(spec.robot.base.matrix())
     table = None
     if spec.table is not None:
         t = spec.table
@@ -189,7 +189,7 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None) -> Sc
     objects = []
     for os_ in spec.objects:
         ref = os_.object  # a library name, or a path relative to the scene file's folder
-        obj = load_object(ref if Path(ref).is_absolute() or not is_path(ref) else Path(folder) / ref)
+        obj = load_object(ref if Path(ref).is_absolute() or not is_path(ref) else Path(folder) / ref, workspace=workspace)
         name = os_.name or obj.name
         if name in names:
             raise ConfigError(f"scene {spec.name}: duplicate name {name!r} (give objects distinct 'name's)")

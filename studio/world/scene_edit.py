@@ -16,7 +16,7 @@ from ..config import read_yaml_mapping
 from ..errors import ConfigError, StudioError
 from ..geometry import make_T, matrix_to_rpy
 from ..fileio import atomic_write_text
-from ..workspace import named, workspace_dir
+from ..workspace import Workspace, named, workspace_dir
 from .scene import Scene, is_path
 from .scene_spec import SceneSpec
 from ..serving.uploads import check_name
@@ -107,18 +107,19 @@ def free_spot(scene: Scene, model, step: float = 0.04) -> np.ndarray:
     raise StudioError(f"no free spot on the table for {model.name}: move or remove an object first")
 
 
-def save_scene(spec: SceneSpec, folder: Path, name: str, overwrite: bool = False) -> Path:
+def save_scene(spec: SceneSpec, folder: Path, name: str, overwrite: bool = False,
+               workspace: Workspace | None = None) -> Path:
     """Write ``spec`` as the workspace's ``scenes/<name>/scene.yaml`` (atomically), with the obstacle
     meshes it names copied beside it and objects by path made absolute. Refuses a built-in scene's
     name, and a workspace scene's unless ``overwrite``. Returns the file."""
-    ws = workspace_dir()
+    ws = workspace_dir(workspace)
     if ws is None:
         raise ConfigError("no workspace to save the scene in: start the studio with --workspace DIR")
     check_name(name, "scene name")
-    if name in named("scenes", only="built-in"):
+    if name in named("scenes", only="built-in", workspace=workspace):
         raise StudioError(f"{name!r} is a built-in scene; save under another name")
     target = ws / "scenes" / name
-    if name in named("scenes", only="workspace") and not overwrite:
+    if name in named("scenes", only="workspace", workspace=workspace) and not overwrite:
         raise StudioError(f"the workspace has a scene {name!r} already; choose another name or overwrite it")
     data = spec.model_dump(exclude_none=True)
     data["name"] = name

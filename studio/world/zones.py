@@ -55,3 +55,11 @@ class Zone:
             raise StudioError(f"zone {d.get('name')!r}: a box needs size [x, y, z] > 0 [m]")
         return Zone(str(d["name"]), shape, tuple(map(float, d["center"])), tuple(map(float, d.get("size", (0, 0, 0)))),
                     float(d.get("radius", 0.0)), tuple(map(float, d.get("rpy", (0, 0, 0)))))
+
+
+def zone_dict(part: Part) -> dict:
+    """A receiver part (object frame) as the box zone dict a plan request records."""
+    from ..geometry import matrix_to_rpy
+
+    return Zone(part.name, "box", tuple(float(c) for c in part.center), tuple(float(s) for s in part.size),
+                rpy=tuple(float(a) for a in matrix_to_rpy(part.R))).to_dict()

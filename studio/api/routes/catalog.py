@@ -23,27 +23,29 @@ UPLOAD_ERRORS = responses(409, 413, 415, 422, 500, 503)
 
 
 @router.get("/robots", tags=["robots"], responses=responses(500))
-def list_robots() -> list[str]:
+def list_robots(store: StoreDep) -> list[str]:
     """The built-in robots and the workspace's, by name (a workspace robot shadows a built-in one)."""
-    return robot_names()
+    return robot_names(store.workspace)
 
 
 @router.get("/scenes", tags=["scenes"], responses=responses(500))
-def list_scenes() -> list[str]:
+def list_scenes(store: StoreDep) -> list[str]:
     """The built-in scenes and the workspace's, by name."""
-    return scene_names()
+    return scene_names(store.workspace)
 
 
 @router.get("/robots/{name}", tags=["robots"], responses=responses(404, 422, 500))
-def get_robot(name: str) -> RobotOut:
+def get_robot(name: str, store: StoreDep) -> RobotOut:
     """Arms, joints, limits, home pose, TCP and gripper of a robot (by name only: no robot files)."""
-    return RobotOut(**robot_document(load_robot(require_known("robot", name, robot_names()))))
+    ws = store.workspace
+    return RobotOut(**robot_document(load_robot(require_known("robot", name, robot_names(ws)), ws)))
 
 
 @router.get("/scenes/{name}", tags=["scenes"], responses=responses(404, 422, 500))
-def get_scene(name: str) -> SceneOut:
+def get_scene(name: str, store: StoreDep) -> SceneOut:
     """Table, obstacles, objects and the receiver of a scene (by name only: no scene files)."""
-    return SceneOut(**scene_document(load_scene(require_known("scene", name, scene_names()))))
+    ws = store.workspace
+    return SceneOut(**scene_document(load_scene(require_known("scene", name, scene_names(ws)), ws)))
 
 
 @router.post("/robots", tags=["robots"], status_code=201, dependencies=MULTIPART, responses=UPLOAD_ERRORS)
@@ -56,8 +58,8 @@ def upload_robot(store: StoreDep,
     the face cap, and the robot must load; only then is it kept, under ``name`` (default: its
     robot.yaml's)."""
     with parse_slot():  # (the body waits its turn spooled to disk, not in memory)
-        b = bundles.unpack(archive.file.read(), archive.filename, "robots", name, store.config)
-    return RobotUploadOut(robot=RobotOut(**robot_document(load_robot(b.name))), files=list(b.kept),
+        b = bundles.unpack(archive.file.read(), archive.filename, "robots", name, store.config, store.workspace)
+    return RobotUploadOut(robot=RobotOut(**robot_document(load_robot(b.name, store.workspace))), files=list(b.kept),
                           skipped=list(b.skipped), links={"self": f"{PREFIX}/robots/{b.name}"})
 
 
@@ -70,20 +72,20 @@ def upload_scene(store: StoreDep,
     scene must load (robot, objects, placements, overlaps) before it is kept under ``name``
     (default: its file's ``name:``)."""
     with parse_slot():  # (the body waits its turn spooled to disk, not in memory)
-        b = bundles.unpack(archive.file.read(), archive.filename, "scenes", name, store.config)
-    return SceneUploadOut(scene=SceneOut(**scene_document(load_scene(b.name))), files=list(b.kept),
+        b = bundles.unpack(archive.file.read(), archive.filename, "scenes", name, store.config, store.workspace)
+    return SceneUploadOut(scene=SceneOut(**scene_document(load_scene(b.name, store.workspace))), files=list(b.kept),
                           skipped=list(b.skipped), links={"self": f"{PREFIX}/scenes/{b.name}"})
 
 
 @router.delete("/robots/{name}", tags=["robots"], status_code=204, responses=responses(404, 409, 500))
-def delete_robot(name: str) -> Response:
+def delete_robot(name: str, store: StoreDep) -> Response:
     """Remove a robot from the workspace (built-in robots cannot be removed)."""
-    bundles.delete("robots", name)
+    bundles.delete("robots", name, store.workspace)
     return Response(status_code=204)
 
 
 @router.delete("/scenes/{name}", tags=["scenes"], status_code=204, responses=responses(404, 409, 500))
-def delete_scene(name: str) -> Response:
+def delete_scene(name: str, store: StoreDep) -> Response:
     """Remove a scene from the workspace (built-in scenes cannot be removed)."""
-    bundles.delete("scenes", name)
+    bundles.delete("scenes", name, store.workspace)
     return Response(status_code=204)

@@ -30,7 +30,7 @@ def grasps(req: GraspRequest, store: StoreDep, config: ConfigDep, settings: Sett
     """Grasp candidates of an object for a gripper, ranked by GC5 (five scores each, the
     weighted total, feasibility and reason), with the funnel of the site search."""
     obj = store.load(req.object)
-    gripper = load_gripper(_safe_name(req.gripper or config.default_gripper, "gripper"))
+    gripper = load_gripper(_safe_name(req.gripper or config.default_gripper, "gripper"), store.workspace)
     zones = store.zones(req.object) if req.human_zones is None else [z.zone() for z in req.human_zones]
     with lock:  # object caches (BVHs, samples) are built by one thread at a time
         cands = compute_grasps(obj, gripper, config=config, support=None if req.mid_air else "rest")

@@ -29,7 +29,7 @@ def object_out(obj: ObjectModel, source: str, zones: list[dict], links: dict[str
 def list_objects_(store: StoreDep) -> list[ObjectSummary]:
     """The library (and workspace) objects, then the uploads; once each."""
     uploads = store.uploaded_names()
-    return [ObjectSummary(name=n, source="library") for n in list_objects() if n not in uploads] + \
+    return [ObjectSummary(name=n, source="library") for n in list_objects(workspace=store.workspace) if n not in uploads] + \
            [ObjectSummary(name=n, source="upload") for n in uploads]
 
 

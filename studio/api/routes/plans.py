@@ -41,8 +41,8 @@ def job_out(store: DataStore, rec: dict, with_plan: bool = False) -> JobOut:
 def submit_plan(req: PlanRequest, response: Response, store: StoreDep, jobs: JobsDep) -> JobOut:
     """Queue a handover plan; poll ``GET /plans/{id}``. Past the queue bound: 429 with Retry-After."""
     if req.robot is not None:
-        require_known("robot", req.robot, robot_names())
-    require_known("scene", req.scene, scene_names())
+        require_known("robot", req.robot, robot_names(store.workspace))
+    require_known("scene", req.scene, scene_names(store.workspace))
     jid = jobs.submit(req.job_request())
     response.headers["Location"] = f"{PREFIX}/plans/{jid}"
     return job_out(store, store.read_job(jid))
