@@ -33,6 +33,7 @@ ROBOTS = ("humanoid", "panda", "baxter")
 MODES = ("auto", "direct", "h2g2")
 GRIPPERS = ("parallel_85", "parallel_panda")
 STRIP: tuple[str, ...] = ()
+GRASP_STRIP: tuple[str, ...] = ()
 
 
 def _sha(text: str) -> str:
@@ -83,6 +84,10 @@ def run_object(label: str, ref: str, robots: tuple[str, ...], modes: tuple[str, 
         for support in ("rest", None):
             c = compute_grasps(model, load_gripper(g), config=cfg, support=support)
             doc = grasps_document(model, score_grasps(model, c, config=cfg))
+            for k in GRASP_STRIP:
+                doc.pop(k, None)
+                for row in doc.get("grasps", []):
+                    row.pop(k, None)
             out[f"grasps/{label}/{g}/{support or 'mid-air'}"] = _sha(json.dumps(doc, sort_keys=True))
     for robot in robots:
         for mode in modes:
@@ -172,7 +177,7 @@ def run_entry_points() -> dict[str, str]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    global STRIP
+    global STRIP, GRASP_STRIP
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, help="write the hashes here (JSON)")
     ap.add_argument("--compare", type=Path, help="compare with hashes written before")
@@ -181,8 +186,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--robots", default=",".join(ROBOTS))
     ap.add_argument("--modes", default=",".join(MODES))
     ap.add_argument("--strip", default="", help="top-level plan keys left out before hashing")
+    ap.add_argument("--strip-grasps", default="", help="grasp document keys (top-level and per row) left out")
     a = ap.parse_args(argv)
     STRIP = tuple(k for k in a.strip.split(",") if k)
+    GRASP_STRIP = tuple(k for k in a.strip_grasps.split(",") if k)
     robots, modes = tuple(a.robots.split(",")), tuple(a.modes.split(","))
     objs = objects()
     if a.only:
@@ -190,7 +197,7 @@ def main(argv: list[str] | None = None) -> None:
     hashes: dict[str, str] = {}
     from rich.progress import Progress
 
-    with ProcessPoolExecutor(a.jobs, initializer=_init_strip, initargs=(STRIP,)) as ex, Progress() as bar:
+    with ProcessPoolExecutor(a.jobs, initializer=_init_strip, initargs=(STRIP, GRASP_STRIP)) as ex, Progress() as bar:
         task = bar.add_task("golden cases", total=len(objs) + 1)
         futs = [ex.submit(run_object, k, v, robots, modes) for k, v in objs.items()]
         if not a.only:
@@ -220,9 +227,9 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(1 if diff else 0)
 
 
-def _init_strip(strip: tuple[str, ...]) -> None:
-    global STRIP
-    STRIP = strip
+def _init_strip(strip: tuple[str, ...], grasp_strip: tuple[str, ...]) -> None:
+    global STRIP, GRASP_STRIP
+    STRIP, GRASP_STRIP = strip, grasp_strip
 
 
 if __name__ == "__main__":

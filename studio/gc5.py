@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -25,13 +26,19 @@ from .world.human import HumanGraspSites, default_direction, human_grasp_sites
 from .objects.model import ObjectModel, Part
 
 TERMS = ("shape", "collision", "functionality", "safety", "manners")
+# why a hard constraint refuses a grasp, as a code beside the prose of ``ScoredGrasps.reasons``
+RejectCode = Literal["over_payload", "fingers_on_receiver", "fingers_on_functional", "fingers_on_zone",
+                     "receiver_site_on_hazard"]
+REJECT_CODES: tuple[RejectCode, ...] = get_args(RejectCode)
 
 
 @dataclass(frozen=True)
 class ScoredGrasps:
     """GC5 scores of N candidates. terms (N, 5) in ``TERMS`` order; total (N,) weighted mean of the
-    included terms; feasible (N,); reasons (N,) '' or why infeasible; breakdown: sub-term -> (N,);
-    order (N,) ranking (feasible first, by total); direction (3,), up (3,) presentation frame."""
+    included terms; feasible (N,); reasons (N,) '' or why infeasible, for a person; codes (N,) ''
+    or the ``RejectCode`` of that reason, and reject_parts (N,) the part or zone it names ('' when
+    none); breakdown: sub-term -> (N,); order (N,) ranking (feasible first, by total); direction
+    (3,), up (3,) presentation frame."""
 
     candidates: GraspCandidates
     terms: np.ndarray
@@ -45,6 +52,8 @@ class ScoredGrasps:
     direction: np.ndarray
     up: np.ndarray
     order: np.ndarray = field(default=None)
+    codes: np.ndarray = field(default=None)
+    reject_parts: np.ndarray = field(default=None)
 
     def __len__(self) -> int:
         return len(self.total)
@@ -58,12 +67,14 @@ class ScoredGrasps:
         total = _total(self.terms, w, self.included)
         return replace(self, weights=w, total=total, order=_rank(total, self.feasible))
 
-    def refusing(self, mask: np.ndarray, why: str) -> "ScoredGrasps":
-        """The same scores with the grasps in ``mask`` (N,) infeasible too (reason ``why`` where
-        they had none)."""
-        reasons = np.where(mask & (self.reasons == ""), why, self.reasons)
+    def refusing(self, mask: np.ndarray, why: str, code: RejectCode, part: str = "") -> "ScoredGrasps":
+        """The same scores with the grasps in ``mask`` (N,) infeasible too (reason ``why``, its
+        ``code`` and ``part``, where they had none)."""
+        new = mask & (self.reasons == "")
+        reasons = np.where(new, why, self.reasons)
         feasible = reasons == ""
-        return replace(self, reasons=reasons, feasible=feasible, order=_rank(self.total, feasible))
+        return replace(self, reasons=reasons, feasible=feasible, order=_rank(self.total, feasible),
+                       codes=np.where(new, code, self.codes), reject_parts=np.where(new, part, self.reject_parts))
 
     def top(self, n: int) -> np.ndarray:
         """Indices of the n best feasible grasps."""
@@ -119,30 +130,33 @@ def score_grasps(obj: ObjectModel, cands: GraspCandidates, *, direction=None, up
     terms = np.column_stack([p[0] for p in parts]) if N else np.zeros((0, 5))
     breakdown = {k: v for p in parts for k, v in p[1].items()}
     included = tuple(t for t in TERMS if t not in exclude)
-    reasons = np.full(N, "", dtype=object)
+    reasons, codes, names = (np.full(N, "", dtype=object) for _ in range(3))
     for name, (_, _, hard) in zip(TERMS, parts):
         if name not in included:
             continue
-        for mask, why in hard:
-            reasons = np.where(mask & (reasons == ""), why, reasons)
+        for mask, code, part, why in hard:
+            new = mask & (reasons == "")
+            reasons, codes, names = np.where(new, why, reasons), np.where(new, code, codes), np.where(new, part, names)
     feasible = reasons == ""
     total = _total(terms, w, included)
     return ScoredGrasps(cands, terms, total, feasible, reasons, breakdown, w, included, human, d, u,
-                        _rank(total, feasible))
+                        _rank(total, feasible), codes, names)
 
 
-def contacts_on(obj: ObjectModel, cands: GraspCandidates, roles: Sequence[str]) -> tuple[np.ndarray, str]:
+def contacts_on(obj: ObjectModel, cands: GraspCandidates,
+                roles: Sequence[str]) -> tuple[np.ndarray, str, RejectCode, str]:
     """((N,) where a finger contact of a candidate lies inside a part of one of ``roles``, the reason
     naming the part most of them touch): the test the plan's referee makes of every grasp. H2G2's first
     hand, scored without the functionality term, may hold the receiver part that the presenting
     hand leaves free, but not touch a functional one."""
-    hit, why, most = np.zeros(len(cands), bool), "", 0
+    hit, why, most, code, name = np.zeros(len(cands), bool), "", 0, "fingers_on_functional", ""
     for part in obj.parts_with_role(*roles):
         h = part.contains(cands.contacts[:, 0]) | part.contains(cands.contacts[:, 1])
         if h.sum() > most:  # the reason names the part most of them touch
-            why, most = f"fingers on {part.role} part '{part.name}'", int(h.sum())
+            why, most, name = f"fingers on {part.role} part '{part.name}'", int(h.sum()), part.name
+            code = "fingers_on_receiver" if part.role == "receiver" else "fingers_on_functional"
         hit |= h
-    return hit, why
+    return hit, why, code, name
 
 
 class _Ctx:
@@ -177,7 +191,8 @@ class _Ctx:
                                      / (0.5 * diag), 0, 1),
         }
         heavy = np.full(self.N, self.obj.mass > g.payload)
-        hard = [(heavy, f"object mass {self.obj.mass:.2f} kg is over the gripper payload {g.payload:.2f} kg")]
+        hard = [(heavy, "over_payload", "",
+                 f"object mass {self.obj.mass:.2f} kg is over the gripper payload {g.payload:.2f} kg")]
         return self._mean(sub), sub, hard
 
     def collision(self):
@@ -210,7 +225,8 @@ class _Ctx:
         for part, role in self._regions(("receiver", "functional")):
             hit = self.fingers_on(part)
             label = "human zone" if role == "zone" else f"{role} part"
-            hard.append((hit, f"fingers on {label} '{part.name}'"))
+            code = "fingers_on_zone" if role == "zone" else f"fingers_on_{role}"
+            hard.append((hit, code, part.name, f"fingers on {label} '{part.name}'"))
             dist = np.min([point_obb_distance(self.c.contacts[:, k], part.center, part.R, part.size / 2)
                            for k in range(2)], axis=0)
             clear.append(dist)
@@ -238,7 +254,7 @@ class _Ctx:
             dist = np.min([point_obb_distance(C, p.center, p.R, p.size / 2) for p in haz], axis=0)
             sub["safety.receiver_site_clear"] = np.clip(dist / self.cfg.gc5.clearance_scale, 0, 1)
             for p in haz:
-                hard.append((p.contains(C, self.cfg.gc5.part_margin),
+                hard.append((p.contains(C, self.cfg.gc5.part_margin), "receiver_site_on_hazard", p.name,
                              f"receiver's grasp site C on hazard part '{p.name}'"))
         extent = float(np.ptp(self.obj.mesh.vertices @ d)) or 1.0
         sub["safety.hand_behind"] = np.clip(0.5 + np.einsum("ij,j->i", C - self.tcp, d) / extent, 0, 1)

@@ -77,11 +77,11 @@ def test_can_reach_reports_statuses():
     ok = can_reach(sc, "left", robot.fk("left", robot.home("left")))
     assert ok.status == "reachable" and ok.ok
     far = can_reach(sc, "left", make_T(np.eye(3), [1.5, 0, 1.0]))
-    assert far.status == "no IK solution" and "out of reach" in far.reason
+    assert far.status == "no_ik" and "out of reach" in far.reason and far.reason.startswith("no IK solution")
     # fingers pointing down into the table top, TCP 3 cm under the surface
     down = np.column_stack([[0, 1, 0], [1, 0, 0], [0, 0, -1.0]])  # x = y × z, approach down
     into = can_reach(sc, "left", make_T(down, [0.40, 0.35, 0.69]))
-    assert into.status == "in collision" and any("world/table" in a or "world/table" in b for a, b in into.pairs)
+    assert into.status == "collision" and into.reason.startswith("in collision") and any("world/table" in a or "world/table" in b for a, b in into.pairs)
 
 
 def test_reachability_map_of_the_handover_region():

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import Literal, Optional
 
+from pydantic import Field
+
 from ..objects.model import Annotation
 from ..planner.plan_json import Scores
 from ..schema import F, Strict
@@ -166,12 +168,15 @@ class GraspRow(Strict):
     breakdown: dict[str, float]
     feasible: bool
     reason: str
+    reason_code: Literal["", "over_payload", "fingers_on_receiver", "fingers_on_functional", "fingers_on_zone",
+                         "receiver_site_on_hazard"] = Field("", description="the reason as a code ('' when feasible): "
+                                                            "gc5.REJECT_CODES")
     human_site_C: Vec3
     robot_site_A: Vec3
 
 
 class GraspsOut(Strict):
-    """``report.grasps_document``: the ranked rows, the funnel of the site search, timings [s]."""
+    """``grasps.document.grasps_document``: the ranked rows, the funnel of the site search, timings [s]."""
 
     schema_version: str
     object: str

@@ -15,6 +15,7 @@ from typing import Annotated, Any, Literal, Optional, Union
 from pydantic import ConfigDict, Field, field_validator
 
 from ..planner.plan_json import PlanDoc
+from ..serving.jobs import JobState, JobStatus
 from ..schema import F, Strict
 from ..world.zones import Zone
 
@@ -167,11 +168,12 @@ class JobOut(Strict):
     """A plan job; ``plan`` is the plan JSON document when it is done and asked for."""
 
     id: str
-    state: Literal["queued", "running", "done", "error"]
+    state: JobState
     created: Optional[float] = None
     finished: Optional[float] = None
     request: Optional[dict[str, Any]] = Field(None, description="the PlanRequest as stored, or {imported: true}")
-    status: Optional[str] = None
+    status: Optional[JobStatus] = Field(None, description="the plan's status, or 'timeout' when the job was stopped "
+                                        "at its time limit")
     reason: Optional[str] = None
     mode: Optional[str] = None
     error: Optional[str] = None

@@ -12,7 +12,7 @@ from ..gc5 import TERMS, ScoredGrasps
 from .candidates import REJECT_REASONS
 from ..fileio import atomic_write_text
 
-SCHEMA_VERSION = "1.0"
+SCHEMA_VERSION = "1.1"  # 1.1: each row's reason_code (gc5.REJECT_CODES)
 
 
 def _r(x, nd=6):
@@ -40,7 +40,7 @@ def grasps_document(obj, scored: ScoredGrasps, *, top: int | None = None, includ
             "scores": {**{t: round(float(scored.terms[i, k]), 4) for k, t in enumerate(TERMS)},
                        "total": round(float(scored.total[i]), 4)},
             "breakdown": {k: round(float(v[i]), 4) for k, v in scored.breakdown.items()},
-            "feasible": bool(scored.feasible[i]), "reason": str(scored.reasons[i]),
+            "feasible": bool(scored.feasible[i]), "reason": str(scored.reasons[i]), "reason_code": str(scored.codes[i]),
             "human_site_C": _r(scored.human.C[i]), "robot_site_A": _r(scored.human.A[i]),
         })
     rej = {r: int(np.sum(c.rejected_reasons == k)) for k, r in enumerate(REJECT_REASONS)}

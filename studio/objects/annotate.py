@@ -61,13 +61,12 @@ def part_effects(obj: ObjectModel, cands, scored) -> dict[str, tuple[int, str]]:
     part: the candidates whose finger contacts lie in it (infeasible); a hazard part: those whose
     receiver's site it takes (infeasible); a robot part: the ones that hold it (preferred)."""
     out: dict[str, tuple[int, str]] = {}
-    reasons = np.asarray(scored.reasons, dtype=object)
     for p in obj.parts:
         if p.role in ("receiver", "functional"):
             n = int((p.contains(cands.contacts[:, 0]) | p.contains(cands.contacts[:, 1])).sum())
             what = "infeasible: fingers on it"
         elif p.role == "hazard":
-            n = int(sum(f"hazard part '{p.name}'" in str(r) for r in reasons))
+            n = int(((scored.codes == "receiver_site_on_hazard") & (scored.reject_parts == p.name)).sum())
             what = "infeasible: the person's grasp would be on it"
         else:
             n = int((p.contains(cands.contacts[:, 0]) | p.contains(cands.contacts[:, 1])).sum())

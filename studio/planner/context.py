@@ -13,6 +13,7 @@ from ..funnel import Stage
 from ..robots.collision import CollisionChecker
 from ..world.scene import object_bvh
 from .etiquette import HazardCheck, UprightCheck
+from .failures import Kind
 from .grasp_policy import cached_grasps, table_plane, toward_person
 
 
@@ -47,7 +48,8 @@ class ArmCheck:
         if opening is not None:
             checker.set_gripper_opening(arm, opening)
 
-    last_kind = "collision"  # the kind of what ``__call__`` refused (a wrapper may say 'tilt')
+    last_kind: Kind = "collision"  # the kind of what ``__call__`` refused (a wrapper may say 'tilt')
+    constraint = ""  # nothing held beside collisions (``etiquette``'s wrappers add theirs)
 
     def __call__(self, q) -> str:
         self.qf[self.idx] = q

@@ -60,7 +60,7 @@ class _Constrained:
 
     def __init__(self, robot, arm: str, inner, constraint: str):
         self.robot, self.arm, self.inner = robot, arm, inner
-        outer = getattr(inner, "constraint", "")
+        outer = inner.constraint
         self.constraint = f"{outer}, {constraint}" if outer else constraint
         self.last_kind = "collision"
 
@@ -73,7 +73,7 @@ class _Constrained:
             self.last_kind = self.kind
             return why
         why = self.inner(q)
-        self.last_kind = getattr(self.inner, "last_kind", "collision")
+        self.last_kind = self.inner.last_kind
         return why
 
     def fast(self, q) -> str:

@@ -9,9 +9,10 @@ keeps every failure it met, the most informative first (``rank``): the one that 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
-STATUSES = ("ok", "no_grasp", "ik_fail", "collision", "etiquette_fail", "regrasp_fail", "unreachable")
+PlanStatus = Literal["ok", "no_grasp", "ik_fail", "collision", "etiquette_fail", "regrasp_fail", "unreachable"]
+STATUSES: tuple[PlanStatus, ...] = get_args(PlanStatus)
 
 Kind = Literal["no_grasp", "payload", "out_of_reach", "no_ik", "joint_jump", "collision", "no_path", "tilt",
                "hazard", "no_pick", "no_pair", "one_arm"]

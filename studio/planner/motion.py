@@ -6,11 +6,13 @@ then time-parameterized under the joint velocity and acceleration limits (TOPP-R
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, Protocol
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from ..config import MotionConfig
+from .failures import Kind
 
 # Steps, tolerances and budgets: ``configs/planner.yaml`` -> ``PlannerConfig.motion``; every
 # function takes the ``MotionConfig`` it uses (default: the built-in values).
@@ -36,17 +38,35 @@ class Segment:
         return float(self.t[-1]) if len(self.t) else 0.0
 
 
+class SampleCheck(Protocol):
+    """What a path search checks a configuration with (``context.ArmCheck``, or a constraint on
+    the held object wrapping one, ``etiquette``): ``check(q)`` '' or why it is refused (words the
+    reason), ``fast(q)`` the same yes/no without the words, ``first(Q)`` the first refused row of
+    Q (N, n) (-1: none), ``last_kind`` the failure kind of the last refusal, ``constraint`` what is
+    held beside collisions ('' when nothing)."""
+
+    last_kind: Kind
+    constraint: str
+
+    def __call__(self, q: np.ndarray) -> str: ...
+
+    def fast(self, q: np.ndarray) -> str: ...
+
+    def first(self, Q: np.ndarray) -> int: ...
+
+
 @dataclass(frozen=True)
 class PathResult:
     """ok; q (K, n); reason (why not); planner used; iterations (RRT-Connect's, when it ran);
-    kind: the failure's kind when not ok ('no_ik', 'joint_jump', 'collision', 'no_path')."""
+    kind: the failure's kind when not ok ('no_ik', 'out_of_reach', 'joint_jump', 'collision',
+    'no_path', or the check's ``last_kind``: 'tilt', 'hazard'), '' when ok."""
 
     ok: bool
     q: np.ndarray
     reason: str = ""
     planner: str = ""
     iterations: int = 0
-    kind: str = ""
+    kind: Kind | Literal[""] = ""
 
 
 def interpolate_poses(Ta: np.ndarray, Tb: np.ndarray, mc: MotionConfig = _DEFAULT) -> np.ndarray:
@@ -80,7 +100,7 @@ def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, chec
         why = check(res.q)
         if why:
             return PathResult(False, np.array(qs), f"{why} at sample {k}/{len(poses) - 1}", "cartesian",
-                              kind=getattr(check, "last_kind", "collision"))
+                              kind=check.last_kind)
         qs.append(res.q)
     return PathResult(True, np.array(qs), "", "cartesian")
 
@@ -94,7 +114,7 @@ def joint_path(qa: np.ndarray, qb: np.ndarray, check, mc: MotionConfig = _DEFAUL
     if k > 0:
         why = check(qs[k])
         return PathResult(False, qs[:k], f"{why} at sample {k}/{n - 1} of the straight joint path",
-                          "joint", kind=getattr(check, "last_kind", "collision"))
+                          "joint", kind=check.last_kind)
     return PathResult(True, qs, "", "joint")
 
 
@@ -201,7 +221,7 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
                     return rrt_path(qa, qb, lower, upper, check, seed, max_iter, mc, coarse=False, project=project)
                 return PathResult(False, qs[:bad], f"RRT-Connect's path fails the dense re-check at sample {bad}",
                                   "rrtconnect", kind="collision")
-    held = getattr(check, "constraint", "")
+    held = check.constraint
     return PathResult(False, np.array([qa]), f"no collision-free{' ' + held if held else ''} joint path found by "
                                              f"RRT-Connect in {max_iter} iterations", "rrtconnect", max_iter,
                       kind="no_path")

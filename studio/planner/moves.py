@@ -136,7 +136,7 @@ def ik_free(ctx, arm: str, T: np.ndarray, seed_q, check, stage: str, iters: int 
     if not name:
         return None, Failure("collision", stage, arm, "collision")
     why = check(hit)
-    return None, Failure(getattr(check, "last_kind", "collision"), stage, arm, why)
+    return None, Failure(check.last_kind, stage, arm, why)
 
 
 def reach_pick(ctx, arm: str, T_pick: np.ndarray, check, tries: int = 3, iters: int | None = None):
@@ -199,7 +199,7 @@ def start_failure(check, q, stage: str, arm: str) -> Failure | None:
     samples after its start: the start was checked by the segment before, maybe under a looser
     check, e.g. the lift's before the handover's hazard check), else None."""
     why = check(q)
-    return Failure(getattr(check, "last_kind", "collision"), stage, arm, f"{why} at its start") if why else None
+    return Failure(check.last_kind, stage, arm, f"{why} at its start") if why else None
 
 
 def path_failure(r: PathResult, stage: str, arm: str) -> Failure:

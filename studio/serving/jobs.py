@@ -18,6 +18,7 @@ import time
 import uuid
 from concurrent.futures import CancelledError, Future
 from pathlib import Path
+from typing import Literal, get_args
 
 from . import progress
 from ..errors import Busy, StudioError
@@ -27,7 +28,13 @@ from ..world.request import PlanRequest
 from ..world.zones import Zone
 from .workers import TaskTimeout, WorkerDied, WorkerPool
 
-STATES = ("queued", "running", "done", "error")
+JobState = Literal["queued", "running", "done", "error"]
+STATES: tuple[JobState, ...] = get_args(JobState)
+# a finished job's status: its plan's (``planner.failures.STATUSES``), or 'timeout' when its worker
+# was stopped at the time limit (the job's state is then 'error', its stage where it stopped)
+JobStatus = Literal["ok", "no_grasp", "ik_fail", "collision", "etiquette_fail", "regrasp_fail", "unreachable",
+                    "timeout"]
+JOB_STATUSES: tuple[JobStatus, ...] = get_args(JobStatus)
 MAX_ATTEMPTS = 2  # a job started this often without finishing (each time its server stopped) is not run again
 log = logging.getLogger(__name__)
 

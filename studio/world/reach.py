@@ -10,20 +10,23 @@ draws as a cloud.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
 from ..geometry import make_T, unit
 
-STATUSES = ("reachable", "no IK solution", "in collision")
+ReachStatus = Literal["reachable", "no_ik", "collision"]
+STATUSES: tuple[ReachStatus, ...] = ("reachable", "no_ik", "collision")
 
 
 @dataclass(frozen=True)
 class ReachResult:
-    """status in STATUSES; q (n,) the arm's joints (best found when unreachable); reason: '' or why;
-    pairs: colliding (part, part) names when in collision."""
+    """status in STATUSES (a code: 'no_ik' no IK solution, 'collision' the solutions collide); q (n,)
+    the arm's joints (best found when unreachable); reason: '' or why, for a person to read; pairs:
+    colliding (part, part) names when in collision."""
 
-    status: str
+    status: ReachStatus
     q: np.ndarray
     reason: str = ""
     pairs: tuple = ()
@@ -54,17 +57,17 @@ def can_reach(scene, arm: str, T_world_tcp, q_seed=None, q_others=None, timeout:
         k += 1
         if not res.success:
             if first is None:
-                first = ReachResult("no IK solution", res.q, res.reason)
+                first = ReachResult("no_ik", res.q, f"no IK solution: {res.reason}" if res.reason else "no IK solution")
             if res.out_of_reach:
                 break
         else:
             q_full[idx] = res.q
             if not ck.in_collision(q_full):
                 return ReachResult("reachable", res.q)
-            if first is None or first.status == "no IK solution":
+            if first is None or first.status == "no_ik":
                 pairs = tuple(ck.colliding_pairs(q_full))
                 shown = ", ".join(f"{a} ~ {b}" for a, b in pairs[:3])
-                first = ReachResult("in collision", res.q, f"in collision: {shown}", pairs)
+                first = ReachResult("collision", res.q, f"in collision: {shown}", pairs)
         if k == 1 and attempts > 1:  # more seeds: the table's poses nearest the target
             seeds.extend(robot.nearest_seeds(arm, T, attempts - 1))
     return first
@@ -149,7 +152,7 @@ def reachability_map(scene, arm: str, region=None, spacing: float = 0.08, orient
     for p, x in enumerate(pts):
         for o, R in enumerate(Rs):
             r = can_reach(scene, arm, make_T(R, x), q_seed=seeds[o], timeout=timeout, checker=ck)
-            ik_ok[p, o] = r.status != "no IK solution"
+            ik_ok[p, o] = r.status != "no_ik"
             ok[p, o] = r.ok
             if ik_ok[p, o]:
                 seeds[o] = r.q

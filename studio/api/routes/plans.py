@@ -10,6 +10,7 @@ from fastapi import APIRouter, Body, Response
 from ...planner.plan_json import PlanDoc
 from ...robots import robot_names
 from ...world.scene import scene_names
+from ...serving.jobs import JOB_STATUSES
 from ...serving.store import DataStore
 from ..deps import JSON_BODY, JobsDep, StoreDep
 from ..problems import ApiError, responses
@@ -33,6 +34,8 @@ def job_out(store: DataStore, rec: dict, with_plan: bool = False) -> JobOut:
     keep = {k: rec.get(k) for k in RECORD}
     if plan is not None:
         keep.update(status=plan.status, reason=plan.reason, mode=plan.mode)
+    if keep.get("status") not in JOB_STATUSES:  # (an imported document's own word is not a status)
+        keep["status"] = None
     return JobOut(id=jid, links=links, plan=plan, **keep)
 
 

@@ -67,8 +67,8 @@ def hand_order(ctx, a1: str, a2: str) -> HandOrder:
     oris = orientations(ctx.obj, ctx.d_world)
     t1 = time.perf_counter()
     s1 = score_grasps(ctx.obj, c1, exclude=("functionality", "manners"), zones=ctx.zones, config=ctx.config)
-    on_functional, why = contacts_on(ctx.obj, c1, ("functional",))  # (a receiver part it may hold)
-    s1 = s1.refusing(on_functional, why)
+    on_functional, why, code, part = contacts_on(ctx.obj, c1, ("functional",))  # (a receiver part it may hold)
+    s1 = s1.refusing(on_functional, why, code, part)
     s2s = tuple(score_grasps(ctx.obj, c2, direction=p.direction_obj, up=p.up_obj, zones=ctx.zones,
                              config=ctx.config) for p in oris[:3])
     ctx.tick("gc5", t1)
