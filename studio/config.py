@@ -144,6 +144,7 @@ class MotionConfig(Strict):  # PlannerConfig.motion
     constrained_search: Literal["projection", "rejection"] = "projection"  # RRT-Connect under an upright
     #   constraint: every new node projected onto it (Jacobian steps), or nodes that break it refused
     projection_iters: PosInt = 8  # [iterations] Newton steps of one projection onto the upright constraint
+    projection_aim: Share = 0.8  # [1] a projection aims this share of the upright tolerance inside it
     fk_tol: Pos = 1e-5  # [m] validate: FK replay vs stored T_world_tcp
 
 
@@ -171,6 +172,39 @@ class HandoverConfig(Strict):  # PlannerConfig.handover
     pair_separation_cap: Pos = 0.15  # [m] separation beyond this earns nothing more
     upright_tol_deg: Pos = 15.0  # [deg] a keep_upright object's up may tilt this far while held (as presented)
     hazard_distance: Pos = 0.5  # [m] during handover, a hazard this near the person's body must not point at it
+    midair_reference_reach: Pos = 0.734  # [m] the humanoid's reach sphere, which the mid-air spots were measured on
+    # (ahead of the shoulders' midpoint [m], below the shoulders [m]) of the mid-air poses: where a two-arm
+    # reachability map of the humanoid peaks
+    midair_spots: tuple[tuple[F, F], ...] = ((0.40, -0.10), (0.36, -0.15), (0.44, -0.05))
+
+
+class PlacementConfig(Strict):  # PlannerConfig.placement: the default spot of an object on the table
+    grid_step: Pos = 0.03  # [m] candidate spots on the table top
+    keep_base: Share = 0.8  # [1] the near-half centre is kept while its worst arm reaches this share of the best
+    #   spot's grasps…
+    near_best: Share = 0.95  # […] else: the spot nearest it where the worst arm reaches this share of the best
+    max_hull_faces: PosInt = 4000  # [faces] the resting-pose search takes a coarser hull past this (cost bound;
+    #   real scans: < 3700)
+    yaws_deg: tuple[F, ...] = (0.0, 90.0)  # [deg] the resting rotation as it is, and turned a quarter about z
+
+
+class RefereeConfig(Strict):  # PlannerConfig.referee: tolerances of the referee's checks (beside motion's)
+    velocity_tol: NonNeg = 1e-3  # [1] relative: the velocity limits as TOPP-RA meets them, written to 9 digits
+    receiver_site_tol: NonNeg = 0.002  # [m] C counts as on a part within this, as the planner snaps it
+
+
+class Anthropometry(Strict):
+    """Ratios of body height H (Drillis & Contini; Winter, Biomechanics of Human Movement) that place
+    the receiver's shoulders, elbow and chest, and the reach from shoulder to the grip."""
+
+    shoulder_height: Pos = 0.818
+    elbow_height: Pos = 0.630
+    chest_height: Pos = 0.720
+    shoulder_half_width: Pos = 0.129
+    arm_reach: Pos = 0.40  # shoulder to the centre of the grip, arm outstretched
+
+
+ANTHROPOMETRY = Anthropometry()
 
 
 class Limits(Strict):
@@ -189,6 +223,8 @@ class PlannerConfig(Strict):
     motion: MotionConfig = MotionConfig()
     handover: HandoverConfig = HandoverConfig()
     limits: Limits = Limits()
+    placement: PlacementConfig = PlacementConfig()
+    referee: RefereeConfig = RefereeConfig()
     default_gripper: str = "parallel_85"
 
 

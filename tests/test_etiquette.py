@@ -37,6 +37,7 @@ class Free:
     """An arm check that refuses nothing (the constraint alone is under test)."""
 
     last_kind = "collision"
+    constraint = ""  # (motion.SampleCheck: nothing held beside collisions)
 
     def __call__(self, q):
         return ""

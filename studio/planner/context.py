@@ -116,7 +116,7 @@ class PlanContext:
         if not self.obj.keep_upright:
             return check
         return UprightCheck(self.robot, arm, check, T_tcp_obj, self.obj.up, self.hc.upright_tol_deg,
-                            self.mc.projection_iters)
+                            self.mc.projection_iters, self.mc.projection_aim)
 
     def handing(self, check, arm: str, T_tcp_obj: np.ndarray):
         """``held`` for the ``handover`` segment: an object with hazard parts may also not point one

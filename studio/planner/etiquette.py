@@ -98,12 +98,13 @@ class UprightCheck(_Constrained):
 
     kind = "tilt"
 
-    def __init__(self, robot, arm: str, inner, T_tcp_object: np.ndarray, up_object, tol_deg: float, iters: int = 8):
+    def __init__(self, robot, arm: str, inner, T_tcp_object: np.ndarray, up_object, tol_deg: float, iters: int = 8,
+                 aim: float = 0.8):
         super().__init__(robot, arm, inner, f"upright (within {tol_deg:.0f}°)")
         u = np.asarray(up_object, float)
         self.u_tcp = T_tcp_object[:3, :3] @ (u / np.linalg.norm(u))  # the object's up in the TCP frame
         self.cos_max, self.tol, self.iters = float(np.cos(np.radians(tol_deg))), tol_deg, iters
-        self.cos_aim = float(np.cos(np.radians(0.8 * tol_deg)))  # a projection aims a little inside
+        self.cos_aim = float(np.cos(np.radians(aim * tol_deg)))  # a projection aims a little inside
         self.lower, self.upper = robot.joint_limits(arm)
         self._rot_jac = robot.rotation_jacobian_fn(arm)
 

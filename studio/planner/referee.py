@@ -24,9 +24,7 @@ from .plan_json import READABLE, SCHEMA_VERSION, PlanDoc, file_sha256
 from .replay import Replay, recovered_base, replay
 
 STATUS = "plan status"
-VEL_TOL = 1e-3  # relative: the velocity limits as TOPP-RA meets them, written to 9 digits
 EPS = 1e-9
-C_TOL = 0.002  # [m] C counts as on a part within this, as the planner snaps it (``human._snap``)
 CHECKS: list = []  # in the order they run and print (``_check`` registers them)
 
 
@@ -195,7 +193,7 @@ def _limits(r: Replay):
     return big <= EPS, big, "" if big <= EPS else f"joints {big:.3g} rad beyond their limits in {where}"
 
 
-@_check("joint velocity [× limit]", f"≤ {1 + VEL_TOL:g}")
+@_check("joint velocity [× limit]", lambda c: f"≤ {1 + c.referee.velocity_tol:g}")
 def _velocity(r: Replay):
     def rate(s):  # (N-1, dof) |Δq| / Δt [rad/s]; a move in no time is infinitely fast
         dq, dt = np.abs(np.diff(s.q, axis=0)), np.diff(s.t)[:, None]
@@ -204,7 +202,7 @@ def _velocity(r: Replay):
 
     big, where = _worst((float((rate(s) / r.robot.arm_info(s.arm).velocity).max()), s.at)
                         for s in r.segs if len(s.t) > 1)
-    ok = big <= 1 + VEL_TOL
+    ok = big <= 1 + r.config.referee.velocity_tol
     return ok, big, "" if ok else f"{where} moves a joint at {big:.4f} × its velocity limit"
 
 
@@ -353,7 +351,7 @@ def _upright(r: Replay):
     return ok, big, f"{at:.1f}° at the presentation" + ("" if ok else f"; {big:.0f}° during {kind}")
 
 
-@_check("human grasp C on receiver [m off]", f"≤ {C_TOL:g}", judged="grasps")
+@_check("human grasp C on receiver [m off]", lambda c: f"≤ {c.referee.receiver_site_tol:g}", judged="grasps")
 def _human_grasp(r: Replay):
     from ..world.human import box_distance
 
@@ -363,7 +361,7 @@ def _human_grasp(r: Replay):
     C = np.asarray(C, float)[None]
     on = [p.name for p in r.model.parts_with_role("hazard") if p.contains(C)[0]]
     d = min((float(box_distance(p, C)[0]) for p in rec), default=None)
-    why = "; ".join(w for w in (d is not None and d > C_TOL and f"C is {d * 1e3:.1f} mm off the receiver part",
+    why = "; ".join(w for w in (d is not None and d > r.config.referee.receiver_site_tol and f"C is {d * 1e3:.1f} mm off the receiver part",
                                 on and f"C is on the hazard {', '.join(on)}") if w)
     return not why, d, why or ("on " + ", ".join(p.name for p in rec) if rec else "no receiver part; not on a hazard")
 

@@ -9,15 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config import ANTHROPOMETRY
 from ..geometry import Box
 from .scene_spec import HumanSpec
 
-# anthropometric ratios of body height H (Drillis & Contini; Winter, Biomechanics of Human Movement)
-SHOULDER_HEIGHT = 0.818
-ELBOW_HEIGHT = 0.630
-CHEST_HEIGHT = 0.720
-SHOULDER_HALF_WIDTH = 0.129
-ARM_REACH = 0.40  # shoulder to the centre of the grip, arm outstretched
 
 
 @dataclass(frozen=True)
@@ -56,11 +51,12 @@ def make_human(spec: HumanSpec) -> Human:
     left = np.array([-f[1], f[0], 0.0])
     base = np.array([spec.position[0], spec.position[1], 0.0])
     up = np.array([0, 0, 1.0])
-    sh_r = base + SHOULDER_HEIGHT * H * up - SHOULDER_HALF_WIDTH * H * left
-    sh_l = base + SHOULDER_HEIGHT * H * up + SHOULDER_HALF_WIDTH * H * left
+    a = ANTHROPOMETRY
+    sh_r = base + a.shoulder_height * H * up - a.shoulder_half_width * H * left
+    sh_l = base + a.shoulder_height * H * up + a.shoulder_half_width * H * left
     side = -1.0 if spec.handedness == "right" else 1.0
-    elbow = ELBOW_HEIGHT * H
-    chest = base + CHEST_HEIGHT * H * up
+    elbow = a.elbow_height * H
+    chest = base + a.chest_height * H * up
     # the receiving hand, forearm forward at elbow height: ~0.35 m ahead, a little to its side
     hand = base + 0.20 * H * f + 0.05 * H * side * left + elbow * up
     # the handover region: in front of the chest beyond the resting hand (the person reaches out a
@@ -69,4 +65,4 @@ def make_human(spec: HumanSpec) -> Human:
     R = np.column_stack([f, left, up])
     size = np.array([0.10 * H, 0.20 * H, 0.14 * H])
     return Human(base, f, H, spec.handedness, np.array([sh_r, sh_l]), chest, elbow, hand,
-                 ARM_REACH * H, Box("handover_region", centre, R, size))
+                 a.arm_reach * H, Box("handover_region", centre, R, size))

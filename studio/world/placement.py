@@ -12,16 +12,13 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from ..config import PlannerConfig, load_planner_config
+from ..config import PlacementConfig, PlannerConfig, load_planner_config
 from ..errors import StudioError
 from ..geometry import make_T, rotation_about
 from ..objects.model import ObjectModel
 
-GRID_STEP = 0.03  # [m] candidate spots on the table top
-KEEP_BASE = 0.8  # the near-half centre is kept while its worst arm reaches this share of the best spot's grasps
-NEAR_BEST = 0.95  # else: the spot nearest it where the worst arm reaches this share of the best
-MAX_HULL_FACES = 4000  # the resting-pose search takes a coarser hull past this (cost bound; real scans: < 3700)
-YAWS_DEG = (0.0, 90.0)  # [deg] the resting rotation as it is, and turned a quarter about the vertical
+# the search's steps and shares: ``PlannerConfig.placement`` (configs/planner.yaml)
+_PC = PlacementConfig()
 
 
 def default_pose(scene, obj: ObjectModel, config: PlannerConfig | None = None, seed: int = 0) -> np.ndarray:
@@ -31,19 +28,20 @@ def default_pose(scene, obj: ObjectModel, config: PlannerConfig | None = None, s
     turned a quarter about the vertical (``reachable``; a long tool pointing away from the robot):
     then at the nearest spot, least turned, where they reach nearly the most."""
     config = config or load_planner_config()
+    pc = config.placement
     t = _table(scene)
-    top, rest = _table_top(t), _rest_R(obj)
+    top, rest = _table_top(t), _rest_R(obj, pc.max_hull_faces)
     base = t.center[:2] + t.R[:2, :2] @ np.array([-t.size[0] / 4, 0.0])
     options = []  # (rotation, spots (S, 2) with the base spot first, reachable counts (S,))
-    for yaw in YAWS_DEG:
+    for yaw in pc.yaws_deg:
         R = rotation_about(np.array([0, 0, 1.0]), np.radians(yaw))[0] @ rest
-        spots = np.vstack([base[None], _spots_on_table(t, obj, R)])
+        spots = np.vstack([base[None], _spots_on_table(t, obj, R, pc.grid_step)])
         options.append((R, spots, reachable(scene, obj, R, spots, config, seed)))
     best = max(int(n.max()) for _, _, n in options)
-    if best == 0 or options[0][2][0] >= KEEP_BASE * best:
+    if best == 0 or options[0][2][0] >= pc.keep_base * best:
         return _resting_at(obj, rest, base, top)
     for R, spots, n in options:  # least turned first
-        good = np.flatnonzero(n >= NEAR_BEST * best)
+        good = np.flatnonzero(n >= pc.near_best * best)
         if len(good):
             return _resting_at(obj, R, spots[good[np.argmin(np.linalg.norm(spots[good] - base, axis=1))]], top)
     return _resting_at(obj, rest, base, top)  # (not reached: the best option has a good spot)
@@ -99,10 +97,10 @@ def _table_top(t) -> float:
     return float(t.center[2] + t.size[2] / 2)
 
 
-def _rest_R(obj: ObjectModel) -> np.ndarray:
+def _rest_R(obj: ObjectModel, max_hull_faces: int = _PC.max_hull_faces) -> np.ndarray:
     """A keep_upright object stands on its base (its ``up`` turned onto +z, the least rotation;
     the identity when up is +z); any other lies in its most stable resting pose."""
-    return upright_rotation(obj.up) if obj.keep_upright else resting_rotation(obj)
+    return upright_rotation(obj.up) if obj.keep_upright else resting_rotation(obj, max_hull_faces)
 
 
 def upright_rotation(up) -> np.ndarray:
@@ -116,14 +114,14 @@ def upright_rotation(up) -> np.ndarray:
     return rotation_about(axis / s, np.arctan2(s, c))[0]
 
 
-def _spots_on_table(t, obj: ObjectModel, R: np.ndarray) -> np.ndarray:
-    """(S, 2) world xy on a GRID_STEP grid over the table top where the object's footprint fits."""
+def _spots_on_table(t, obj: ObjectModel, R: np.ndarray, step: float = _PC.grid_step) -> np.ndarray:
+    """(S, 2) world xy on a ``step`` [m] grid over the table top where the object's footprint fits."""
     v = obj.mesh.vertices @ R.T
     half = (v[:, :2].max(axis=0) - v[:, :2].min(axis=0)) / 2
     room = t.size[:2] / 2 - half
     if np.any(room < 0):
         return np.zeros((0, 2))
-    gx, gy = (np.arange(-room[k], room[k] + 1e-9, GRID_STEP) for k in range(2))
+    gx, gy = (np.arange(-room[k], room[k] + 1e-9, step) for k in range(2))
     local = np.stack(np.meshgrid(gx, gy, indexing="ij"), axis=-1).reshape(-1, 2)
     return t.center[:2] + local @ t.R[:2, :2].T
 
@@ -136,7 +134,7 @@ def _resting_at(obj: ObjectModel, R: np.ndarray, xy: np.ndarray, top: float) -> 
     return make_T(R, p)
 
 
-def coarse_hull(hull, max_faces: int = MAX_HULL_FACES):
+def coarse_hull(hull, max_faces: int = _PC.max_hull_faces):
     """A convex hull of at most ``max_faces`` faces: the hull of one of ``hull``'s vertices per cell
     of a grid made coarser until it fits (inside the true hull, within a cell of it)."""
     n = 64
@@ -149,15 +147,15 @@ def coarse_hull(hull, max_faces: int = MAX_HULL_FACES):
     return hull
 
 
-def resting_rotation(obj: ObjectModel) -> np.ndarray:
+def resting_rotation(obj: ObjectModel, max_hull_faces: int = _PC.max_hull_faces) -> np.ndarray:
     """(3, 3) the object's most stable resting rotation (trimesh's topple graph over its convex hull,
     ~0.2 s, bounded by ``coarse_hull``: computed once per object), or the identity when there is none."""
     if "stable_R" not in obj.cache:
         try:
-            if len(obj.mesh.convex_hull.faces) <= MAX_HULL_FACES:
+            if len(obj.mesh.convex_hull.faces) <= max_hull_faces:
                 poses, probs = obj.mesh.compute_stable_poses(n_samples=1, threshold=0.0)
             else:  # a finely tessellated round thing: the topple graph costs ~0.07 ms a hull face
-                poses, probs = trimesh.poses.compute_stable_poses(coarse_hull(obj.mesh.convex_hull),
+                poses, probs = trimesh.poses.compute_stable_poses(coarse_hull(obj.mesh.convex_hull, max_hull_faces),
                                                                   center_mass=obj.mesh.center_mass,
                                                                   n_samples=1, threshold=0.0)
             obj.cache["stable_R"] = poses[int(np.argmax(probs))][:3, :3] if len(poses) else np.eye(3)

@@ -7,13 +7,9 @@ import numpy as np
 from ..etiquette import hazard_toward
 from ..presentation import object_pose
 
-HUMANOID_REACH = 0.734  # [m] the humanoid's reach sphere, which the pose distances below were measured on
 _RX = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0.0]])
 _RY = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]])
 _RZ = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
-# (ahead of the shoulders' midpoint [m], below the shoulders [m]), where a two-arm reachability map
-# of the humanoid peaks
-_SPOTS = ((0.40, -0.10), (0.36, -0.15), (0.44, -0.05))
 
 
 def midair_poses(ctx) -> list[np.ndarray]:
@@ -29,11 +25,11 @@ def midair_poses(ctx) -> list[np.ndarray]:
     fwd = robot.base[:3, 0]
     rest_R = ctx.T_obj[:3, :3]
     reach = np.mean([robot.reach_sphere(a)[1] for a in robot.arms])
-    scale = float(np.clip(reach / HUMANOID_REACH, 1.0, ctx.hc.midair_scale_max))
+    scale = float(np.clip(reach / ctx.hc.midair_reference_reach, 1.0, ctx.hc.midair_scale_max))
     out = []
     hazards = bool(ctx.obj.parts_with_role("hazard"))
     for sc in ((1.0,) if scale < 1.1 else (1.0, scale)):  # (the humanoid itself is at 1.0005)
-        for f, dz in _SPOTS:
+        for f, dz in ctx.hc.midair_spots:
             p = mid + f * sc * fwd + np.array([0, 0, dz])
             turns = (rest_R, _RZ @ rest_R, _RZ @ _RZ @ rest_R, _RZ.T @ rest_R) if ctx.obj.keep_upright else \
                 (rest_R, _RZ @ rest_R, _RX @ rest_R, _RY @ rest_R)
