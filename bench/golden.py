@@ -9,7 +9,8 @@ is a case name with both hashes, to be explained.
     .venv/bin/python bench/golden.py --out /tmp/before.json [--jobs 2] [--only plan/mug]
     .venv/bin/python bench/golden.py --compare /tmp/before.json
 
-Plans are written without wall-clock times (the same bytes for the same inputs and seed).
+Plans are written without wall-clock times (the same bytes for the same inputs and seed); a grasp
+document carries its timing, so compare them with ``--strip-grasps timing``.
 ``--strip KEY[,KEY]`` leaves top-level keys out of the plan documents before hashing, for a change
 that adds a key on purpose (say which in the note).
 """
@@ -55,7 +56,9 @@ def _verdict_sha(plan, model) -> str:
 
     doc = PlanDoc.model_validate_json(plan_json(plan, include_timing=False))
     v = referee(doc, None, {model.name: model, plan.object_name: model}.get)
-    return _sha(json.dumps([[c.name, c.ok, c.figure, c.limit, c.detail] for c in v.checks], default=str))
+    # (the schema check names the document's version: compared by its verdict alone)
+    return _sha(json.dumps([[c.name, c.ok] if c.name == "schema version" and STRIP else
+                            [c.name, c.ok, c.figure, c.limit, c.detail] for c in v.checks], default=str))
 
 
 def objects() -> dict[str, str]:

@@ -100,7 +100,8 @@ def _worst(pairs):
 def _schema(r: Replay):
     v = r.doc.schema_version
     older = {"1.1": "it names neither its scene, its robot base nor its robot's content",
-             "1.2": "it does not pin its robot's content (sha256)"}
+             "1.2": "it does not pin its robot's content (sha256)",
+             "1.3": "it does not record the request it answers"}
     return v in READABLE, v, ("" if v == SCHEMA_VERSION else f"an older document: {older[v]}" if v in READABLE
                               else f"this studio reads {', '.join(READABLE)}")
 
