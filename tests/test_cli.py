@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from typer.testing import CliRunner
 
 from studio.cli import app
@@ -104,3 +106,23 @@ def test_validate_judges_a_plan_of_a_scan_given_the_file_it_was_made_from(tmp_pa
     assert r.exit_code == 0 and "all 17 checks passed" in said(r), r.output
     r = runner.invoke(app, ["validate", str(plan), "--object", "objects/cup/object.yaml"])
     assert r.exit_code == 2 and "is a plan of 'my_mug_scan'" in said(r)
+
+
+@pytest.mark.parametrize("columns", ["20", "80", "400"])
+def test_an_error_is_one_line_in_a_pipe_at_any_terminal_width(tmp_path, columns):
+    """The installed command, its output piped (no terminal) under any COLUMNS: the error is one
+    line, never broken mid-phrase (rich wrapped 'unknown\\nkey' at 80 columns: a log would keep that)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("grasps:\n  beauty_of_a_very_long_key_name_that_would_wrap: 1\n")
+    hstudio = str(Path(sys.executable).parent / "hstudio")
+    r = subprocess.run([hstudio, "config", "--config", str(bad)], capture_output=True, text=True,
+                       env={**os.environ, "COLUMNS": columns}, timeout=120)
+    assert r.returncode == 2
+    lines = [ln for ln in (r.stdout + r.stderr).splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:"), lines
+    assert "unknown key" in lines[0] and "beauty_of_a_very_long_key_name_that_would_wrap" in lines[0]
