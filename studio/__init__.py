@@ -1,8 +1,7 @@
 """Handover Studio: plan polite, safe robot-to-human handovers (Lee & Jang, GC5 and H2G2)."""
 
 from .config import GripperSpec, PlannerConfig, load_gripper, load_planner_config
-from .errors import (AnnotationError, ConfigError, MeshError, PathEscapeError, StudioError,
-                     UnknownNameError)
+from .errors import AnnotationError, ConfigError, MeshError, PathEscapeError, StudioError, UnknownNameError
 from .grasps import GraspCandidates, compute_grasps
 from .objects import ObjectModel, Part, list_objects, load_object
 

@@ -48,7 +48,7 @@ class Task:
         return hashlib.sha1(key.encode()).hexdigest()[:16]
 
     @staticmethod
-    def from_dict(d: dict) -> "Task":
+    def from_dict(d: dict) -> Task:
         return Task(d["object"], d["robot"], d["scene"], d["mode"], int(d["seed"]),
                     None if d.get("placement") is None else tuple(tuple(r) for r in d["placement"]), d.get("cls", ""))
 

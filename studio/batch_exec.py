@@ -9,8 +9,9 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Optional
 
 from . import progress
 from .batch import Output, Task, by_object, record_stopped, run_group

@@ -407,9 +407,12 @@ def _placed(obj: str, robot: Optional[str], scene: str, at: str):
     return name, scene_with(sc, object_name=name, object_model=model, T_world_object=T)
 
 
+# the commands are listed in the order they register
+# isort: off
 from . import cli_library  # noqa: E402,F401  (registers objects, robots, scenes)
 from . import cli_robot  # noqa: E402,F401  (registers robot init)
 from . import cli_batch  # noqa: E402,F401  (registers batch)
+# isort: on
 
 
 def main() -> None:

@@ -36,7 +36,14 @@ def batch(source: str = typer.Argument(..., help="a folder of object.yaml files 
                                                  "better or worse"),
           report: bool = typer.Option(True, help="write report.html")) -> None:
     """Plan every object x robot x scene x mode x seed; each result is written as it finishes."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     from .batch import tasks_from
     from .batch_exec import run_batch

@@ -74,7 +74,7 @@ def make_stage(id_: str, name: str, unit: str, counts: list[tuple[str, str, int]
 class Funnel:
     stages: tuple[Stage, ...] = ()
 
-    def add(self, name: str, unit: str, entered: int, survived: int, **died: int) -> "Funnel":
+    def add(self, name: str, unit: str, entered: int, survived: int, **died: int) -> Funnel:
         clean = {k.replace("_", " "): int(v) for k, v in died.items() if v}
         return Funnel(self.stages + (Stage(name, unit, int(entered), int(survived), clean),))
 

@@ -52,13 +52,13 @@ class ScoredGrasps:
     def term(self, name: str) -> np.ndarray:
         return self.terms[:, TERMS.index(name)]
 
-    def reweighted(self, weights: "Weights | dict | Sequence[float]") -> "ScoredGrasps":
+    def reweighted(self, weights: Weights | dict | Sequence[float]) -> ScoredGrasps:
         """Same scores under new weights: new totals and ranking, nothing recomputed."""
         w = _weights_array(weights)
         total = _total(self.terms, w, self.included)
         return replace(self, weights=w, total=total, order=_rank(total, self.feasible))
 
-    def refusing(self, mask: np.ndarray, why: str) -> "ScoredGrasps":
+    def refusing(self, mask: np.ndarray, why: str) -> ScoredGrasps:
         """The same scores with the grasps in ``mask`` (N,) infeasible too (reason ``why`` where
         they had none)."""
         reasons = np.where(mask & (self.reasons == ""), why, self.reasons)

@@ -54,6 +54,7 @@ def _warm(workspace: str | None = None) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         import studio.planner  # noqa: F401  (pinocchio, coal, toppra)
+
         from .scene import load_scene
 
         sc = load_scene("default")

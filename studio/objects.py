@@ -108,7 +108,7 @@ class Part:
                 "size": [round(float(s), 6) for s in self.size], "rpy": [round(float(a), 6) for a in rpy]}
 
     @staticmethod
-    def from_spec(spec: PartSpec) -> "Part":
+    def from_spec(spec: PartSpec) -> Part:
         return Part(spec.name, spec.role, np.array(spec.center, float), np.array(spec.size, float),
                     rpy_to_matrix(spec.rpy))
 
@@ -167,7 +167,7 @@ def list_objects(root: Path | None = None) -> list[str]:
     return list(named("objects"))
 
 
-def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig | None = None,
+def load_object(x: str | os.PathLike | ObjectModel, *, config: PlannerConfig | None = None,
                 units: str = "m", cache: bool = True) -> ObjectModel:
     """Load an object by library name, ``object.yaml`` path or bare mesh path.
 
@@ -196,7 +196,7 @@ def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig |
                       f"an object.yaml, or a mesh file ({', '.join(MESH_SUFFIXES)})")
 
 
-_OBJECT_CACHE: "OrderedDict[tuple, ObjectModel]" = OrderedDict()
+_OBJECT_CACHE: OrderedDict[tuple, ObjectModel] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
 CACHE_FACES = 2_000_000  # the loaded objects one process keeps, least recently used first out (~120 16k-face scans)
 

@@ -4,8 +4,9 @@ job stopped at its time limit says in which stage it was. Nobody listening costs
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Callable, Iterator, Optional
+from typing import Optional
 
 _hook: Optional[Callable[[str], None]] = None
 

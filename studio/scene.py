@@ -20,8 +20,9 @@ from .errors import ConfigError, StudioError, UnknownNameError
 from .geometry import make_T, rpy_to_matrix, transform_points
 from .objects import ObjectModel, load_object
 from .paths import configs_dir, inside, named
-from .scene_spec import (HumanSpec, ObstacleSpec, PoseSpec, RobotPlacement, SceneObjectSpec,  # noqa: F401
-                         SceneSpec, TableSpec)  # (the format's models, importable from here too)
+
+# (the format's models, importable from here too)
+from .scene_spec import HumanSpec, ObstacleSpec, PoseSpec, RobotPlacement, SceneObjectSpec, SceneSpec, TableSpec  # noqa: F401
 
 # anthropometric ratios of body height H (Drillis & Contini; Winter, Biomechanics of Human Movement)
 SHOULDER_HEIGHT = 0.818

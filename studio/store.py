@@ -76,7 +76,7 @@ class Zone:
         return d
 
     @staticmethod
-    def from_dict(d: dict) -> "Zone":
+    def from_dict(d: dict) -> Zone:
         shape = d.get("shape", "box")
         if shape not in ZONE_SHAPES:
             raise StudioError(f"zone {d.get('name')!r}: unknown shape {shape!r}; valid: {', '.join(ZONE_SHAPES)}")

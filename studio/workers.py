@@ -14,9 +14,10 @@ import math
 import queue
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass
-from typing import Any, Callable, Optional
+from typing import Any, Optional
 
 from .errors import StudioError
 
@@ -81,7 +82,7 @@ def _worker_main(conn, initializer, initargs) -> None:
 class _Slot(threading.Thread):
     """One worker process and the parent thread that feeds it."""
 
-    def __init__(self, pool: "WorkerPool", index: int):
+    def __init__(self, pool: WorkerPool, index: int):
         super().__init__(name=f"hstudio-worker-{index}", daemon=True)
         self.pool, self.index = pool, index
         self.proc = self.conn = None

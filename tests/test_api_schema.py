@@ -10,7 +10,6 @@ import pytest
 
 schemathesis = pytest.importorskip("schemathesis", reason="schemathesis is in the 'test' extra (make test installs it)")
 from hypothesis import HealthCheck, settings  # noqa: E402
-
 from schemathesis.specs.openapi.checks import positive_data_acceptance  # noqa: E402
 
 from studio.api import Settings, create_app  # noqa: E402

@@ -5,10 +5,10 @@ is measured by ``bench/api.py``, not asserted here)."""
 from __future__ import annotations
 
 import socket
-from pathlib import Path
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import httpx
 import pytest

@@ -14,7 +14,6 @@ from studio.human import default_direction, human_grasp_site, make_zone
 from tests.conftest import write_object
 
 
-
 @pytest.fixture(scope="module")
 def knife():
     o = load_object("kitchen_knife")

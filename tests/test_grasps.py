@@ -125,6 +125,7 @@ def test_scan_like_variants_still_give_50_candidates_on_the_table(name):
 
 def test_candidates_are_collision_free_by_an_exact_check():
     import fcl
+
     from studio.grasps.prep import fcl_object
 
     o = load_object("mug")

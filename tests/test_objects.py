@@ -11,8 +11,7 @@ import trimesh
 import yaml
 
 import studio
-from studio import (AnnotationError, MeshError, PathEscapeError, StudioError, UnknownNameError,
-                    list_objects, load_object)
+from studio import AnnotationError, MeshError, PathEscapeError, StudioError, UnknownNameError, list_objects, load_object
 from studio.config import load_planner_config
 from studio.human import make_zone
 from studio.objects import save_annotation

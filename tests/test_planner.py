@@ -91,10 +91,8 @@ def _replay_collisions(p, density=5):
     hand grips it, then moves with the hand that holds it (the table ignored while lifting, as the
     planner does, and checked everywhere else). Grip and release are the contacts themselves and
     are not checked. Returns the first collision found as (segment kind, pairs), or None."""
-    from studio.scene import object_bvh
-
     from studio.robots import load_robot
-    from studio.scene import scene_with_robot
+    from studio.scene import object_bvh, scene_with_robot
 
     sc = _scene()
     if p.robot_name != sc.robot.name:

@@ -8,8 +8,8 @@ hand rotations → support plane → object collision (samples, then exact BVH w
 from __future__ import annotations
 
 import time
-from types import SimpleNamespace
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -92,7 +92,7 @@ def site_clears_support(s: dict, g: GripperSpec, plane, cfg) -> np.ndarray:
 
 
 def compute_grasps(obj, gripper: GripperSpec | str | None = None, *, config: PlannerConfig | None = None,
-                   support: "tuple[np.ndarray, float] | str | None" = "rest", seed: int = 0) -> GraspCandidates:
+                   support: tuple[np.ndarray, float] | str | None = "rest", seed: int = 0) -> GraspCandidates:
     """Grasp candidates of ``obj`` (name, path or ObjectModel) for a parallel gripper.
 
     ``support``: "rest" (the table under the object as modelled), None (mid-air, no table) or an

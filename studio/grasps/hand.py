@@ -126,7 +126,7 @@ def collision_spacing(obj: ObjectModel, cfg: GraspConfig) -> float:
 
 
 @lru_cache(maxsize=32)
-def _raster(g: GripperSpec, K: int, cfg: GraspConfig, spacing: float) -> "_Raster":
+def _raster(g: GripperSpec, K: int, cfg: GraspConfig, spacing: float) -> _Raster:
     """The masks depend only on the gripper, the rotation count, the config and the spacing: build once."""
     return _Raster(g, K, cfg, spacing)
 

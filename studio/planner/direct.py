@@ -71,7 +71,7 @@ def plan_direct(ctx) -> Outcome:
     return failed(tally.failures or [Failure("no_grasp", "", "", "no grasp candidate")])
 
 
-def _arm(ctx, arm, oris, pos, tally: "_Tally") -> Outcome | None:
+def _arm(ctx, arm, oris, pos, tally: _Tally) -> Outcome | None:
     """One arm's trials, best first: an ok Outcome, or None with its failures in ``tally``."""
     cands = ctx.grasps(ctx.robot.arm_info(arm).gripper, on_table=True)
     tally.counts["candidates_all_arms"] += len(cands)

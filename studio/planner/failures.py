@@ -64,7 +64,7 @@ class Failure:
         body = f"{self.stage}: {self.detail}" if self.stage and self.detail else (self.stage or self.detail)
         return f"{head}: {body}" if head else body
 
-    def at(self, stage: str | None = None, context: str | None = None, detail: str | None = None) -> "Failure":
+    def at(self, stage: str | None = None, context: str | None = None, detail: str | None = None) -> Failure:
         """The same failure placed in a larger step (its stage, context or detail replaced)."""
         return Failure(self.kind, self.stage if stage is None else stage, self.arm,
                        self.detail if detail is None else detail, self.context if context is None else context)

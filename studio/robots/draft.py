@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import re
 import shutil
-from collections import Counter
 import xml.etree.ElementTree as ET
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import unquote, urlparse

@@ -21,7 +21,6 @@ from ..errors import ConfigError, UnknownNameError
 from .ik import DLSSolver, IKResult
 from .spec import RobotSpec
 
-
 _EYE3 = np.eye(3)
 
 
@@ -100,7 +99,7 @@ class Robot:
             q[self.arm_info(arm).idx] = np.asarray(v, float)
         return q
 
-    def with_base(self, T_world_root: np.ndarray) -> "Robot":
+    def with_base(self, T_world_root: np.ndarray) -> Robot:
         """The same robot placed at another base pose (shares models and IK tables)."""
         r = Robot(self.spec, self.folder, self.model, self._arms, self.shapes, T_world_root, self.meta)
         r._solvers = self._solvers

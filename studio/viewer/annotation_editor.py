@@ -5,7 +5,7 @@ candidates, at once; and the object.yaml saved in the workspace (``studio.annota
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

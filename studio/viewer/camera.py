@@ -4,7 +4,7 @@ robot, to its right, from above), so that a view never comes as a surprise."""
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -4,7 +4,7 @@ callback's refusal into a notification."""
 from __future__ import annotations
 
 import threading
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import viser

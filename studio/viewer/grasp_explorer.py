@@ -4,7 +4,7 @@ drawn as markers coloured by a term; clicking one shows its scores."""
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

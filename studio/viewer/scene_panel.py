@@ -3,8 +3,8 @@ its object.yaml), and the drag handles that move the person and the object on th
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from contextlib import contextmanager
-from typing import Callable
 
 import numpy as np
 import viser.transforms as vtf

@@ -3,7 +3,7 @@ objects, the planned object, the person and the robot. Handles are kept and move
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

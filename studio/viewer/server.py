@@ -7,7 +7,8 @@ import logging
 import os
 import threading
 import time
-from typing import Callable, Protocol
+from collections.abc import Callable
+from typing import Protocol
 
 import viser
 
@@ -50,9 +51,8 @@ class Studio:
 
     # shared, read-only caches ------------------------------------------------------------------
     def scene(self, name: str):
-        from ..scene import load_scene
-
         from ..paths import named
+        from ..scene import load_scene
 
         entry = named("scenes").get(name)
         try:  # a scene file saved again (the scene editor, the user) is read again

@@ -41,7 +41,7 @@ class Session:
       shown), ``replay``, ``t``, ``playing``.
     """
 
-    def __init__(self, studio: "Studio", client: viser.ClientHandle):
+    def __init__(self, studio: Studio, client: viser.ClientHandle):
         self.client = client
         self.ctx = SessionContext(client, closed=lambda: studio.closed(client))
         client.gui.configure_theme(control_width="large")

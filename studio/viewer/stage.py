@@ -6,7 +6,7 @@ start from the same scene."""
 from __future__ import annotations
 
 import re
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -5,7 +5,7 @@ plans find them too."""
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

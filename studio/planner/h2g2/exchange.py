@@ -14,15 +14,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...geometry import unit
-from ..failures import Failure
 from ...robots.collision import CollisionChecker
 from ..context import ArmCheck
 from ..etiquette import UprightCheck
+from ..failures import Failure
 from ..motion import PathResult
 from ..moves import Presented, backed, cartesian, connect, ik_free, path_failure, present, start_failure
 from ..outcome import Outcome, used_grasp
 from ..segments import PickMotion, arm_segments, held_at_end, hold, segment
-from .sets import Held, HandOrder, Taker
+from .sets import HandOrder, Held, Taker
 
 
 @dataclass(frozen=True)
@@ -71,7 +71,7 @@ class _Hands:
     o2: float
 
     @classmethod
-    def of(cls, o: HandOrder, pair: Pair) -> "_Hands":
+    def of(cls, o: HandOrder, pair: Pair) -> _Hands:
         i1, i2 = pair.held.pick.i, pair.taker.i
         T1, T2 = o.c1.Ts_object_tcp[i1], o.c2.Ts_object_tcp[i2]
         return cls(T1, T2, np.linalg.inv(T1), np.linalg.inv(T2), float(o.c1.widths[i1]), float(o.c1.openings[i1]),
