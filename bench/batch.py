@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> None:
         out = Path(tempfile.mkdtemp(prefix=f"hstudio-batch-{ex}-"))
         t0, first = time.perf_counter(), []
         s = run_batch(tasks, out, executor=ex, workers=args.workers,
-                      on_done=lambda _i: first.append(time.perf_counter() - t0) if not first else None)
+                      on_done=lambda _i: first.append(time.perf_counter() - t0) if not first else None)  # noqa: B023
         rows = Output(out).read_rows(tasks)
         med = statistics.median(r["plan_time"] for r in rows)
         per_task = per_task or med

@@ -41,7 +41,7 @@ def main(argv=None) -> None:
     with Progress(console=console) as progress:
         for robot, arm in arms:
             task = progress.add_task(f"{robot}:{arm}", total=args.n)
-            rows.append(ik_benchmark(robot, arm, args.n, advance=lambda: progress.advance(task)))
+            rows.append(ik_benchmark(robot, arm, args.n, advance=lambda: progress.advance(task)))  # noqa: B023
     t = Table(title=f"bench/ik.py — {platform.node()} ({os.cpu_count()} cores), one thread, {time.strftime('%Y-%m-%d')}")
     for col in ("robot", "arm", "DoF", "URDF DoF", "targets", "success", "mean [ms]", "median [ms]", "p99 [ms]", "set-up [s]"):
         t.add_column(escape(col), justify="left" if col in ("robot", "arm") else "right")

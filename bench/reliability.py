@@ -92,7 +92,7 @@ class Server:
                 return
             except httpx.HTTPError:
                 if time.monotonic() > t_end:
-                    raise RuntimeError("the API did not start")
+                    raise RuntimeError("the API did not start") from None
                 time.sleep(0.1)
 
     def rss_mb(self) -> float:
@@ -111,9 +111,9 @@ def uploads_at_once(n: int, tmp: Path) -> dict:
     import trimesh
 
     m = trimesh.creation.icosphere(subdivisions=7, radius=0.05)
-    lines = ["v %.17f %.17f %.17f" % tuple(p) for p in m.vertices + 1e-9]
-    lines += ["vn %.17f %.17f %.17f" % tuple(p) for p in m.vertex_normals]
-    lines += ["f %d//%d %d//%d %d//%d" % (a, a, b, b, c, c) for a, b, c in np.asarray(m.faces) + 1]
+    lines = ["v %.17f %.17f %.17f" % tuple(p) for p in m.vertices + 1e-9]  # noqa: UP031  (OBJ text)
+    lines += ["vn %.17f %.17f %.17f" % tuple(p) for p in m.vertex_normals]  # noqa: UP031  (OBJ text)
+    lines += ["f %d//%d %d//%d %d//%d" % (a, a, b, b, c, c) for a, b, c in np.asarray(m.faces) + 1]  # noqa: UP031  (OBJ text)
     data = ("\n".join(lines) + "\n").encode()
     srv = Server()
     try:

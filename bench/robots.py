@@ -99,7 +99,7 @@ def main(argv=None) -> None:
                   f"{max(r[3] for r in rows):.2f}", ", ".join(f"{k} ×{v}" for k, v in fails.most_common()))
     console.print(t)
     for name, rows in plan_rows.items():
-        for obj, status, mode, dt, checks, reason in rows:
+        for obj, status, _mode, _dt, _checks, reason in rows:
             if status != "ok":
                 console.print(f"  {name} {obj}: {status} — {reason[:120]}", soft_wrap=True)
     shutil.rmtree(ws, ignore_errors=True)

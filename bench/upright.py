@@ -95,7 +95,7 @@ def main(argv=None) -> None:
     real = moves.rrt_path
     moves.rrt_path = rec
     try:
-        for label, arg, robot, mode in track(cases, description="recording the constrained searches", console=console):
+        for _label, arg, robot, mode in track(cases, description="recording the constrained searches", console=console):
             plan_handover(arg, robot, "default", mode=mode)
     finally:
         moves.rrt_path = real
@@ -107,7 +107,9 @@ def main(argv=None) -> None:
     for method in METHODS:
         runs = [x for row in rec.rows for x in row[method]]
         ok = [x for x in runs if x[0]]
-        med = (lambda v: f"{statistics.median(v):.3f}" if v else "")
+
+        def med(v):
+            return f"{statistics.median(v):.3f}" if v else ""
         t.add_row(method, f"{len(ok)}/{len(runs)}", med([x[1] for x in ok]), med([x[2] for x in ok]),
                   f"{sum(x[2] for x in runs) / max(1, len(runs)):.3f}", med([x[3] for x in ok]))
     console.print(t)
@@ -128,7 +130,7 @@ def main(argv=None) -> None:
     for method in METHODS:
         cfg = base.model_copy(update={"motion": base.motion.model_copy(update={"constrained_search": method})})
         ok, times = 0, []
-        for label, arg, robot, mode in track(cases, description=f"planning ({method})", console=console):
+        for _label, arg, robot, mode in track(cases, description=f"planning ({method})", console=console):
             s = time.perf_counter()
             p = plan_handover(arg, robot, "default", mode=mode, config=cfg)
             times.append(time.perf_counter() - s)

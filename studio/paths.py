@@ -5,7 +5,8 @@ The repository root is found next to the package (editable installs and source c
 ``HSTUDIO_HOME`` to point the studio at another data root with the same layout. A **workspace**
 (``HSTUDIO_WORKSPACE``, or ``hstudio --workspace DIR``) is one folder of the user's own
 ``objects/<name>/object.yaml``, ``robots/<name>/robot.yaml``, ``scenes/<name>.yaml`` (or
-``scenes/<name>/scene.yaml``, a scene with files of its own) and ``grippers/<name>.yaml``, merged with the built-in library: a workspace entry shadows a built-in
+``scenes/<name>/scene.yaml``, a scene with files of its own) and ``grippers/<name>.yaml``, merged with the
+built-in library: a workspace entry shadows a built-in
 one of the same name (``named`` says which is which).
 """
 

@@ -22,7 +22,8 @@ from .conftest import write_object
 
 def _grid_count(a, b, r_pad, g):
     """Sites of the paper's grid on an a x b overlap: centroid grid, eroded by the pad radius."""
-    n = lambda L: 2 * int(np.floor((L / 2 - r_pad) / g + 1e-9)) + 1
+    def n(L):
+        return 2 * int(np.floor((L / 2 - r_pad) / g + 1e-9)) + 1
     return n(a) * n(b)
 
 

@@ -142,7 +142,7 @@ def test_obj_mtllib_outside_the_folder_is_never_opened(tmp_path):
 
         def hook(event, args):
             if event == "open" and args and str(args[0]).endswith("secret.mtl"):
-                opened.append(args[0])
+                opened.append(args[0])  # noqa: B023  (any hook appends to this iteration's list)
         sys.addaudithook(hook)
         o = load_object(folder / "m.obj")
         assert not opened, f"opened {opened}"

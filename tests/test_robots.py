@@ -43,8 +43,8 @@ def test_pandas_published_modified_dh_table_agrees_with_its_urdf(tmp_path):
         "arms": {"arm": {"gripper": "parallel_panda", "convention": "modified",
                          "mount": {"xyz": [0, 0, 0]}, "flange": {"xyz": [0, 0, 0.107]},
                          "tcp": tcp.model_dump(),
-                         "dh": [{"a": a, "d": d, "alpha": al, "lower": float(l), "upper": float(u)}
-                                for (a, d, al), l, u in zip(PANDA_MDH, lo, hi)]}}})
+                         "dh": [{"a": a, "d": d, "alpha": al, "lower": float(lw), "upper": float(u)}
+                                for (a, d, al), lw, u in zip(PANDA_MDH, lo, hi)]}}})
     dh = build_dh(spec, tmp_path)
     for q in _random_q(urdf, "arm", 200, seed=1):
         np.testing.assert_allclose(dh.fk("arm", q), urdf.fk("arm", q), atol=1e-9, rtol=0)

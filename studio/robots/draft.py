@@ -275,8 +275,9 @@ def draft_robot(urdf_path: Path, srdf_path: Path | None = None, name: str | None
                            "your table")
         top = chain[0].child
         tops.append(top)
+        # without a grip, the built-in gripper stands in for the finger links
         own = set(grip["fingers"]) | {grip.get("palm")} if grip else \
-            {lk for lk in below if lk != tip and _FINGER.search(lk) and lk not in [j.child for j in chain]}  # the built-in gripper stands in for them
+            {lk for lk in below if lk != tip and _FINGER.search(lk) and lk not in [j.child for j in chain]}
         entry["collision_links"] = [lk for lk in _subtree(top, children) if lk in has_geo and lk not in own]
         if not grip and own & has_geo:
             d.notes.append(f"arm {arm!r}: the links {', '.join(sorted(own & has_geo))} (fingers that do not move) "

@@ -104,7 +104,7 @@ class SeedTable:
             return hit
         cx, cy, cz = np.floor(f[:3] / self.cell).astype(np.int64).tolist()
         grid = self.grid
-        parts = [grid[key] for key in ((cx + i, cy + j, cz + l) for i, j, l in self._offsets) if key in grid]
+        parts = [grid[key] for key in ((cx + i, cy + j, cz + m) for i, j, m in self._offsets) if key in grid]
         idx = np.concatenate(parts) if parts else np.zeros(0, np.int64)
         if len(idx) < 2 * k:
             _, idx = self.tree.query(f[:3], k=min(8 * k, len(self.q)))
