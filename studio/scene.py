@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from .errors import ConfigError, StudioError, UnknownNameError
 from .geometry import make_T, rpy_to_matrix, transform_points
 from .objects import ObjectModel, load_object
 from .paths import configs_dir, inside, named
+
+if TYPE_CHECKING:
+    from .robots.model import Robot
 
 # (the format's models, importable from here too)
 from .scene_spec import HumanSpec, ObstacleSpec, PoseSpec, RobotPlacement, SceneObjectSpec, SceneSpec, TableSpec  # noqa: F401
@@ -114,7 +118,7 @@ class Scene:
 
     name: str
     description: str
-    robot: object
+    robot: Robot
     table: Box | None
     obstacles: tuple
     mesh_obstacles: dict

@@ -5,6 +5,7 @@ per call, the object's BVH once per object), the search budget, the memo, timing
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,6 +15,19 @@ from ..robots.collision import CollisionChecker
 from ..scene import object_bvh
 from .etiquette import HazardCheck, UprightCheck
 from .grasp_policy import cached_grasps, table_plane, toward_person
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+    from typing import TypeAlias
+
+    from ..config import GripperSpec
+    from ..grasps import GraspCandidates
+    from ..objects import ObjectModel
+    from ..robots.model import Robot
+    from ..scene import Scene
+    from .etiquette import _Constrained
+
+    Check: TypeAlias = "ArmCheck | _Constrained"  # a check of one arm's configurations: ArmCheck, or one wrapped in constraints
 
 
 class SearchBudget:
@@ -40,7 +54,8 @@ class ArmCheck:
     of a batch Q (N, n) in one call (-1: none). Building one sets the arm's gripper ``opening`` [m]
     on the checker when given."""
 
-    def __init__(self, robot, checker: CollisionChecker, arm: str, q_full, opening: float | None = None):
+    def __init__(self, robot: Robot, checker: CollisionChecker, arm: str, q_full: np.ndarray,
+                 opening: float | None = None):
         self.checker = checker
         self.idx = robot.arm_info(arm).idx
         self.qf = np.array(q_full, float)
@@ -49,18 +64,18 @@ class ArmCheck:
 
     last_kind = "collision"  # the kind of what ``__call__`` refused (a wrapper may say 'tilt')
 
-    def __call__(self, q) -> str:
+    def __call__(self, q: np.ndarray) -> str:
         self.qf[self.idx] = q
         if self.checker.in_collision(self.qf):
             pairs = self.checker.colliding_pairs(self.qf)  # the names cost ~20 checks: only for reasons
             return "collision " + ", ".join(f"{a} ~ {b}" for a, b in pairs[:2])
         return ""
 
-    def fast(self, q) -> str:
+    def fast(self, q: np.ndarray) -> str:
         self.qf[self.idx] = q
         return "collision" if self.checker.in_collision(self.qf) else ""
 
-    def first(self, Q) -> int:
+    def first(self, Q: np.ndarray) -> int:
         Qf = np.repeat(self.qf[None], len(Q), axis=0)
         Qf[:, self.idx] = Q
         return self.checker.first_collision(Qf)
@@ -71,7 +86,8 @@ class PlanContext:
     ``d_world`` (3,) the horizontal direction to the person; ``plane`` the table in the object
     frame; ``funnel`` the stages recorded so far; ``memo`` results reused within the call."""
 
-    def __init__(self, scene, robot, name: str, obj, T_obj: np.ndarray, zones, config: PlannerConfig, seed: int):
+    def __init__(self, scene: Scene, robot: Robot, name: str, obj: ObjectModel, T_obj: np.ndarray, zones: Iterable | None,
+                 config: PlannerConfig, seed: int):
         self.scene, self.robot, self.name, self.obj, self.T_obj = scene, robot, name, obj, T_obj
         self.zones, self.config, self.seed = list(zones or ()), config, seed
         self.hc, self.mc = config.handover, config.motion
@@ -90,7 +106,8 @@ class PlanContext:
     def tick(self, key: str, t0: float) -> None:
         self.timing[key] = self.timing.get(key, 0.0) + time.perf_counter() - t0
 
-    def carry(self, arm: str, T_tcp_obj, ignore=("table",), both_hands=False) -> CollisionChecker:
+    def carry(self, arm: str, T_tcp_obj: np.ndarray, ignore: tuple[str, ...] = ("table",),
+              both_hands: bool = False) -> CollisionChecker:
         """The checker with the object held by ``arm`` at T_tcp_obj (4, 4) (the world without it),
         built once per (arm, ignore, both_hands) and re-posed on every call."""
         key = (arm, tuple(ignore), both_hands)
@@ -101,14 +118,14 @@ class PlanContext:
         ck.set_attached_pose(T_tcp_obj)
         return ck
 
-    def arm_check(self, checker: CollisionChecker, arm: str, q_full, opening: float | None = None) -> ArmCheck:
+    def arm_check(self, checker: CollisionChecker, arm: str, q_full: np.ndarray, opening: float | None = None) -> ArmCheck:
         """A check of ``arm`` moving on ``checker`` with the other arms at q_full. Side effects: it
         sets the arm's gripper ``opening`` on the checker now, and the checker is shared within the
         call (``carry`` re-poses the held object on it): a check holds until another ``arm_check``
         or ``carry`` on the same checker changes its opening or held pose."""
         return ArmCheck(self.robot, checker, arm, q_full, opening)
 
-    def held(self, check, arm: str, T_tcp_obj: np.ndarray):
+    def held(self, check: Check, arm: str, T_tcp_obj: np.ndarray) -> Check:
         """``check`` for ``arm`` holding the object at T_tcp_obj (4, 4): for a keep_upright object it
         also refuses configurations that tilt it more than ``handover.upright_tol_deg``."""
         if not self.obj.keep_upright:
@@ -116,7 +133,7 @@ class PlanContext:
         return UprightCheck(self.robot, arm, check, T_tcp_obj, self.obj.up, self.hc.upright_tol_deg,
                             self.mc.projection_iters)
 
-    def handing(self, check, arm: str, T_tcp_obj: np.ndarray):
+    def handing(self, check: Check, arm: str, T_tcp_obj: np.ndarray) -> Check:
         """``held`` for the ``handover`` segment: an object with hazard parts may also not point one
         at the person's body within ``handover.hazard_distance``."""
         check = self.held(check, arm, T_tcp_obj)
@@ -124,7 +141,7 @@ class PlanContext:
             return check
         return HazardCheck(self.robot, arm, check, T_tcp_obj, self.obj, self.scene.human, self.hc.hazard_distance)
 
-    def grasps(self, gripper, on_table: bool):
+    def grasps(self, gripper: GripperSpec, on_table: bool) -> GraspCandidates:
         """Grasp candidates at rest on the table (``on_table``) or mid-air, cached on the object."""
         return cached_grasps(self.obj, gripper, self.plane if on_table else None, self.config, self.seed,
                              self.timing)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,15 @@ from .moves import arm_ok, ik_free, present, raised, reach_pick, reach_shortfall
 from .outcome import Outcome, failed, used_grasp
 from .presentation import object_pose, orientations, positions
 from .segments import PickMotion, arm_segments, held_at_end
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from ..funnel import Stage
+    from ..gc5 import ScoredGrasps
+    from ..grasps import GraspCandidates
+    from .context import PlanContext
+    from .presentation import Presentation
 
 COUNTS = (("candidates_all_arms", "candidates (all arms)"), ("gc5_feasible_reachable", "GC5-feasible, within reach"),
           ("pick", "reached at the pick"), ("lift", "lifted"), ("present", "presented"),
@@ -41,7 +51,7 @@ class _Tally:
     """The direct stage's counts (summed over the arms tried), causes of death, and every failure
     met (in order: the most informative is picked when the stage ends)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.counts = {k: 0 for k, _ in COUNTS}
         self.died: dict[str, int] = {}
         self.failures: list[Failure] = []
@@ -49,12 +59,12 @@ class _Tally:
     def die(self, cause: str, n: int = 1) -> None:
         self.died[cause] = self.died.get(cause, 0) + n
 
-    def stage(self):
+    def stage(self) -> Stage:
         return make_stage("direct", "Direct: one hand picks it and presents it", "grasps",
                           [(k, label, self.counts[k]) for k, label in COUNTS], self.died, rank(self.failures))
 
 
-def plan_direct(ctx) -> Outcome:
+def plan_direct(ctx: PlanContext) -> Outcome:
     """Single-arm plans, the arm nearest the object first."""
     t0 = time.perf_counter()
     oris = orientations(ctx.obj, ctx.d_world)
@@ -71,7 +81,7 @@ def plan_direct(ctx) -> Outcome:
     return failed(tally.failures or [Failure("no_grasp", "", "", "no grasp candidate")])
 
 
-def _arm(ctx, arm, oris, pos, tally: _Tally) -> Outcome | None:
+def _arm(ctx: PlanContext, arm: str, oris: Sequence[Presentation], pos: np.ndarray, tally: _Tally) -> Outcome | None:
     """One arm's trials, best first: an ok Outcome, or None with its failures in ``tally``."""
     cands = ctx.grasps(ctx.robot.arm_info(arm).gripper, on_table=True)
     tally.counts["candidates_all_arms"] += len(cands)
@@ -113,13 +123,14 @@ def _arm(ctx, arm, oris, pos, tally: _Tally) -> Outcome | None:
     return None
 
 
-def _trials(ctx, arm, cands, scored, oris, pos) -> list[Trial]:
+def _trials(ctx: PlanContext, arm: str, cands: GraspCandidates, scored: Sequence[ScoredGrasps],
+            oris: Sequence[Presentation], pos: np.ndarray) -> list[Trial]:
     """Every feasible (grasp, orientation) pair within the arm's reach, best first."""
     robot, hc = ctx.robot, ctx.hc
     Ts_pick = ctx.T_obj @ cands.Ts_object_tcp
     pick_ok = arm_ok(ctx, arm, Ts_pick)
     turn_pick = turn_angles(robot.fk(arm, robot.home(arm))[:3, :3], Ts_pick[:, :3, :3])
-    trials = []
+    trials: list[Trial] = []
     for j, s in enumerate(scored):
         Ts_hand = object_pose(ctx.obj, oris[j].R_world_object, pos[0]) @ cands.Ts_object_tcp
         ok = s.feasible & pick_ok & arm_ok(ctx, arm, Ts_hand)
@@ -131,7 +142,8 @@ def _trials(ctx, arm, cands, scored, oris, pos) -> list[Trial]:
     return trials
 
 
-def _try(ctx, arm, cands, scored, i, ori, pos, q_home, tally) -> Outcome | Failure:
+def _try(ctx: PlanContext, arm: str, cands: GraspCandidates, scored: ScoredGrasps, i: int, ori: Presentation,
+         pos: np.ndarray, q_home: np.ndarray, tally: _Tally) -> Outcome | Failure:
     """One trial through pick, lift, presentation and the six segments."""
     hc = ctx.hc
     T_obj_tcp = cands.Ts_object_tcp[i]

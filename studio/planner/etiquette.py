@@ -11,7 +11,20 @@ the head) during ``handover``, it must not point at the body (``HazardCheck``, `
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Iterable
+    from typing import Any
+
+    from numpy.typing import ArrayLike
+
+    from ..objects import ObjectModel
+    from ..robots.model import Robot
+    from ..scene import Human
+    from .context import Check
 
 
 def tilt_deg(R_world_object: np.ndarray, up_object: np.ndarray) -> np.ndarray:
@@ -22,7 +35,7 @@ def tilt_deg(R_world_object: np.ndarray, up_object: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(z, -1.0, 1.0)))
 
 
-def held_segments(segments, grasps):
+def held_segments(segments: Iterable[Any], grasps: Iterable[Any]) -> list[tuple[Any, str, np.ndarray]]:
     """[(segment, arm holding the object, T_tcp_object (4, 4))] for every segment during which a hand
     holds it: from the first grip to the end, the holder changing at a release (the other hand,
     which gripped it before). Works on plan Segments and on plan JSON SegmentDocs alike."""
@@ -38,7 +51,7 @@ def held_segments(segments, grasps):
     return out
 
 
-def carried_tilts(segments, grasps, up_object) -> list[tuple[str, float]]:
+def carried_tilts(segments: Iterable[Any], grasps: Iterable[Any], up_object: ArrayLike) -> list[tuple[str, float]]:
     """[(segment kind, largest tilt [deg] of the held object over the segment)] from the grip on:
     the object moves with the hand holding it; a segment of the other arm leaves it where it is."""
     out, last = [], None
@@ -58,16 +71,16 @@ class _Constrained:
 
     kind = "collision"
 
-    def __init__(self, robot, arm: str, inner, constraint: str):
+    def __init__(self, robot: Robot, arm: str, inner: Check, constraint: str):
         self.robot, self.arm, self.inner = robot, arm, inner
         outer = getattr(inner, "constraint", "")
         self.constraint = f"{outer}, {constraint}" if outer else constraint
         self.last_kind = "collision"
 
-    def refuses(self, q) -> str:  # '' or why
+    def refuses(self, q: np.ndarray) -> str:  # '' or why
         raise NotImplementedError
 
-    def __call__(self, q) -> str:
+    def __call__(self, q: np.ndarray) -> str:
         why = self.refuses(q)
         if why:
             self.last_kind = self.kind
@@ -76,16 +89,16 @@ class _Constrained:
         self.last_kind = getattr(self.inner, "last_kind", "collision")
         return why
 
-    def fast(self, q) -> str:
+    def fast(self, q: np.ndarray) -> str:
         return self.kind if self.refuses(q) else self.inner.fast(q)
 
-    def first(self, Q) -> int:
+    def first(self, Q: np.ndarray) -> int:
         k = self.inner.first(Q)
         end = len(Q) if k < 0 else k
         return next((i for i in range(end) if self.refuses(Q[i])), k)
 
     @property
-    def project(self):
+    def project(self) -> Callable[[np.ndarray], np.ndarray | None] | None:
         """``project(q) -> q' | None`` onto the constraint of an inner check that has one (see
         ``UprightCheck.project``), else None."""
         return getattr(self.inner, "project", None)
@@ -98,7 +111,8 @@ class UprightCheck(_Constrained):
 
     kind = "tilt"
 
-    def __init__(self, robot, arm: str, inner, T_tcp_object: np.ndarray, up_object, tol_deg: float, iters: int = 8):
+    def __init__(self, robot: Robot, arm: str, inner: Check, T_tcp_object: np.ndarray, up_object: ArrayLike,
+                 tol_deg: float, iters: int = 8):
         super().__init__(robot, arm, inner, f"upright (within {tol_deg:.0f}°)")
         u = np.asarray(up_object, float)
         self.u_tcp = T_tcp_object[:3, :3] @ (u / np.linalg.norm(u))  # the object's up in the TCP frame
@@ -107,13 +121,13 @@ class UprightCheck(_Constrained):
         self.lower, self.upper = robot.joint_limits(arm)
         self._rot_jac = robot.rotation_jacobian_fn(arm)
 
-    def refuses(self, q) -> str:
+    def refuses(self, q: np.ndarray) -> str:
         z = float((self.robot.fk(self.arm, q)[:3, :3] @ self.u_tcp)[2])
         if z >= self.cos_max:
             return ""
         return f"the object tilted {np.degrees(np.arccos(np.clip(z, -1, 1))):.0f}° from upright (at most {self.tol:.0f}°)"
 
-    def project(self, q) -> np.ndarray | None:
+    def project(self, q: np.ndarray) -> np.ndarray | None:
         """q (n,) itself when the object is upright there, else the nearby configuration that
         Gauss-Newton steps on the up axis's height u_z reach (d u_z / dq = u_y J_ωx - u_x J_ωy,
         the minimum-norm step each time, within the joint limits), or None when ``iters`` steps
@@ -137,7 +151,7 @@ class UprightCheck(_Constrained):
         return q if u[2] >= self.cos_max else None
 
 
-def facing_angles(T_world_object: np.ndarray, obj, hand) -> tuple[float | None, float | None]:
+def facing_angles(T_world_object: np.ndarray, obj: ObjectModel, hand: ArrayLike) -> tuple[float | None, float | None]:
     """(receiver angle, smallest hazard angle) [deg] of an object presented at T_world_object (4, 4):
     between the way from its centre of mass to the receiving hand (3,) and, in the world, the
     receiver direction (``human.default_direction``) / each hazard part's direction from the centre
@@ -149,7 +163,7 @@ def facing_angles(T_world_object: np.ndarray, obj, hand) -> tuple[float | None, 
     com = obj.center_of_mass
     w = np.asarray(hand, float) - (T[:3, :3] @ com + T[:3, 3])
 
-    def angle(v_object):
+    def angle(v_object: np.ndarray) -> float:
         v = T[:3, :3] @ v_object
         return float(np.degrees(np.arccos(np.clip(v @ w / (np.linalg.norm(v) * np.linalg.norm(w) + 1e-12), -1, 1))))
 
@@ -158,7 +172,7 @@ def facing_angles(T_world_object: np.ndarray, obj, hand) -> tuple[float | None, 
             min(angle(p.center - com) for p in haz) if haz else None)
 
 
-def impolite(T_world_object: np.ndarray, obj, hand) -> str:
+def impolite(T_world_object: np.ndarray, obj: ObjectModel, hand: ArrayLike) -> str:
     """'' when ``facing_angles`` are polite (receiver toward the hand, hazards away), else why."""
     rec, haz = facing_angles(T_world_object, obj, hand)
     if rec is not None and rec >= 90:
@@ -168,7 +182,7 @@ def impolite(T_world_object: np.ndarray, obj, hand) -> str:
     return ""
 
 
-def body_point(human, p: np.ndarray) -> np.ndarray:
+def body_point(human: Human, p: np.ndarray) -> np.ndarray:
     """(N, 3) the nearest points of the person's body axis (feet to head, at ``human.position``) to p (N, 3)."""
     p = np.atleast_2d(p)
     out = np.repeat(np.asarray(human.position, float)[None], len(p), axis=0)
@@ -176,7 +190,7 @@ def body_point(human, p: np.ndarray) -> np.ndarray:
     return out
 
 
-def hazard_toward(T_world_object: np.ndarray, obj, human, distance: float) -> np.ndarray:
+def hazard_toward(T_world_object: np.ndarray, obj: ObjectModel, human: Human, distance: float) -> np.ndarray:
     """(N,) for object poses (N, 4, 4): a hazard part within ``distance`` [m] of the body points at it
     (its direction from the object's centre of mass makes less than 90° with the way to the body)."""
     T = np.asarray(T_world_object, float).reshape(-1, 4, 4)
@@ -196,11 +210,12 @@ class HazardCheck(_Constrained):
 
     kind = "hazard"
 
-    def __init__(self, robot, arm: str, inner, T_tcp_object: np.ndarray, obj, human, distance: float):
+    def __init__(self, robot: Robot, arm: str, inner: Check, T_tcp_object: np.ndarray, obj: ObjectModel, human: Human,
+                 distance: float):
         super().__init__(robot, arm, inner, "hazards away from the person")
         self.T, self.obj, self.human, self.distance = T_tcp_object, obj, human, distance
 
-    def refuses(self, q) -> str:
+    def refuses(self, q: np.ndarray) -> str:
         if hazard_toward(self.robot.fk(self.arm, q) @ self.T, self.obj, self.human, self.distance)[0]:
             return f"a hazard points at the person within {self.distance:.1f} m"
         return ""

@@ -9,7 +9,10 @@ keeps every failure it met, the most informative first (``rank``): the one that 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
 
 STATUSES = ("ok", "no_grasp", "ik_fail", "collision", "etiquette_fail", "regrasp_fail", "unreachable")
 
@@ -42,7 +45,7 @@ class Failure:
     detail: str = ""
     context: str = ""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"unknown failure kind {self.kind!r}; valid: {', '.join(KINDS)}")
 
@@ -74,7 +77,7 @@ class Failure:
                 "context": self.context, "message": self.message}
 
 
-def rank(failures) -> tuple[Failure, ...]:
+def rank(failures: Iterable[Failure]) -> tuple[Failure, ...]:
     """Most informative first: by the severity of the status it leads to, the latest among equals."""
     indexed = list(enumerate(failures))
     indexed.sort(key=lambda x: (-SEVERITY.get(x[1].status, 0), -x[0]))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,6 +20,16 @@ from ..gc5 import ScoredGrasps, score_grasps
 from ..geometry import unit
 from ..grasps import GraspCandidates, compute_grasps, support_plane_at_rest
 from .presentation import orientations
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+    from typing import Any
+
+    from ..config import GripperSpec
+    from ..objects import ObjectModel
+    from ..robots.model import Robot
+    from ..scene import Scene
+    from .presentation import Presentation
 
 
 @dataclass(frozen=True)
@@ -32,7 +43,7 @@ class ArmGrasps:
     orientation: str
 
 
-def table_plane(scene, obj, T_world_object: np.ndarray):
+def table_plane(scene: Scene, obj: ObjectModel, T_world_object: np.ndarray) -> tuple[np.ndarray, float] | None:
     """The scene's table top in the object frame as (normal (3,), offset), or None without a table."""
     if scene.table is None:
         return None
@@ -40,7 +51,8 @@ def table_plane(scene, obj, T_world_object: np.ndarray):
     return support_plane_at_rest(obj, T_world_object, table_top)
 
 
-def cached_grasps(obj, gripper, plane, config: PlannerConfig, seed: int, timing: dict | None = None):
+def cached_grasps(obj: ObjectModel, gripper: GripperSpec, plane: tuple[np.ndarray, float] | None, config: PlannerConfig,
+                  seed: int, timing: dict | None = None) -> GraspCandidates:
     """Candidates of ``obj`` for ``gripper`` on the support ``plane`` (None: mid-air), computed once
     per object, gripper, plane, config and seed (``obj.cache``); the time spent goes to
     ``timing['grasps']``."""
@@ -55,24 +67,24 @@ def cached_grasps(obj, gripper, plane, config: PlannerConfig, seed: int, timing:
     return obj.cache[key]
 
 
-def toward_person(scene) -> np.ndarray:
+def toward_person(scene: Scene) -> np.ndarray:
     """(3,) the horizontal world direction from the handover region to the person."""
     h = scene.human
     return unit(np.array([*(h.position[:2] - h.region.center[:2]), 0.0]))
 
 
-def arms_by_distance(robot, p_world: np.ndarray) -> list[str]:
+def arms_by_distance(robot: Robot, p_world: np.ndarray) -> list[str]:
     """The robot's arms, the one whose shoulder is nearest ``p_world`` first (the planner's order)."""
     return sorted(robot.arms, key=lambda a: np.linalg.norm(robot.reach_sphere(a)[0] - p_world))
 
 
-def default_arm(scene, object_name: str) -> str:
+def default_arm(scene: Scene, object_name: str) -> str:
     """The arm the planner tries first for the scene's object: the nearest."""
     return arms_by_distance(scene.robot, scene.object(object_name).T_world_object[:3, 3])[0]
 
 
-def arm_grasps(scene, object_name: str, arm: str, *, zones=(), config: PlannerConfig | None = None, seed: int = 0,
-               weights=None) -> ArmGrasps:
+def arm_grasps(scene: Scene, object_name: str, arm: str, *, zones: Iterable = (), config: PlannerConfig | None = None,
+               seed: int = 0, weights: Any = None) -> ArmGrasps:
     """The grasps ``arm`` can use on the scene's object where it lies, scored with GC5 at the first
     presentation orientation (zones: ``ObjectPart``s the robot must leave free)."""
     config = config or load_planner_config()
@@ -83,8 +95,9 @@ def arm_grasps(scene, object_name: str, arm: str, *, zones=(), config: PlannerCo
     return ArmGrasps(arm, cands, scored, ori.label)
 
 
-def first_presentation_scores(scene, model, cands, *, zones=(), config: PlannerConfig | None = None,
-                              weights=None):
+def first_presentation_scores(scene: Scene, model: ObjectModel, cands: GraspCandidates, *, zones: Iterable = (),
+                              config: PlannerConfig | None = None, weights: Any = None
+                              ) -> tuple[ScoredGrasps, Presentation]:
     """(ScoredGrasps, the orientation): ``cands`` of ``model`` scored with GC5 at the first
     presentation orientation toward the scene's person (``arm_grasps``; the studio rescoring the
     same candidates against an annotation being edited)."""

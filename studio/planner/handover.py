@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,15 @@ from .h2g2 import plan_h2g2
 from .h2g2.search import pose_stage_id
 from .outcome import Outcome, UsedGrasp
 from .placement import default_pose
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Callable, Iterable
+
+    from ..funnel import Stage
+    from ..objects import ObjectModel
+    from ..robots.model import Robot
+    from ..scene import Scene
 
 MODES = ("auto", "direct", "h2g2")
 __all__ = ["MODES", "STATUSES", "HandoverPlan", "UsedGrasp", "plan_handover", "default_pose"]
@@ -76,7 +86,7 @@ class HandoverPlan:
     def duration(self) -> float:
         return float(self.segments[-1].t[-1]) if self.segments else 0.0
 
-    def stage(self, id_: str):
+    def stage(self, id_: str) -> Stage:
         """The funnel stage with this id (KeyError listing the ids)."""
         for s in self.funnel:
             if s.id == id_:
@@ -84,7 +94,7 @@ class HandoverPlan:
         raise KeyError(f"no funnel stage {id_!r}; stages: {', '.join(s.id for s in self.funnel)}")
 
 
-def run_passes(ctx: PlanContext, search, name: str) -> Outcome:
+def run_passes(ctx: PlanContext, search: Callable[[PlanContext], Outcome], name: str) -> Outcome:
     """Run a mode's search with a small RRT-Connect budget first, then, only when it failed and some
     search ran out of iterations, again with the full budget. 90 % of the joint paths that the
     fallback finds at all take < 200 iterations (median 22), while each failed search costs the full
@@ -115,7 +125,8 @@ def run_passes(ctx: PlanContext, search, name: str) -> Outcome:
     return out
 
 
-def _place(obj, sc, config):
+def _place(obj: str | os.PathLike | ObjectModel, sc: Scene, config: PlannerConfig
+           ) -> tuple[Scene, str, ObjectModel, np.ndarray]:
     """(scene with the object, its name, model, T_world_object): a scene object's own pose, else
     the default spot."""
     from ..scene import scene_with
@@ -130,7 +141,8 @@ def _place(obj, sc, config):
     return scene_with(sc, object_name=name, object_model=model, T_world_object=T_obj), name, model, T_obj
 
 
-def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zones=None, seed: int = 0,
+def plan_handover(obj: str | os.PathLike | ObjectModel, robot: str | None = None, scene: str | Scene | None = None, *,
+                  mode: str = "auto", human_zones: Iterable | None = None, seed: int = 0,
                   config: PlannerConfig | None = None) -> HandoverPlan:
     """Plan the handover of ``obj`` (a scene object's name, a library name, an object.yaml or a mesh
     path, or an ObjectModel) by ``robot`` (default: the scene's) in ``scene`` (default 'default').
@@ -176,7 +188,7 @@ def plan_handover(obj, robot=None, scene=None, *, mode: str = "auto", human_zone
     return _plan(out, "h2g2", rule, base, ctx, t_start)
 
 
-def _identity(sc, name: str, T_obj: np.ndarray, seed: int) -> dict:
+def _identity(sc: Scene, name: str, T_obj: np.ndarray, seed: int) -> dict:
     """The plan's inputs: seed, object and its initial pose, robot, its joints and base, the person,
     the scene (name and its file's sha256)."""
     from .plan_json import file_sha256
@@ -189,7 +201,7 @@ def _identity(sc, name: str, T_obj: np.ndarray, seed: int) -> dict:
                 T_world_base=np.array(rb.base, float), robot_sha256=rb.meta.get("sha256", ""))
 
 
-def _too_heavy(robot, model) -> Failure | None:
+def _too_heavy(robot: Robot, model: ObjectModel) -> Failure | None:
     """The payload rule: a Failure when the object is heavier than every gripper's payload."""
     if not all(model.mass > robot.arm_info(a).gripper.payload for a in robot.arms):
         return None

@@ -6,11 +6,23 @@ then time-parameterized under the joint velocity and acceleration limits (TOPP-R
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from ..config import MotionConfig
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from typing import TypeAlias
+
+    from numpy.typing import ArrayLike
+
+    from ..robots.model import Robot
+
+    MotionCheck: TypeAlias = Callable[[np.ndarray], str]  # check(q) -> '' when q is free, else why
+    _Tree: TypeAlias = tuple[list[np.ndarray], list[int]]  # RRT nodes, parent indices
 
 # Steps, tolerances and budgets: ``configs/planner.yaml`` -> ``PlannerConfig.motion``; every
 # function takes the ``MotionConfig`` it uses (default: the built-in values).
@@ -64,7 +76,7 @@ def interpolate_poses(Ta: np.ndarray, Tb: np.ndarray, mc: MotionConfig = _DEFAUL
     return out
 
 
-def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, check,
+def cartesian_path(robot: Robot, arm: str, poses: np.ndarray, q_start: np.ndarray, check: MotionCheck,
                    mc: MotionConfig = _DEFAULT) -> PathResult:
     """IK along poses (K, 4, 4), each warm-started from the previous solution; ``check(q) -> str``
     returns '' when q is free, else why. Fails on an IK failure, a joint jump or a collision."""
@@ -85,7 +97,7 @@ def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, chec
     return PathResult(True, np.array(qs), "", "cartesian")
 
 
-def joint_path(qa: np.ndarray, qb: np.ndarray, check, mc: MotionConfig = _DEFAULT) -> PathResult:
+def joint_path(qa: np.ndarray, qb: np.ndarray, check: MotionCheck, mc: MotionConfig = _DEFAULT) -> PathResult:
     """Straight line in joint space, sampled every ``mc.joint_step`` rad (max over joints) and
     checked. ``check.fast`` (yes/no) is used when present; ``check`` only words the reason."""
     n = max(2, int(np.ceil(np.abs(qb - qa).max() / mc.joint_step)) + 1)
@@ -98,7 +110,7 @@ def joint_path(qa: np.ndarray, qb: np.ndarray, check, mc: MotionConfig = _DEFAUL
     return PathResult(True, qs, "", "joint")
 
 
-def first_colliding(Q: np.ndarray, check) -> int:
+def first_colliding(Q: np.ndarray, check: MotionCheck) -> int:
     """Index of the first state of Q (N, n) that ``check`` refuses, -1 if none: one batch call when
     the check offers ``check.first`` (see ``context.ArmCheck``), else state by state."""
     first = getattr(check, "first", None)
@@ -117,13 +129,14 @@ def densify(qs: np.ndarray, step: float = _DEFAULT.joint_step) -> np.ndarray:
     return np.array(out)
 
 
-def _edge_free(qa, qb, check, step: float = _DEFAULT.joint_step) -> bool:
+def _edge_free(qa: np.ndarray, qb: np.ndarray, check: MotionCheck, step: float = _DEFAULT.joint_step) -> bool:
     n = max(1, int(np.ceil(np.abs(qb - qa).max() / step)))
     return first_colliding(qa + (qb - qa) * (np.arange(1, n + 1)[:, None] / n), check) < 0
 
 
-def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, mc: MotionConfig = _DEFAULT,
-             coarse: bool = True, project=None) -> PathResult:
+def rrt_path(qa: ArrayLike, qb: ArrayLike, lower: ArrayLike, upper: ArrayLike, check: MotionCheck, seed: int = 0,
+             max_iter: int = 1500, mc: MotionConfig = _DEFAULT, coarse: bool = True,
+             project: Callable[[np.ndarray], np.ndarray | None] | None = None) -> PathResult:
     """RRT-Connect in the arm's joint space (a straight segment was blocked), extending by
     ``mc.rrt_step``: edges checked every 2 × ``mc.joint_step`` while the trees grow, then the
     shortcut path densified to ``mc.joint_step`` and every sample checked again; when that dense
@@ -144,16 +157,16 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
     trees = [([qa], [-1]), ([qb], [-1])]
 
-    def nearest(tree, q):
+    def nearest(tree: _Tree, q: np.ndarray) -> int:
         nodes = np.asarray(tree[0])
         return int(np.argmin(np.abs(nodes - q).max(axis=1)))
 
-    def steer(q_from, q_to):
+    def steer(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
         d = q_to - q_from
         m = np.abs(d).max()
         return q_to if m <= step else q_from + d * (step / m)
 
-    def extend(tree, q):
+    def extend(tree: _Tree, q: np.ndarray) -> int | None:
         i = nearest(tree, q)
         q_new = steer(tree[0][i], q)
         if project is not None:
@@ -166,7 +179,7 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
         tree[1].append(i)
         return len(tree[0]) - 1
 
-    def branch(tree, i):
+    def branch(tree: _Tree, i: int) -> list[np.ndarray]:
         out = []
         while i >= 0:
             out.append(tree[0][i])
@@ -207,7 +220,7 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
                       kind="no_path")
 
 
-def _shortcut(path: np.ndarray, check, rng, step: float, tries: int = 60) -> np.ndarray:
+def _shortcut(path: np.ndarray, check: MotionCheck, rng: np.random.Generator, step: float, tries: int = 60) -> np.ndarray:
     """Random shortcuts (seeded): replace a stretch by a straight edge when that edge is free."""
     path = list(path)
     for _ in range(tries):
@@ -268,7 +281,7 @@ def _within_velocity(qs: np.ndarray, t: np.ndarray, vmax: np.ndarray) -> np.ndar
     return np.concatenate([[0.0], np.cumsum(dt * np.maximum(ratio, 1.0))])
 
 
-def _trapezoid(qs, s, vmax, amax):
+def _trapezoid(qs: np.ndarray, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
     """A trapezoidal profile in s scaled so that no joint exceeds its limits (conservative)."""
     dq_ds = np.abs(np.gradient(qs, s, axis=0)).max(axis=0) + 1e-12  # (n,)
     v = float(np.min(vmax / dq_ds))

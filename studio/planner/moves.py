@@ -7,6 +7,7 @@ Each returns its result or a ``Failure``; none raises for a planning failure.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,6 +15,13 @@ from .etiquette import impolite
 from .failures import Failure
 from .motion import PathResult, cartesian_path, interpolate_poses, joint_path, rrt_path
 from .presentation import object_pose
+
+if TYPE_CHECKING:
+    from ..config import HandoverConfig
+    from ..robots.ik import IKResult
+    from ..robots.model import Robot
+    from .context import Check, PlanContext
+    from .presentation import Presentation
 
 
 @dataclass(frozen=True)
@@ -54,12 +62,12 @@ def turn_angles(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip((tr - 1) / 2, -1.0, 1.0))
 
 
-def arm_ok(ctx, arm: str, Ts: np.ndarray, slack: float | None = None) -> np.ndarray:
+def arm_ok(ctx: PlanContext, arm: str, Ts: np.ndarray, slack: float | None = None) -> np.ndarray:
     """(N,) cheap pre-test of TCP poses Ts (N, 4, 4) for ``arm`` (``reach_pretest``)."""
     return reach_pretest(ctx.robot, ctx.hc, arm, Ts[:, :3, 3], Ts[:, :3, 2], slack)
 
 
-def reach_pretest(robot, hc, arm: str, P: np.ndarray, Z: np.ndarray, slack: float | None = None) -> np.ndarray:
+def reach_pretest(robot: Robot, hc: HandoverConfig, arm: str, P: np.ndarray, Z: np.ndarray, slack: float | None = None) -> np.ndarray:
     """(...) the planner's cheap reach pre-test of TCP positions P (..., 3) with approach axes Z
     (..., 3, or broadcastable): within ``hc.reach_margin`` of ``arm``'s reach sphere, its wrist
     point within that share of the wrist sphere (``Robot.wrist_sphere``), and approached from the
@@ -75,7 +83,7 @@ def reach_pretest(robot, hc, arm: str, P: np.ndarray, Z: np.ndarray, slack: floa
     return (dist <= hc.reach_margin * r) & (wrist <= hc.reach_margin * rw) & (facing > slack)
 
 
-def reach_shortfall(ctx, arm: str, Ts: np.ndarray) -> str:
+def reach_shortfall(ctx: PlanContext, arm: str, Ts: np.ndarray) -> str:
     """'' when some TCP pose of Ts (N, 4, 4) lies within ``arm``'s reach (``reach_margin`` of its
     reach sphere), else a sentence naming the nearest one's distance from the shoulder, the reach
     and how far to move the object."""
@@ -91,12 +99,12 @@ def reach_shortfall(ctx, arm: str, Ts: np.ndarray) -> str:
             f"{max(1, int(np.ceil((d[k] - reach) * 100)))} cm towards the {arm} shoulder")
 
 
-def ik_failure(res, stage: str, arm: str) -> Failure:
+def ik_failure(res: IKResult, stage: str, arm: str) -> Failure:
     """The Failure of an unsuccessful IKResult."""
     return Failure("out_of_reach" if res.out_of_reach else "no_ik", stage, arm, "IK: " + res.reason)
 
 
-def _seeds(ctx, arm: str, T: np.ndarray, n: int) -> list:
+def _seeds(ctx: PlanContext, arm: str, T: np.ndarray, n: int) -> list:
     """n joint vectors from the arm's IK seed table whose poses are near T, spread over the 48 nearest."""
     if n <= 0:
         return []
@@ -104,12 +112,13 @@ def _seeds(ctx, arm: str, T: np.ndarray, n: int) -> list:
     return list(near[:: max(1, len(near) // n)][:n])
 
 
-def _solve(ctx, arm, T, q_seed, iters):
+def _solve(ctx: PlanContext, arm: str, T: np.ndarray, q_seed: np.ndarray | None, iters: int | None) -> IKResult:
     return ctx.robot.ik(arm, T, q_seed=q_seed, timeout=ctx.mc.ik_safety, max_iters=iters)
 
 
-def ik_free(ctx, arm: str, T: np.ndarray, seed_q, check, stage: str, iters: int | None = None, tries: int = 3,
-            name: bool = True):
+def ik_free(ctx: PlanContext, arm: str, T: np.ndarray, seed_q: np.ndarray | None, check: Check, stage: str,
+            iters: int | None = None, tries: int = 3,
+            name: bool = True) -> tuple[np.ndarray | None, Failure | None]:
     """IK for T collision-free under ``check``: warm-started from seed_q, then from ``tries`` other
     seeds spread over the arm's seed-table poses nearest T (other IK branches: elbow out, …).
     (q, None) or (None, Failure at ``stage``); ``name=False``: a collision's detail is just
@@ -139,7 +148,8 @@ def ik_free(ctx, arm: str, T: np.ndarray, seed_q, check, stage: str, iters: int 
     return None, Failure(getattr(check, "last_kind", "collision"), stage, arm, why)
 
 
-def reach_pick(ctx, arm: str, T_pick: np.ndarray, check, tries: int = 3, iters: int | None = None):
+def reach_pick(ctx: PlanContext, arm: str, T_pick: np.ndarray, check: Check, tries: int = 3,
+               iters: int | None = None) -> tuple[PickReach | None, Failure | None]:
     """(PickReach, None) or (None, Failure) for a grasp at rest: IK at the pick and at the
     pre-grasp ``pre_grasp`` back from it, both collision-free under ``check``. IK branches are
     tried from home, then from ``tries`` seed-table poses near the pick; the first branch whose
@@ -175,7 +185,8 @@ def reach_pick(ctx, arm: str, T_pick: np.ndarray, check, tries: int = 3, iters: 
     return None, fail
 
 
-def present(ctx, arm: str, ori, pos: np.ndarray, T_obj_tcp: np.ndarray, q_seed, check, tries: int = 0):
+def present(ctx: PlanContext, arm: str, ori: Presentation, pos: np.ndarray, T_obj_tcp: np.ndarray, q_seed: np.ndarray | None,
+            check: Check, tries: int = 0) -> tuple[Presented | None, Failure | None]:
     """(Presented, None) at the first presentation position (in ``pos`` order) at which ``arm``
     holds the object in orientation ``ori`` collision-free, its receiver part toward the person's
     hand and its hazards away (``etiquette.impolite``), or (None, Failure) as found at the first
@@ -194,7 +205,7 @@ def present(ctx, arm: str, ori, pos: np.ndarray, T_obj_tcp: np.ndarray, q_seed, 
     return None, fail
 
 
-def start_failure(check, q, stage: str, arm: str) -> Failure | None:
+def start_failure(check: Check, q: np.ndarray, stage: str, arm: str) -> Failure | None:
     """A Failure when a segment's first configuration q already fails ``check`` (a path checks the
     samples after its start: the start was checked by the segment before, maybe under a looser
     check, e.g. the lift's before the handover's hazard check), else None."""
@@ -206,7 +217,8 @@ def path_failure(r: PathResult, stage: str, arm: str) -> Failure:
     return Failure(r.kind or "no_path", stage, arm, r.reason)
 
 
-def connect(ctx, arm: str, qa, qb, check, cart=None, free_end: bool = False) -> PathResult:
+def connect(ctx: PlanContext, arm: str, qa: np.ndarray, qb: np.ndarray, check: Check,
+            cart: tuple[np.ndarray, np.ndarray] | None = None, free_end: bool = False) -> PathResult:
     """A path from qa to qb: Cartesian between the given poses when ``cart`` = (Ta, Tb), else/then
     straight in joint space, then RRT-Connect under the call's budget. ``free_end``: the last
     segment of an arm (nothing was checked against qb but qb itself), so a free Cartesian path that
@@ -227,7 +239,7 @@ def connect(ctx, arm: str, qa, qb, check, cart=None, free_end: bool = False) -> 
     return _search(ctx, arm, qa, qb, check)
 
 
-def _search(ctx, arm, qa, qb, check) -> PathResult:
+def _search(ctx: PlanContext, arm: str, qa: np.ndarray, qb: np.ndarray, check: Check) -> PathResult:
     b = ctx.budget
     lo, hi = ctx.robot.joint_limits(arm)
     project = getattr(check, "project", None) if ctx.mc.constrained_search == "projection" else None
@@ -242,6 +254,6 @@ def _search(ctx, arm, qa, qb, check) -> PathResult:
     return r
 
 
-def cartesian(ctx, arm: str, Ta: np.ndarray, Tb: np.ndarray, q_start, check) -> PathResult:
+def cartesian(ctx: PlanContext, arm: str, Ta: np.ndarray, Tb: np.ndarray, q_start: np.ndarray, check: Check) -> PathResult:
     """A Cartesian path from Ta to Tb (lerp + slerp), IK warm-started from q_start."""
     return cartesian_path(ctx.robot, arm, interpolate_poses(Ta, Tb, ctx.mc), q_start, check, ctx.mc)

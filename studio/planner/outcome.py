@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..gc5 import TERMS
 from .failures import Failure, rank
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+
+    from ..gc5 import ScoredGrasps
+    from ..grasps import GraspCandidates
 
 
 @dataclass(frozen=True)
@@ -24,7 +31,7 @@ class UsedGrasp:
     role: str
 
 
-def used_grasp(arm: str, cands, scored, i: int, role: str) -> UsedGrasp:
+def used_grasp(arm: str, cands: GraspCandidates, scored: ScoredGrasps, i: int, role: str) -> UsedGrasp:
     """Candidate i of ``cands`` with its GC5 scores from ``scored``."""
     scores = {**{t: float(scored.terms[i, k]) for k, t in enumerate(TERMS)}, "total": float(scored.total[i])}
     return UsedGrasp(arm, cands.Ts_object_tcp[i], float(cands.widths[i]), cands.contacts[i], scores, role)
@@ -51,7 +58,7 @@ class Outcome:
         return self.failure is None
 
 
-def failed(failures, progress: int = 0) -> Outcome:
+def failed(failures: Iterable[Failure], progress: int = 0) -> Outcome:
     """The Outcome of a search that met ``failures`` (in the order met): the most informative leads."""
     ranked = rank(failures)
     if not ranked:

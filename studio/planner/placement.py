@@ -9,6 +9,8 @@ the most (counted with the planner's own grasp candidates and reach pre-test).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import trimesh
 
@@ -17,6 +19,11 @@ from ..errors import StudioError
 from ..geometry import make_T, rotation_about
 from ..objects import ObjectModel
 
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from ..scene import Box, Scene
+
 GRID_STEP = 0.03  # [m] candidate spots on the table top
 KEEP_BASE = 0.8  # the near-half centre is kept while its worst arm reaches this share of the best spot's grasps
 NEAR_BEST = 0.95  # else: the spot nearest it where the worst arm reaches this share of the best
@@ -24,7 +31,7 @@ MAX_HULL_FACES = 4000  # the resting-pose search takes a coarser hull past this 
 YAWS_DEG = (0.0, 90.0)  # [deg] the resting rotation as it is, and turned a quarter about the vertical
 
 
-def default_pose(scene, obj: ObjectModel, config: PlannerConfig | None = None, seed: int = 0) -> np.ndarray:
+def default_pose(scene: Scene, obj: ObjectModel, config: PlannerConfig | None = None, seed: int = 0) -> np.ndarray:
     """T_world_object (4, 4) at the scene's default spot for its robot: resting on the table top,
     upright (as modelled) when keep_upright, else in its most stable resting pose; on the table's
     near half, centred, as it lies, unless the arms reach clearly more of its grasps elsewhere or
@@ -49,7 +56,7 @@ def default_pose(scene, obj: ObjectModel, config: PlannerConfig | None = None, s
     return _resting_at(obj, rest, base, top)  # (not reached: the best option has a good spot)
 
 
-def reachable(scene, obj: ObjectModel, R: np.ndarray, spots: np.ndarray, config: PlannerConfig,
+def reachable(scene: Scene, obj: ObjectModel, R: np.ndarray, spots: np.ndarray, config: PlannerConfig,
               seed: int = 0) -> np.ndarray:
     """(S,) for the object resting with rotation R at each spot (S, 2): how many of its grasp
     candidates at rest the worst arm passes the planner's reach pre-test for (within
@@ -76,7 +83,7 @@ def reachable(scene, obj: ObjectModel, R: np.ndarray, spots: np.ndarray, config:
     return worst
 
 
-def on_table(scene, obj: ObjectModel, x: float, y: float, yaw_deg: float = 0.0) -> np.ndarray:
+def on_table(scene: Scene, obj: ObjectModel, x: float, y: float, yaw_deg: float = 0.0) -> np.ndarray:
     """T_world_object (4, 4) resting on the table top with its bounding-box centre over world (x, y),
     turned ``yaw_deg`` about the vertical from its resting rotation. Refuses a spot off the table."""
     t = _table(scene)
@@ -89,13 +96,13 @@ def on_table(scene, obj: ObjectModel, x: float, y: float, yaw_deg: float = 0.0) 
     return _resting_at(obj, R, np.array([x, y], float), _table_top(t))
 
 
-def _table(scene):
+def _table(scene: Scene) -> Box:
     if scene.table is None:
         raise StudioError("the scene has no table to place the object on; add it to the scene's objects")
     return scene.table
 
 
-def _table_top(t) -> float:
+def _table_top(t: Box) -> float:
     return float(t.center[2] + t.size[2] / 2)
 
 
@@ -105,7 +112,7 @@ def _rest_R(obj: ObjectModel) -> np.ndarray:
     return upright_rotation(obj.up) if obj.keep_upright else resting_rotation(obj)
 
 
-def upright_rotation(up) -> np.ndarray:
+def upright_rotation(up: ArrayLike) -> np.ndarray:
     """(3, 3) the smallest rotation that turns ``up`` (3,) onto world +z."""
     u = np.asarray(up, float) / np.linalg.norm(up)
     z = np.array([0, 0, 1.0])
@@ -116,7 +123,7 @@ def upright_rotation(up) -> np.ndarray:
     return rotation_about(axis / s, np.arctan2(s, c))[0]
 
 
-def _spots_on_table(t, obj: ObjectModel, R: np.ndarray) -> np.ndarray:
+def _spots_on_table(t: Box, obj: ObjectModel, R: np.ndarray) -> np.ndarray:
     """(S, 2) world xy on a GRID_STEP grid over the table top where the object's footprint fits."""
     v = obj.mesh.vertices @ R.T
     half = (v[:, :2].max(axis=0) - v[:, :2].min(axis=0)) / 2
@@ -136,7 +143,7 @@ def _resting_at(obj: ObjectModel, R: np.ndarray, xy: np.ndarray, top: float) -> 
     return make_T(R, p)
 
 
-def coarse_hull(hull, max_faces: int = MAX_HULL_FACES):
+def coarse_hull(hull: trimesh.Trimesh, max_faces: int = MAX_HULL_FACES) -> trimesh.Trimesh:
     """A convex hull of at most ``max_faces`` faces: the hull of one of ``hull``'s vertices per cell
     of a grid made coarser until it fits (inside the true hull, within a cell of it)."""
     n = 64

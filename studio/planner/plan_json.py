@@ -10,13 +10,24 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import TYPE_CHECKING, Annotated, Any, Optional
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..errors import ConfigError, StudioError, format_pydantic_error
 from ..schema import F, Vec3
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Mapping
+
+    from numpy.typing import ArrayLike
+
+    from ..config import PlannerConfig
+    from ..objects import ObjectModel
+    from ..scene import Scene
+    from .handover import HandoverPlan
 
 SCHEMA_VERSION = "1.3"  # 1.3: the robot's content sha256; 1.2: the scene and the robot base named; 1.1: typed
 #                         funnel stages and failures
@@ -146,7 +157,7 @@ class PlanDoc(_M):
 
     @model_validator(mode="before")
     @classmethod
-    def _upgrade(cls, raw):
+    def _upgrade(cls, raw: Any) -> Any:
         """A 1.0 document's funnel ({stage, counts: {id: n}, entered, survived, died}) as 1.1 stages
         (it is then a 1.1 document; 1.1 is read as it is: its scene and robot base are None)."""
         if isinstance(raw, dict) and raw.get("schema_version") == "1.0" and isinstance(raw.get("funnel"), list):
@@ -154,7 +165,7 @@ class PlanDoc(_M):
         return raw
 
 
-def _stage_1_0(f):
+def _stage_1_0(f: Any) -> Any:
     if not isinstance(f, dict) or "stage" not in f:
         return f
     counts = f.get("counts") if isinstance(f.get("counts"), dict) else {}
@@ -163,11 +174,11 @@ def _stage_1_0(f):
             "counts": [{"id": k, "label": k.replace("_", " "), "n": v} for k, v in counts.items()]}
 
 
-def _r(a, nd=9):
+def _r(a: ArrayLike, nd: int = 9) -> Any:
     return np.round(np.asarray(a, float), nd).tolist()
 
 
-def _clean(x):
+def _clean(x: Any) -> Any:
     """JSON-safe: numpy scalars and arrays to lists, NaN/inf to None."""
     if isinstance(x, dict):
         return {str(k): _clean(v) for k, v in x.items()}
@@ -197,7 +208,7 @@ def versions() -> dict[str, str]:
     return out
 
 
-def plan_document(plan, include_timing: bool = True) -> PlanDoc:
+def plan_document(plan: HandoverPlan, include_timing: bool = True) -> PlanDoc:
     """The plan as a validated PlanDoc. ``include_timing=False`` leaves wall-clock times out (for
     byte-identical output across runs)."""
     g = [GraspDoc(arm=u.arm, role=u.role, T_object_tcp=_r(u.T_object_tcp), width=round(float(u.width), 9),
@@ -236,11 +247,11 @@ def with_timing(text: str, timing: dict) -> str:
     return doc.model_copy(update={"timing": dict(timing.get("timing", {})), "funnel": funnel}).model_dump_json(indent=1) + "\n"
 
 
-def plan_json(plan, include_timing: bool = True) -> str:
+def plan_json(plan: HandoverPlan, include_timing: bool = True) -> str:
     return plan_document(plan, include_timing).model_dump_json(indent=1)
 
 
-def write_plan(path, plan, include_timing: bool = True) -> Path:
+def write_plan(path: str | os.PathLike, plan: HandoverPlan, include_timing: bool = True) -> Path:
     """Write the plan JSON atomically (temp file, fsync, rename)."""
     from ..objects import atomic_write_text
 
@@ -249,7 +260,7 @@ def write_plan(path, plan, include_timing: bool = True) -> Path:
     return path
 
 
-def load_plan(path_or_text) -> PlanDoc:
+def load_plan(path_or_text: str | os.PathLike) -> PlanDoc:
     """A plan JSON (path or text) back as a PlanDoc; bad documents raise ConfigError saying what."""
     text = str(path_or_text)
     p = Path(text) if len(text) < 4096 and not text.lstrip().startswith("{") else None
@@ -269,7 +280,7 @@ def load_plan(path_or_text) -> PlanDoc:
         raise ConfigError(format_pydantic_error(str(p or "plan"), e)) from None
 
 
-def file_sha256(path) -> str:
+def file_sha256(path: str | os.PathLike | None) -> str:
     """The sha256 (hex) of a file's bytes; '' when there is no file (an in-memory scene)."""
     import hashlib
 
@@ -277,7 +288,8 @@ def file_sha256(path) -> str:
     return hashlib.sha256(p.read_bytes()).hexdigest() if p is not None and p.is_file() else ""
 
 
-def plan_scene(doc: PlanDoc, objects=None, config=None):
+def plan_scene(doc: PlanDoc, objects: Mapping[str, ObjectModel] | None = None, config: PlannerConfig | None = None
+               ) -> tuple[Scene | None, ObjectModel | None, str, str]:
     """The scene as the plan had it: (scene, object model, why no scene, why no model), a missing
     one None with its reason. The scene the plan names (with the plan's robot where the scene puts
     robots), the person where ``T_world_human`` says, the object (when its model is found) at
@@ -303,7 +315,8 @@ def plan_scene(doc: PlanDoc, objects=None, config=None):
     return sc, model, why, model_why
 
 
-def _object_model(doc: PlanDoc, scene, objects, config):
+def _object_model(doc: PlanDoc, scene: Scene, objects: Mapping[str, ObjectModel] | None, config: PlannerConfig | None
+                  ) -> tuple[ObjectModel | None, str]:
     """(model, '') or (None, why): the scene's object of the plan's name, else by name (also without
     the '_planned' that the planner adds to a library object that shares a scene object's name)."""
     from ..errors import UnknownNameError
@@ -312,7 +325,7 @@ def _object_model(doc: PlanDoc, scene, objects, config):
     name, why = doc.object.name, ""
     if scene is not None and any(o.name == name for o in scene.objects):
         return scene.object(name).model, ""
-    def by_name(x):  # a library or workspace name, never a path the plan names
+    def by_name(x: str) -> ObjectModel:  # a library or workspace name, never a path the plan names
         if x not in list_objects():
             raise UnknownNameError("object", x, list_objects())
         return load_object(x, config=config)
@@ -329,7 +342,7 @@ def _object_model(doc: PlanDoc, scene, objects, config):
     return None, why
 
 
-def _placed(doc: PlanDoc, scene, model):
+def _placed(doc: PlanDoc, scene: Scene, model: ObjectModel | None) -> tuple[Scene | None, str]:
     """(scene, '') with the person and the object (when its model is known) placed as the plan
     says, or (None, why)."""
     from ..scene import scene_with
@@ -344,7 +357,7 @@ def _placed(doc: PlanDoc, scene, model):
         return None, f"the plan's object or person cannot be placed in scene {scene.name!r}: {exc}"
 
 
-def validate_plan(doc: PlanDoc, config=None) -> list[str]:
+def validate_plan(doc: PlanDoc, config: PlannerConfig | None = None) -> list[str]:
     """The messages of the referee's failed checks (``planner.referee``): [] when the plan is sound.
     A failed or empty plan is not sound."""
     from .referee import referee

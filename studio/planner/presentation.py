@@ -11,12 +11,16 @@ vertical (a book stays readable).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..geometry import any_perpendicular, make_T, rotation_about, unit
 from ..human import default_direction
 from ..objects import ObjectModel
+
+if TYPE_CHECKING:
+    from ..scene import Human
 
 
 @dataclass(frozen=True)
@@ -63,14 +67,14 @@ def orientations(obj: ObjectModel, d_world: np.ndarray) -> list[Presentation]:
     return out
 
 
-def _make(R, d_world, u_obj, label, yaw_deg=0.0):
+def _make(R: np.ndarray, d_world: np.ndarray, u_obj: np.ndarray, label: str, yaw_deg: float = 0.0) -> Presentation:
     """Etiquette: how vertical the object's up ends (a book readable), less for a turned yaw."""
     z = np.array([0, 0, 1.0])
     upright = 0.5 + 0.5 * float((R @ u_obj) @ z)
     return Presentation(R, R.T @ d_world, R.T @ z, upright * (1 - abs(yaw_deg) / 180.0), label)
 
 
-def positions(human, n_side: int = 1) -> np.ndarray:
+def positions(human: Human, n_side: int = 1) -> np.ndarray:
     """Points (P, 3) in the handover region, its centre first, then a grid (n_side per half axis)."""
     r = human.region
     pts = [r.center]

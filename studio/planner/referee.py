@@ -16,6 +16,7 @@ empty plan is not ok.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,11 +24,19 @@ from .etiquette import carried_tilts, facing_angles, hazard_toward, held_segment
 from .plan_json import READABLE, SCHEMA_VERSION, PlanDoc, file_sha256
 from .replay import Replay, recovered_base, replay
 
+if TYPE_CHECKING:
+    from collections.abc import Callable, Iterable, Mapping
+
+    from ..config import PlannerConfig
+    from ..objects import ObjectModel
+    from ..robots.collision import CollisionChecker
+    from .replay import Seg
+
 STATUS = "plan status"
 VEL_TOL = 1e-3  # relative: the velocity limits as TOPP-RA meets them, written to 9 digits
 EPS = 1e-9
 C_TOL = 0.002  # [m] C counts as on a part within this, as the planner snaps it (``human._snap``)
-CHECKS: list = []  # in the order they run and print (``_check`` registers them)
+CHECKS: list[Callable[[Replay], Check]] = []  # in the order they run and print (``_check`` registers them)
 
 
 @dataclass(frozen=True)
@@ -58,7 +67,8 @@ class Verdict:
         return tuple(c for c in self.checks if not c.ok)
 
 
-def referee(doc: PlanDoc, config=None, objects=None) -> Verdict:
+def referee(doc: PlanDoc, config: PlannerConfig | None = None, objects: Mapping[str, ObjectModel] | None = None
+            ) -> Verdict:
     """Judge a plan document. ``config``: the planner config (default ``configs/planner.yaml``);
     ``objects``: name -> ObjectModel for objects outside the library (the data store's uploads).
     Raises UnknownNameError only for a robot this studio does not have."""
@@ -67,11 +77,12 @@ def referee(doc: PlanDoc, config=None, objects=None) -> Verdict:
     return Verdict(checks, all(c.ok for c in checks))
 
 
-def _check(name: str, limit, judged: str = ""):
+def _check(name: str, limit: str | Callable[[PlannerConfig], str], judged: str = ""
+           ) -> Callable[[Callable[[Replay], tuple]], Callable[[Replay], Check]]:
     """Register ``f(r) -> (ok, figure, detail[, limit])`` as a check. ``limit``: a text, or config -> text.
     ``judged`` ('grasps' | 'presentation'): an etiquette check, failed without the object model and
     passed when there is no grasp (or nothing presented) to judge."""
-    def register(f):
+    def register(f: Callable[[Replay], tuple]) -> Callable[[Replay], Check]:
         def run(r: Replay) -> Check:
             ok, figure, detail, *lim = (judged and _nothing_to_judge(r, judged)) or f(r)
             lim = lim[0] if lim else limit(r.config) if callable(limit) else limit
@@ -82,7 +93,7 @@ def _check(name: str, limit, judged: str = ""):
     return register
 
 
-def _nothing_to_judge(r: Replay, judged: str):
+def _nothing_to_judge(r: Replay, judged: str) -> tuple | None:
     if not r.doc.grasps:
         return True, None, "no grasp: nothing to check"
     if r.model is None:
@@ -92,14 +103,14 @@ def _nothing_to_judge(r: Replay, judged: str):
     return None
 
 
-def _worst(pairs):
+def _worst(pairs: Iterable[tuple[float, str]]) -> tuple[float, str]:
     """(figure, where) of the largest figure among (figure, where) pairs; (0, '') when there are none."""
     return max(pairs, key=lambda p: p[0], default=(0.0, ""))
 
 
 # ---- the document and the robot -------------------------------------------------------------------
 @_check("schema version", SCHEMA_VERSION)
-def _schema(r: Replay):
+def _schema(r: Replay) -> tuple:
     v = r.doc.schema_version
     older = {"1.1": "it names neither its scene, its robot base nor its robot's content",
              "1.2": "it does not pin its robot's content (sha256)"}
@@ -108,19 +119,19 @@ def _schema(r: Replay):
 
 
 @_check(STATUS, "ok, ≥ 1 segment")
-def _status(r: Replay):
+def _status(r: Replay) -> tuple:
     d = r.doc
     why = (d.reason or "not ok") if d.status != "ok" else ("" if d.segments else "an 'ok' plan without segments")
     return not why, f"{d.status}, {len(d.segments)} segments", why
 
 
 @_check("segments well-formed [bad]", "0")
-def _shapes(r: Replay):
+def _shapes(r: Replay) -> tuple:
     return not r.malformed, len(r.malformed), "; ".join(r.malformed[:3])
 
 
 @_check("robot and its base [m]", lambda c: f"≤ {c.motion.fk_tol:g}")
-def _base(r: Replay):
+def _base(r: Replay) -> tuple:
     rb = r.robot
     joints = {a: list(rb.arm_info(a).joints) for a in rb.arms}
     if r.doc.robot.arms != joints:
@@ -144,7 +155,7 @@ def _base(r: Replay):
 
 
 @_check("FK replay [m]", lambda c: f"≤ {c.motion.fk_tol:g}")
-def _fk(r: Replay):
+def _fk(r: Replay) -> tuple:
     err, where = _worst((float(np.abs(r.robot.fk(s.arm, q) - s.T[i]).max()), f"{s.at} sample {i}")
                         for s in r.segs for i, q in enumerate(s.q))
     how = "" if r.base is not None else " (from the base that the first sample implies)"
@@ -154,7 +165,7 @@ def _fk(r: Replay):
 
 
 @_check("time increasing [s, least step]", "≥ 0")
-def _time(r: Replay):
+def _time(r: Replay) -> tuple:
     steps, last = [], None
     for s in r.segs:
         if last is not None and s.t[0] < last - EPS:
@@ -166,14 +177,14 @@ def _time(r: Replay):
 
 
 @_check("joint steps [rad]", lambda c: f"≤ {c.motion.max_joint_step:g}")
-def _steps(r: Replay):
+def _steps(r: Replay) -> tuple:
     big, where = _worst((float(np.abs(np.diff(s.q, axis=0)).max()), s.at) for s in r.segs if len(s.q) > 1)
     ok = big <= r.config.motion.max_joint_step
     return ok, big, "" if ok else f"a joint step of {big:.3f} rad in {where}"
 
 
 @_check("continuity of segments [rad]", lambda c: f"≤ {c.motion.max_joint_step:g}")
-def _continuity(r: Replay):
+def _continuity(r: Replay) -> tuple:
     """Each arm starts a segment where it last was (at home before its first): an arm that does not
     move holds its last configuration."""
     last, jumps = {a: r.robot.home(a) for a in r.robot.arms}, []
@@ -186,8 +197,8 @@ def _continuity(r: Replay):
 
 
 @_check("joint limits [rad beyond]", "≤ 0")
-def _limits(r: Replay):
-    def beyond(s):
+def _limits(r: Replay) -> tuple:
+    def beyond(s: Seg) -> float:
         lo, hi = r.robot.joint_limits(s.arm)
         return max(float(np.maximum(lo - s.q, s.q - hi).max()), 0.0)
 
@@ -196,8 +207,8 @@ def _limits(r: Replay):
 
 
 @_check("joint velocity [× limit]", f"≤ {1 + VEL_TOL:g}")
-def _velocity(r: Replay):
-    def rate(s):  # (N-1, dof) |Δq| / Δt [rad/s]; a move in no time is infinitely fast
+def _velocity(r: Replay) -> tuple:
+    def rate(s: Seg) -> np.ndarray:  # (N-1, dof) |Δq| / Δt [rad/s]; a move in no time is infinitely fast
         dq, dt = np.abs(np.diff(s.q, axis=0)), np.diff(s.t)[:, None]
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(dq > EPS, np.where(dt > 0, dq / dt, np.inf), 0.0)
@@ -210,7 +221,7 @@ def _velocity(r: Replay):
 
 # ---- the scene ----------------------------------------------------------------------------------
 @_check("scene file [sha256]", "the plan's")
-def _scene(r: Replay):
+def _scene(r: Replay) -> tuple:
     d = r.doc.scene
     if r.scene is None:
         return False, None, r.scene_why
@@ -224,7 +235,7 @@ def _scene(r: Replay):
 
 
 @_check("collisions [samples]", "0")
-def _collisions(r: Replay):
+def _collisions(r: Replay) -> tuple:
     if not r.segs:
         return True, 0, "no samples"
     if r.scene is None or r.model is None:
@@ -235,7 +246,7 @@ def _collisions(r: Replay):
     return not hits, len(hits), f"{n} samples against scene {r.scene.name!r}{first}"
 
 
-def _replay_collisions(r: Replay):
+def _replay_collisions(r: Replay) -> tuple[list[str], int]:
     """([where] of each colliding sample, samples checked). The other arms hold their last
     configuration and opening (at home, with the opening their first segment starts with, before
     they move); the object lies at rest until a hand grips it, then moves with the hand that holds
@@ -245,10 +256,10 @@ def _replay_collisions(r: Replay):
 
     sc, name, robot = r.scene, r.doc.object.name, r.scene.robot
     T_tcp_obj = {g.arm: np.linalg.inv(np.asarray(g.T_object_tcp, float)) for g in r.doc.grasps}
-    checkers = {None: CollisionChecker(robot, sc.world_shapes())}
+    checkers: dict[tuple[str, bool] | None, CollisionChecker] = {None: CollisionChecker(robot, sc.world_shapes())}
     world, geo = sc.world_shapes(exclude=(name,)), object_bvh(r.model)
 
-    def checker(holder, lift: bool):
+    def checker(holder: str | None, lift: bool) -> CollisionChecker:
         if holder not in T_tcp_obj:
             return checkers[None]
         if (holder, lift) not in checkers:
@@ -279,7 +290,7 @@ def _replay_collisions(r: Replay):
     return hits, n
 
 
-def _colliding(ck, Q) -> list[int]:
+def _colliding(ck: CollisionChecker, Q: np.ndarray) -> list[int]:
     """Indices of every configuration of Q (N, nq) in collision."""
     out, start = [], 0
     while start < len(Q) and (k := ck.first_collision(Q[start:])) >= 0:
@@ -295,7 +306,7 @@ def _angles(r: Replay) -> tuple[float | None, float | None]:
 
 
 @_check("fingers off receiver/functional [contacts]", "0", judged="grasps")
-def _fingers(r: Replay):
+def _fingers(r: Replay) -> tuple:
     hits = []
     for g in r.doc.grasps:
         for p in r.model.parts_with_role("receiver", "functional"):
@@ -306,7 +317,7 @@ def _fingers(r: Replay):
 
 
 @_check("receiver toward the hand [deg]", "< 90", judged="presentation")
-def _receiver(r: Replay):
+def _receiver(r: Replay) -> tuple:
     if not r.model.parts_with_role("receiver"):
         return True, None, "no receiver part"
     a = _angles(r)[0]
@@ -314,7 +325,7 @@ def _receiver(r: Replay):
 
 
 @_check("hazards away from the hand [deg]", "> 90", judged="presentation")
-def _hazards(r: Replay):
+def _hazards(r: Replay) -> tuple:
     if not r.model.parts_with_role("hazard"):
         return True, None, "no hazard part"
     a = _angles(r)[1]
@@ -341,7 +352,7 @@ def _hazard_samples(r: Replay) -> tuple[str, str]:
 
 
 @_check("upright while held [deg]", lambda c: f"≤ {c.handover.upright_tol_deg:g}", judged="grasps")
-def _upright(r: Replay):
+def _upright(r: Replay) -> tuple:
     if not r.model.keep_upright:
         return True, None, "not keep_upright"
     tilts = carried_tilts(r.doc_segments, r.doc.grasps, r.model.up)
@@ -354,7 +365,7 @@ def _upright(r: Replay):
 
 
 @_check("human grasp C on receiver [m off]", f"≤ {C_TOL:g}", judged="grasps")
-def _human_grasp(r: Replay):
+def _human_grasp(r: Replay) -> tuple:
     from ..human import box_distance
 
     rec, C = r.model.parts_with_role("receiver"), r.doc.human_grasp.point_object

@@ -5,12 +5,21 @@ the others are not), the scene rebuilt from the plan and the object model, the p
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import UnknownNameError
 from .etiquette import held_segments
 from .plan_json import PlanDoc, plan_scene
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+
+    from ..config import PlannerConfig
+    from ..objects import ObjectModel
+    from ..robots.model import Robot
+    from ..scene import Scene
 
 
 @dataclass(frozen=True)
@@ -35,14 +44,14 @@ class Replay:
     not), the rebuilt scene and the object model (or why there is none), the presented pose."""
 
     doc: PlanDoc
-    config: object
-    robot: object
+    config: PlannerConfig
+    robot: Robot
     base: np.ndarray | None
     segs: tuple
     malformed: tuple
-    scene: object
+    scene: Scene | None
     scene_why: str
-    model: object
+    model: ObjectModel | None
     model_why: str
     presented: np.ndarray | None  # T_world_object (4, 4) where the motion leaves the object
 
@@ -51,7 +60,7 @@ class Replay:
         return [self.doc.segments[s.k] for s in self.segs]
 
 
-def replay(doc: PlanDoc, config=None, objects=None) -> Replay:
+def replay(doc: PlanDoc, config: PlannerConfig | None = None, objects: Mapping[str, ObjectModel] | None = None) -> Replay:
     from ..config import load_planner_config
     from ..robots import load_named_robot
 
@@ -75,7 +84,7 @@ def replay(doc: PlanDoc, config=None, objects=None) -> Replay:
                    tuple(malformed), scene, scene_why, model, model_why, presented)
 
 
-def segments(doc: PlanDoc, robot):
+def segments(doc: PlanDoc, robot: Robot) -> tuple[list[Seg], list[str]]:
     segs, bad = [], []
     for k, s in enumerate(doc.segments):
         T, t = np.asarray(s.T_world_tcp, float).reshape(-1, 4, 4), np.asarray(s.t, float)
@@ -91,7 +100,7 @@ def segments(doc: PlanDoc, robot):
     return segs, bad
 
 
-def recovered_base(robot, segs) -> np.ndarray | None:
+def recovered_base(robot: Robot, segs: Sequence[Seg]) -> np.ndarray | None:
     """T_world_base implied by the first sample: T_world_tcp @ T_tcp_base."""
     if not segs:
         return None

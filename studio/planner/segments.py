@@ -8,11 +8,21 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .motion import Segment, joint_path, time_parameterize
 from .moves import backed, cartesian, connect, path_failure, raised
+
+if TYPE_CHECKING:
+    from typing import TypeAlias
+
+    from ..robots.model import Robot
+    from .context import Check, PlanContext
+    from .failures import Failure
+
+    Segments: TypeAlias = "tuple[tuple[Segment, ...] | None, Failure | None]"  # (segments, None) or (None, why)
 
 
 @dataclass(frozen=True)
@@ -29,8 +39,8 @@ class PickMotion:
     q_lift: np.ndarray
     opening: float
     width: float
-    check_open: object
-    check_lift: object
+    check_open: Check
+    check_lift: Check
 
     @property
     def key(self) -> tuple:
@@ -38,11 +48,13 @@ class PickMotion:
         return pick_key(self.arm, self.T_pick, self.q_pre, self.q_pick, self.q_lift, self.opening, self.width)
 
 
-def pick_key(arm, T_pick, q_pre, q_pick, q_lift, opening, width) -> tuple:
+def pick_key(arm: str, T_pick: np.ndarray, q_pre: np.ndarray, q_pick: np.ndarray, q_lift: np.ndarray, opening: float,
+             width: float) -> tuple:
     return ("pick", arm, T_pick.tobytes(), q_pre.tobytes(), q_pick.tobytes(), q_lift.tobytes(), opening, width)
 
 
-def segment(ctx, kind: str, arm: str, qs: np.ndarray, opening, t0: float, planner: str) -> Segment:
+def segment(ctx: PlanContext, kind: str, arm: str, qs: np.ndarray, opening: float | np.ndarray, t0: float,
+            planner: str) -> Segment:
     """A segment through the joint samples qs (K, n), timed from t0 [s]; opening [m] scalar or (K,)."""
     a = ctx.robot.arm_info(arm)
     t = time_parameterize(qs, a.velocity, a.acceleration) + t0
@@ -52,14 +64,14 @@ def segment(ctx, kind: str, arm: str, qs: np.ndarray, opening, t0: float, planne
     return Segment(kind, arm, t, np.asarray(qs), grip, Ts, planner)
 
 
-def hold(robot, kind: str, arm: str, q, g_from: float, g_to: float, t0: float, duration: float = 0.5,
+def hold(robot: Robot, kind: str, arm: str, q: np.ndarray, g_from: float, g_to: float, t0: float, duration: float = 0.5,
          n: int = 6) -> Segment:
     """The arm stays at q while its gripper goes from g_from to g_to [m] (grip, release)."""
     return Segment(kind, arm, t0 + np.linspace(0, duration, n), np.repeat(q[None], n, axis=0),
                    np.linspace(g_from, g_to, n), np.repeat(robot.fk(arm, q)[None], n, axis=0), "hold")
 
 
-def pick_segments(ctx, pm: PickMotion, q_home: np.ndarray):
+def pick_segments(ctx: PlanContext, pm: PickMotion, q_home: np.ndarray) -> Segments:
     """(move, approach, decide_grasp_site, grip, lift) for one grasp at rest, or (None, Failure).
     They depend only on the grasp and its IK solutions, not on where the object goes next, so they
     are computed once per planning call and reused by every presentation and mid-air pose that uses
@@ -75,7 +87,7 @@ def pick_segments(ctx, pm: PickMotion, q_home: np.ndarray):
     return out
 
 
-def _pick_segments(ctx, pm: PickMotion, q_home: np.ndarray):
+def _pick_segments(ctx: PlanContext, pm: PickMotion, q_home: np.ndarray) -> Segments:
     robot, arm, chk = ctx.robot, pm.arm, pm.check_open
     T_pre, T_near = backed(pm.T_pick, ctx.hc.pre_grasp), backed(pm.T_pick, ctx.hc.near)
     r = connect(ctx, arm, q_home[robot.arm_info(arm).idx], pm.q_pre, chk)
@@ -104,8 +116,8 @@ def _pick_segments(ctx, pm: PickMotion, q_home: np.ndarray):
     return tuple(segs), None
 
 
-def arm_segments(ctx, pm: PickMotion, q_home: np.ndarray, q_to: np.ndarray, T_to_tcp: np.ndarray, check_carry,
-                 free_end: bool = False, kind: str = "handover"):
+def arm_segments(ctx: PlanContext, pm: PickMotion, q_home: np.ndarray, q_to: np.ndarray, T_to_tcp: np.ndarray,
+                 check_carry: Check, free_end: bool = False, kind: str = "handover") -> Segments:
     """The six segments of one arm, or (None, Failure): the pick part (``pick_segments``), then
     the carry (``kind``) to ``q_to`` — ``free_end``: or to wherever a free Cartesian path reaches
     T_to_tcp (see ``moves.connect``)."""
@@ -122,7 +134,7 @@ def arm_segments(ctx, pm: PickMotion, q_home: np.ndarray, q_to: np.ndarray, T_to
     return (*segs, segment(ctx, kind, pm.arm, r.q, pm.width, segs[-1].t[-1], r.planner)), None
 
 
-def held_at_end(ctx, seg: Segment, T_obj_tcp: np.ndarray) -> np.ndarray:
+def held_at_end(ctx: PlanContext, seg: Segment, T_obj_tcp: np.ndarray) -> np.ndarray:
     """The object's pose at the end of a segment, where FK puts it: the presentation target within
     the IK tolerance (1e-5), and exactly what the plan's replay shows, also when the segment ended
     on another IK branch than the presentation's (``moves.connect``'s free end)."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,6 +24,10 @@ from ..moves import Presented, backed, cartesian, connect, ik_free, path_failure
 from ..outcome import Outcome, used_grasp
 from ..segments import PickMotion, arm_segments, held_at_end, hold, segment
 from .sets import HandOrder, Held, Taker
+
+if TYPE_CHECKING:
+    from ...robots.model import Robot
+    from ..context import Check, PlanContext
 
 
 @dataclass(frozen=True)
@@ -48,7 +53,7 @@ def _hand(k: int, arm: str) -> str:
     return f"hand {k} ({arm})"
 
 
-def _with(q_home, robot, **arms) -> np.ndarray:
+def _with(q_home: np.ndarray, robot: Robot, **arms: np.ndarray) -> np.ndarray:
     q = q_home.copy()
     for arm, qa in arms.items():
         q[robot.arm_info(arm).idx] = qa
@@ -95,7 +100,7 @@ class _MidAir:
     ck2: CollisionChecker
 
 
-def exchange(ctx, o: HandOrder, T_mid: np.ndarray, pair: Pair) -> Outcome | Failure:
+def exchange(ctx: PlanContext, o: HandOrder, T_mid: np.ndarray, pair: Pair) -> Outcome | Failure:
     """All segments of both hands for ``pair`` at the mid-air pose T_mid (4, 4), or the first Failure."""
     h = _Hands.of(o, pair)
     at = _at_midair(ctx, o, T_mid, pair, h)
@@ -116,7 +121,7 @@ def exchange(ctx, o: HandOrder, T_mid: np.ndarray, pair: Pair) -> Outcome | Fail
     return out
 
 
-def _at_midair(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands) -> _MidAir | Failure:
+def _at_midair(ctx: PlanContext, o: HandOrder, T_mid: np.ndarray, pair: Pair, h: _Hands) -> _MidAir | Failure:
     """Hand 1's back-off pose, hand 2's presentation, hand 2 coming in and hand 1's retreat."""
     robot, a1, a2, q_home = ctx.robot, o.a1, o.a2, o.q_home
     q_mid1, q_mid2, i2, j = pair.held.q_mid, pair.q_mid2, pair.taker.i, pair.taker.j
@@ -156,7 +161,7 @@ def _at_midair(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands) -> _MidAir | Fai
     return _MidAir(ret, r_ret, shown, q_pre2, r_app, r_dec, chk2_open, chk_carry1, ck2)
 
 
-def _hand2(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands, at: _MidAir, segs: list) -> Outcome | Failure:
+def _hand2(ctx: PlanContext, o: HandOrder, T_mid: np.ndarray, pair: Pair, h: _Hands, at: _MidAir, segs: list) -> Outcome | Failure:
     """After hand 1's transfer: hand 2's move, approach, decide_grasp_site and grip, hand 1's
     release and retreat, hand 2's handover."""
     robot, a1, a2 = ctx.robot, o.a1, o.a2
@@ -187,7 +192,7 @@ def _hand2(ctx, o: HandOrder, T_mid, pair: Pair, h: _Hands, at: _MidAir, segs: l
                    T_world_object_midair=T_mid, human_grasp_point_object=s2.human.C[i2])
 
 
-def _back_off(ctx, a1: str, T_held: np.ndarray, q_mid1, chk_ret) -> _Retreat | Failure:
+def _back_off(ctx: PlanContext, a1: str, T_held: np.ndarray, q_mid1: np.ndarray, chk_ret: Check) -> _Retreat | Failure:
     """Hand 1's back-off pose at mid-air: ``retreat`` (then 6, 4 cm) back along its approach axis,
     8 cm up, or 8 cm towards its own shoulder; else a joint path back to home."""
     robot = ctx.robot
@@ -209,7 +214,8 @@ def _back_off(ctx, a1: str, T_held: np.ndarray, q_mid1, chk_ret) -> _Retreat | F
     return _Retreat(None, robot.home(a1), r0)
 
 
-def _come_in(ctx, a2: str, T_mid2: np.ndarray, q_mid2, chk2_open):
+def _come_in(ctx: PlanContext, a2: str, T_mid2: np.ndarray, q_mid2: np.ndarray, chk2_open: Check
+             ) -> tuple[np.ndarray, PathResult, PathResult] | Failure:
     """Hand 2's pre-grasp (``pre_grasp``, then 6, 4 cm back), approach and decide_grasp_site at
     mid-air: (q_pre2, approach path, decide path) or the Failure."""
     hc = ctx.hc

@@ -7,17 +7,29 @@ hold it (the arms crowd less) and, last among equals, picks whose move needs a j
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ...geometry import obb_overlap
 from ...grasps.hand import box_geometry
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
-def gripper_clash(c1, i1: np.ndarray, g1, c2, i2: np.ndarray, g2) -> np.ndarray:
+    from ...config import GripperSpec
+    from ...grasps import GraspCandidates
+    from ..context import PlanContext
+    from .sets import HandOrder, Held, Taker
+
+
+def gripper_clash(c1: GraspCandidates, i1: np.ndarray, g1: GripperSpec, c2: GraspCandidates, i2: np.ndarray,
+                  g2: GripperSpec) -> np.ndarray:
     """(n1, n2) True where the two grippers' boxes overlap in the object frame (hand 1 closed at
     its width, hand 2 open), vectorised SAT tests."""
 
-    def boxes(c, idx, g, opening):
+    def boxes(c: GraspCandidates, idx: np.ndarray, g: GripperSpec, opening: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         centres, half = box_geometry(g, opening)  # (n, 3, 3) TCP frame, (3, 3)
         T = c.Ts_object_tcp[idx]
         world = np.einsum("nij,nkj->nki", T[:, :3, :3], centres) + T[:, None, :3, 3]
@@ -38,7 +50,7 @@ def gripper_clash(c1, i1: np.ndarray, g1, c2, i2: np.ndarray, g2) -> np.ndarray:
     return clash
 
 
-def pair_order(ctx, o, held, takers, straight: dict) -> np.ndarray:
+def pair_order(ctx: PlanContext, o: HandOrder, held: Sequence[Held], takers: Sequence[Taker], straight: dict) -> np.ndarray:
     """Flat indices into the (len(held), len(takers)) pair grid, best first (stable)."""
     hc = ctx.hc
     i1s = np.array([h.pick.i for h in held])

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..etiquette import hazard_toward
 from ..presentation import object_pose
+
+if TYPE_CHECKING:
+    from ..context import PlanContext
 
 HUMANOID_REACH = 0.734  # [m] the humanoid's reach sphere, which the pose distances below were measured on
 _RX = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0.0]])
@@ -16,7 +21,7 @@ _RZ = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
 _SPOTS = ((0.40, -0.10), (0.36, -0.15), (0.44, -0.05))
 
 
-def midair_poses(ctx) -> list[np.ndarray]:
+def midair_poses(ctx: PlanContext) -> list[np.ndarray]:
     """T_world_object (4, 4) candidates: on the robot's midline 0.36–0.44 m ahead of and 0.05–0.15 m
     below the shoulders, in four object orientations (as at rest, turned 90° about z, x and y — a
     keep_upright object in the four that keep it upright: as at rest and turned 90°, 180° and 270°

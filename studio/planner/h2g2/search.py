@@ -7,6 +7,7 @@ check), then the exchange motions of the best few pairs.
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,13 @@ from .exchange import Pair, exchange
 from .pairs import gripper_clash, pair_order
 from .poses import midair_poses
 from .sets import HandOrder, hand_order, hold_at_midair, pick_set, takers
+
+if TYPE_CHECKING:
+    from collections.abc import Generator, Sequence
+
+    from ...funnel import Stage
+    from ..context import PlanContext
+    from .sets import Held, Pick, Taker
 
 COUNTS = (("set1_candidates", "set 1: candidates at rest"),
           ("set1_gc5_without_functionality_manners", "set 1: GC5-feasible (without functionality and manners)"),
@@ -36,7 +44,7 @@ def pose_stage_id(a1: str, a2: str, m: int) -> str:
     return f"h2g2 {a1}->{a2} mid-air pose {m}"
 
 
-def plan_h2g2(ctx) -> Outcome:
+def plan_h2g2(ctx: PlanContext) -> Outcome:
     """Both hand orders (hand 1 picks, hand 2 presents) searched together: their mid-air poses are
     visited in turn, the nearest arm's first, so that an order whose poses all fail (the mug, whose
     nearer hand cannot be reached round by the other) does not hold up the one that works."""
@@ -83,7 +91,7 @@ class _Pose:
         self.die(f.cause)
         self.failures.append(f)
 
-    def stage(self):
+    def stage(self) -> Stage:
         """The pose's funnel stage; time: all of it; pair_search_time: without planning the
         exchange motions of the pairs that passed (sets at mid-air, box test, hand 2's IK)."""
         total = time.perf_counter() - self.t0
@@ -93,7 +101,7 @@ class _Pose:
                           rank(self.failures), time=total, pair_search_time=total - self.t_exchange)
 
 
-def _order_search(ctx, a1: str, a2: str):
+def _order_search(ctx: PlanContext, a1: str, a2: str) -> Generator[Outcome | None, None, None]:
     """H2G2 with hand a1 picking and a2 presenting, as a generator: it yields None after each
     mid-air pose that failed and, last, the answer (an Outcome, ok or not)."""
     o = hand_order(ctx, a1, a2)
@@ -127,7 +135,7 @@ def _order_search(ctx, a1: str, a2: str):
     yield _no_exchange(o, best, seen)
 
 
-def _no_pick(ctx, o: HandOrder, n1_feasible: int) -> Outcome:
+def _no_pick(ctx: PlanContext, o: HandOrder, n1_feasible: int) -> Outcome:
     """Set 1 is empty: the funnel's pick stage and the failed Outcome."""
     a1, a2 = o.a1, o.a2
     counts = [(k, label, n) for (k, label), n in zip(COUNTS[:3], (len(o.c1), n1_feasible, 0))]
@@ -148,9 +156,9 @@ def _no_pick(ctx, o: HandOrder, n1_feasible: int) -> Outcome:
     return failed([f], progress=0)
 
 
-def _movable(ctx, o: HandOrder, picks) -> tuple:
+def _movable(ctx: PlanContext, o: HandOrder, picks: Sequence[Pick]) -> tuple:
     """The picks whose motion (move … lift) has not failed in this call (``segments.pick_segments``)."""
-    def blocked(p):
+    def blocked(p: Pick) -> bool:
         key = pick_key(o.a1, ctx.T_obj @ o.c1.Ts_object_tcp[p.i], p.q_pre, p.q_pick, p.q_lift,
                        float(o.c1.openings[p.i]), float(o.c1.widths[p.i]))
         return ctx.memo.get(key, (1,))[0] is None
@@ -169,7 +177,7 @@ def _no_exchange(o: HandOrder, best: Outcome | None, seen: list) -> Outcome:
     return Outcome(no_pair, failures=(no_pair, *rank(seen)), progress=1)
 
 
-def _pose_order(ctx, o: HandOrder, picks, poses) -> list[int]:
+def _pose_order(ctx: PlanContext, o: HandOrder, picks: Sequence[Pick], poses: Sequence[np.ndarray]) -> list[int]:
     """Most promising mid-air poses first: how many of each set pass the cheap reach test there."""
     pick_T = o.c1.Ts_object_tcp[[p.i for p in picks]]
     feas2 = np.zeros(len(o.c2), bool)
@@ -181,7 +189,8 @@ def _pose_order(ctx, o: HandOrder, picks, poses) -> list[int]:
     return sorted(range(len(poses)), key=lambda k: (-promise[k], k))
 
 
-def _at_pose(ctx, o: HandOrder, T_mid: np.ndarray, picks, straight, tally: _Pose) -> Outcome | None:
+def _at_pose(ctx: PlanContext, o: HandOrder, T_mid: np.ndarray, picks: Sequence[Pick], straight: dict,
+             tally: _Pose) -> Outcome | None:
     """The pose's sets and pairs: the first pair whose exchange plans (an ok Outcome), the last
     failed exchange (an Outcome with its failure), or None when no pair got that far."""
     held = hold_at_midair(ctx, o, picks, T_mid)
@@ -208,7 +217,8 @@ def _at_pose(ctx, o: HandOrder, T_mid: np.ndarray, picks, straight, tally: _Pose
     return out
 
 
-def _pairs(ctx, o: HandOrder, T_mid, held, top, clash, flat_order, tally: _Pose) -> Outcome | None:
+def _pairs(ctx: PlanContext, o: HandOrder, T_mid: np.ndarray, held: Sequence[Held], top: Sequence[Taker],
+           clash: np.ndarray, flat_order: np.ndarray, tally: _Pose) -> Outcome | None:
     """Pairs in rank order: hand 2's IK beside hand 1 (the full robot check), then the exchange of
     at most ``max_finish_tries`` pairs within ``max_pair_tries`` IK attempts."""
     robot, hc = ctx.robot, ctx.hc
@@ -247,7 +257,7 @@ def _pairs(ctx, o: HandOrder, T_mid, held, top, clash, flat_order, tally: _Pose)
     return best
 
 
-def _exchange(ctx, o, T_mid, pair: Pair, tally: _Pose) -> Outcome:
+def _exchange(ctx: PlanContext, o: HandOrder, T_mid: np.ndarray, pair: Pair, tally: _Pose) -> Outcome:
     """One pair's exchange, with the full search budget (a compatible pair is worth it)."""
     ctx.budget.escalate = True
     tx = time.perf_counter()

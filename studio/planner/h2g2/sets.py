@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,6 +14,12 @@ from ...gc5 import ScoredGrasps, contacts_on, score_grasps
 from ..moves import arm_ok, ik_free, raised, reach_pick
 from ..presentation import object_pose, orientations, positions
 from .pairs import gripper_clash
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from ...grasps import GraspCandidates
+    from ..context import PlanContext
 
 
 @dataclass(frozen=True)
@@ -23,8 +30,8 @@ class HandOrder:
 
     a1: str
     a2: str
-    c1: object
-    c2: object
+    c1: GraspCandidates
+    c2: GraspCandidates
     s1: ScoredGrasps
     s2s: tuple
     oris: tuple
@@ -59,7 +66,7 @@ class Taker:
     j: int
 
 
-def hand_order(ctx, a1: str, a2: str) -> HandOrder:
+def hand_order(ctx: PlanContext, a1: str, a2: str) -> HandOrder:
     """The grasps and scores of one hand order (GC5 timed as 'gc5')."""
     robot = ctx.robot
     c1 = ctx.grasps(robot.arm_info(a1).gripper, on_table=True)
@@ -75,7 +82,7 @@ def hand_order(ctx, a1: str, a2: str) -> HandOrder:
     return HandOrder(a1, a2, c1, c2, s1, s2s, tuple(oris), positions(ctx.scene.human), robot.home())
 
 
-def pick_set(ctx, o: HandOrder) -> tuple[tuple[Pick, ...], dict]:
+def pick_set(ctx: PlanContext, o: HandOrder) -> tuple[tuple[Pick, ...], dict]:
     """Set 1 at the pick (independent of the mid-air pose, computed once per call): the first
     ``max_pick`` feasible grasps, best first, with a reachable pick, pre-grasp and lift (at most 3×
     as many tried); and {candidate: its pre-grasp is on a straight joint line from home}."""
@@ -111,7 +118,7 @@ def pick_set(ctx, o: HandOrder) -> tuple[tuple[Pick, ...], dict]:
     return out
 
 
-def _pairable_first(ctx, o: HandOrder, ok1: np.ndarray) -> np.ndarray:
+def _pairable_first(ctx: PlanContext, o: HandOrder, ok1: np.ndarray) -> np.ndarray:
     """Set 1's order (best first) with the grasps that leave room for hand 2 ahead of those that do
     not: a grasp whose gripper clashes, in the object frame, with every one of set 2's best
     ``max_set`` grasps (at any orientation) can never pair, wherever the mid-air pose is (a spoon
@@ -125,7 +132,7 @@ def _pairable_first(ctx, o: HandOrder, ok1: np.ndarray) -> np.ndarray:
     return np.concatenate([order[~lone], order[lone]])
 
 
-def hold_at_midair(ctx, o: HandOrder, picks, T_mid: np.ndarray) -> list[Held]:
+def hold_at_midair(ctx: PlanContext, o: HandOrder, picks: Sequence[Pick], T_mid: np.ndarray) -> list[Held]:
     """Set 1 at mid-air: the picks whose hand can hold the object at T_mid (4, 4) collision-free."""
     out = []
     for p in picks:
@@ -139,7 +146,7 @@ def hold_at_midair(ctx, o: HandOrder, picks, T_mid: np.ndarray) -> list[Held]:
     return out
 
 
-def takers(ctx, o: HandOrder, T_mid: np.ndarray) -> list[Taker]:
+def takers(ctx: PlanContext, o: HandOrder, T_mid: np.ndarray) -> list[Taker]:
     """Set 2: hand 2's grasps feasible under full GC5 at some presentation orientation, within
     reach at mid-air and at the presentation, each once at its best orientation, best first."""
     c2, hc = o.c2, ctx.hc
