@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 FULL   := $(VENV)/.installed-full-stamp
 
-.PHONY: install run api test bench objects chromium clean
+.PHONY: install run api test check bench objects chromium clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -38,7 +38,12 @@ chromium:
 	  { apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null; } || \
 	  { echo "could not install chromium: run 'apt-get install -y chromium' as root"; exit 1; }; }
 
-test: $(FULL) chromium
+# lint and type-check (configured in pyproject.toml: [tool.ruff], [tool.mypy])
+check: $(STAMP)
+	$(BIN)/python -m ruff check studio tests bench
+	$(BIN)/python -m mypy
+
+test: $(FULL) chromium check
 	$(BIN)/python -m pytest -q -n 2
 
 bench: $(FULL)
