@@ -25,8 +25,8 @@ from rich.console import Console
 from rich.table import Table
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from studio.batch.tasks import Output, tasks_from  # noqa: E402
 from studio.batch.executors import ray_available, run_batch  # noqa: E402
+from studio.batch.tasks import Output, tasks_from  # noqa: E402
 from studio.datasets.ycb import ycb_objects  # noqa: E402
 from studio.robots.bench import machine_speed  # noqa: E402
 
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> None:
         out = Path(tempfile.mkdtemp(prefix=f"hstudio-batch-{ex}-"))
         t0, first = time.perf_counter(), []
         s = run_batch(tasks, out, executor=ex, workers=args.workers,
-                      on_done=lambda _i: first.append(time.perf_counter() - t0) if not first else None)
+                      on_done=lambda _i: first.append(time.perf_counter() - t0) if not first else None)  # noqa: B023
         rows = Output(out).read_rows(tasks)
         med = statistics.median(r["plan_time"] for r in rows)
         per_task = per_task or med

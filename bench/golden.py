@@ -76,9 +76,9 @@ def run_object(label: str, ref: str, robots: tuple[str, ...], modes: tuple[str, 
     from studio.config import load_gripper, load_planner_config
     from studio.gc5 import score_grasps
     from studio.grasps import compute_grasps
+    from studio.grasps.document import grasps_document
     from studio.objects.model import load_object
     from studio.planner import plan_handover
-    from studio.grasps.document import grasps_document
 
     cfg = load_planner_config()
     model = load_object(ref, config=cfg)

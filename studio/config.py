@@ -15,8 +15,8 @@ import yaml
 from pydantic import Field, ValidationError, model_validator
 
 from .errors import ConfigError, UnknownNameError, format_pydantic_error
-from .workspace import Workspace, configs_dir, named
 from .schema import F, NonNeg, Pos, Strict
+from .workspace import Workspace, configs_dir, named
 
 PosInt = Annotated[int, Field(ge=1)]
 Share = Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)]  # a fraction in (0, 1]

@@ -22,8 +22,8 @@ from .geometry import obb_overlap, point_obb_distance, unit
 from .grasps.candidates import GraspCandidates
 from .grasps.hand import box_geometry
 from .grasps.sites import pad_radius
-from .world.human import HumanGraspSites, default_direction, human_grasp_sites
 from .objects.model import ObjectModel, Part
+from .world.human import HumanGraspSites, default_direction, human_grasp_sites
 
 TERMS = ("shape", "collision", "functionality", "safety", "manners")
 # why a hard constraint refuses a grasp, as a code beside the prose of ``ScoredGrasps.reasons``
@@ -61,13 +61,13 @@ class ScoredGrasps:
     def term(self, name: str) -> np.ndarray:
         return self.terms[:, TERMS.index(name)]
 
-    def reweighted(self, weights: "Weights | dict | Sequence[float]") -> "ScoredGrasps":
+    def reweighted(self, weights: Weights | dict | Sequence[float]) -> ScoredGrasps:
         """Same scores under new weights: new totals and ranking, nothing recomputed."""
         w = _weights_array(weights)
         total = _total(self.terms, w, self.included)
         return replace(self, weights=w, total=total, order=_rank(total, self.feasible))
 
-    def refusing(self, mask: np.ndarray, why: str, code: RejectCode, part: str = "") -> "ScoredGrasps":
+    def refusing(self, mask: np.ndarray, why: str, code: RejectCode, part: str = "") -> ScoredGrasps:
         """The same scores with the grasps in ``mask`` (N,) infeasible too (reason ``why``, its
         ``code`` and ``part``, where they had none)."""
         new = mask & (self.reasons == "")

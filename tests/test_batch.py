@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 import trimesh
 
-from studio.batch.tasks import Output, Task, tasks_from
 from studio.batch.executors import ray_available, run_batch
+from studio.batch.tasks import Output, Task, tasks_from
 from studio.planner.plan_json import PlanDoc
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,7 +9,8 @@ import trimesh
 from typer.testing import CliRunner
 
 from studio import load_object
-from studio.cli import app, join_at as _join_at
+from studio.cli import app
+from studio.cli import join_at as _join_at
 from studio.config import load_planner_config
 from studio.errors import StudioError
 from studio.planner.moves import reach_pretest

@@ -12,11 +12,11 @@ import trimesh
 from typer.testing import CliRunner
 
 from studio.cli import app
-from studio.world.human import default_direction
 from studio.planner import plan_handover
 from studio.planner.plan_json import load_plan, plan_document, plan_json, write_plan
 from studio.planner.referee import validate_plan
 from studio.robots.collision import CollisionChecker
+from studio.world.human import default_direction
 from tests.conftest import write_object
 
 
@@ -92,10 +92,8 @@ def _replay_collisions(p, density=5):
     hand grips it, then moves with the hand that holds it (the table ignored while lifting, as the
     planner does, and checked everywhere else). Grip and release are the contacts themselves and
     are not checked. Returns the first collision found as (segment kind, pairs), or None."""
-    from studio.world.scene import object_bvh
-
     from studio.robots import load_robot
-    from studio.world.scene import scene_with_robot
+    from studio.world.scene import object_bvh, scene_with_robot
 
     sc = _scene()
     if p.robot_name != sc.robot.name:

@@ -15,11 +15,10 @@ from studio.errors import ConfigError
 from studio.objects.model import load_object
 from studio.planner import plan_handover
 from studio.planner.plan_json import SCHEMA_VERSION, load_plan, plan_json
-from studio.planner.referee import validate_plan
-from studio.planner.referee import Verdict, referee
+from studio.planner.referee import Verdict, referee, validate_plan
 from studio.robots.collision import CollisionChecker
-from studio.world.scene import load_scene
 from studio.serving.store import DataStore
+from studio.world.scene import load_scene
 from tests.conftest import write_object
 
 

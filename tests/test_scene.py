@@ -81,7 +81,8 @@ def test_can_reach_reports_statuses():
     # fingers pointing down into the table top, TCP 3 cm under the surface
     down = np.column_stack([[0, 1, 0], [1, 0, 0], [0, 0, -1.0]])  # x = y × z, approach down
     into = can_reach(sc, "left", make_T(down, [0.40, 0.35, 0.69]))
-    assert into.status == "collision" and into.reason.startswith("in collision") and any("world/table" in a or "world/table" in b for a, b in into.pairs)
+    assert into.status == "collision" and into.reason.startswith("in collision")
+    assert any("world/table" in a or "world/table" in b for a, b in into.pairs)
 
 
 def test_reachability_map_of_the_handover_region():

@@ -15,8 +15,8 @@ from typing import Annotated, Any, Literal, Optional, Union
 from pydantic import ConfigDict, Field, field_validator
 
 from ..planner.plan_json import PlanDoc
-from ..serving.jobs import JobState, JobStatus
 from ..schema import F, Strict
+from ..serving.jobs import JobState, JobStatus
 from ..world.zones import Zone
 
 Vec3 = Annotated[list[F], Field(min_length=3, max_length=3)]

@@ -9,14 +9,15 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Optional
 
+from ..errors import StudioError
+from ..fileio import atomic_write_text
 from ..serving import progress
 from ..workspace import Workspace, current
 from .tasks import Output, Task, by_object, record_stopped, run_group
-from ..errors import StudioError
-from ..fileio import atomic_write_text
 
 EXECUTORS = ("serial", "local", "ray")
 

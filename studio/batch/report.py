@@ -11,8 +11,8 @@ import statistics
 from collections import Counter, defaultdict
 from pathlib import Path
 
-from .tasks import Output, object_label
 from ..fileio import atomic_write_text
+from .tasks import Output, object_label
 
 CSS = """body{font:14px system-ui,sans-serif;margin:24px;color:#222}table{border-collapse:collapse;margin:8px 0 24px}
 th,td{border:1px solid #ccc;padding:3px 8px;text-align:left}th{background:#f2f2f2;cursor:pointer}

@@ -20,12 +20,12 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from ..errors import StudioError
+from ..fileio import atomic_write_text
+from ..objects.model import MESH_SUFFIXES
 from ..serving import progress
 from ..workspace import Workspace
 from ..world.request import PlanRequest
-from ..errors import StudioError
-from ..objects.model import MESH_SUFFIXES
-from ..fileio import atomic_write_text
 
 MODES = ("auto", "direct", "h2g2")
 MANIFEST_SUFFIXES = (".yaml", ".yml", ".json", ".csv")
@@ -51,7 +51,7 @@ class Task:
         return hashlib.sha1(key.encode()).hexdigest()[:16]
 
     @staticmethod
-    def from_dict(d: dict) -> "Task":
+    def from_dict(d: dict) -> Task:
         return Task(d["object"], d["robot"], d["scene"], d["mode"], int(d["seed"]),
                     None if d.get("placement") is None else tuple(tuple(r) for r in d["placement"]), d.get("cls", ""))
 

@@ -10,8 +10,8 @@ from typing import Optional
 import typer
 
 from ..errors import StudioError
-from . import batch, library, plan, robot, serve
 from ..workspace import Workspace
+from . import batch, library, plan, robot, serve
 from .common import fail
 
 app = typer.Typer(help="Handover Studio: plan polite, safe robot-to-human handovers.", no_args_is_help=True,

@@ -3,12 +3,11 @@ and where each entry comes from (registered on the app by ``studio.cli``)."""
 
 from __future__ import annotations
 
+import typer
 from rich.markup import escape
 from rich.table import Table
 
 from ..errors import StudioError
-import typer
-
 from ..workspace import Workspace
 from .common import console, workspace_of
 

@@ -14,10 +14,10 @@ import yaml
 
 from ..config import validate_model
 from ..errors import AnnotationError, ConfigError
-from ..geometry import rpy_to_matrix, unit
-from .model import UNITS, Annotation, ObjectModel, Part, PartSpec
 from ..fileio import atomic_write_text
+from ..geometry import rpy_to_matrix, unit
 from ..workspace import workspace_dir
+from .model import UNITS, Annotation, ObjectModel, Part, PartSpec
 
 
 def edited(obj: ObjectModel, *, parts=None, up=None, front=None, keep_upright=None, mass=None,

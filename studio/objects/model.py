@@ -23,9 +23,9 @@ from ..config import PlannerConfig, load_planner_config, read_yaml_mapping, vali
 from ..errors import AnnotationError, MeshError, StudioError, UnknownNameError
 from ..fileio import atomic_write_text
 from ..geometry import points_in_obb, rpy_to_matrix, unit
-from .meshio import MESH_SUFFIXES, read_mesh_file
-from ..workspace import Workspace, inside, named
 from ..schema import Pos, Strict, Vec3
+from ..workspace import Workspace, inside, named
+from .meshio import MESH_SUFFIXES, read_mesh_file
 
 ROLES = ("receiver", "hazard", "functional", "robot")
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -108,7 +108,7 @@ class Part:
                 "size": [round(float(s), 6) for s in self.size], "rpy": [round(float(a), 6) for a in rpy]}
 
     @staticmethod
-    def from_spec(spec: PartSpec) -> "Part":
+    def from_spec(spec: PartSpec) -> Part:
         return Part(spec.name, spec.role, np.array(spec.center, float), np.array(spec.size, float),
                     rpy_to_matrix(spec.rpy))
 
@@ -167,7 +167,7 @@ def list_objects(root: Path | None = None, workspace: Workspace | None = None) -
     return list(named("objects", workspace=workspace))
 
 
-def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig | None = None,
+def load_object(x: str | os.PathLike | ObjectModel, *, config: PlannerConfig | None = None,
                 units: str = "m", cache: bool = True, workspace: Workspace | None = None) -> ObjectModel:
     """Load an object by library name, ``object.yaml`` path or bare mesh path.
 
@@ -196,7 +196,7 @@ def load_object(x: "str | os.PathLike | ObjectModel", *, config: PlannerConfig |
                       f"an object.yaml, or a mesh file ({', '.join(MESH_SUFFIXES)})")
 
 
-_OBJECT_CACHE: "OrderedDict[tuple, ObjectModel]" = OrderedDict()
+_OBJECT_CACHE: OrderedDict[tuple, ObjectModel] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
 CACHE_FACES = 2_000_000  # the loaded objects one process keeps, least recently used first out (~120 16k-face scans)
 

@@ -9,7 +9,10 @@ keeps every failure it met, the most informative first (``rank``): the one that 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, get_args
+from typing import TYPE_CHECKING, Literal, get_args
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
 
 PlanStatus = Literal["ok", "no_grasp", "ik_fail", "collision", "etiquette_fail", "regrasp_fail", "unreachable"]
 STATUSES: tuple[PlanStatus, ...] = get_args(PlanStatus)
@@ -43,7 +46,7 @@ class Failure:
     detail: str = ""
     context: str = ""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"unknown failure kind {self.kind!r}; valid: {', '.join(KINDS)}")
 
@@ -65,7 +68,7 @@ class Failure:
         body = f"{self.stage}: {self.detail}" if self.stage and self.detail else (self.stage or self.detail)
         return f"{head}: {body}" if head else body
 
-    def at(self, stage: str | None = None, context: str | None = None, detail: str | None = None) -> "Failure":
+    def at(self, stage: str | None = None, context: str | None = None, detail: str | None = None) -> Failure:
         """The same failure placed in a larger step (its stage, context or detail replaced)."""
         return Failure(self.kind, self.stage if stage is None else stage, self.arm,
                        self.detail if detail is None else detail, self.context if context is None else context)
@@ -75,7 +78,7 @@ class Failure:
                 "context": self.context, "message": self.message}
 
 
-def rank(failures) -> tuple[Failure, ...]:
+def rank(failures: Iterable[Failure]) -> tuple[Failure, ...]:
     """Most informative first: by the severity of the status it leads to, the latest among equals."""
     indexed = list(enumerate(failures))
     indexed.sort(key=lambda x: (-SEVERITY.get(x[1].status, 0), -x[0]))

@@ -10,13 +10,20 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import TYPE_CHECKING, Annotated, Any, Optional
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..errors import ConfigError, format_pydantic_error
 from ..schema import F, Vec3
+
+if TYPE_CHECKING:
+    import os
+
+    from numpy.typing import ArrayLike
+
+    from .handover import HandoverPlan
 
 SCHEMA_VERSION = "1.4"  # 1.4: the request the plan answers; 1.3: the robot's content sha256; 1.2: the scene and
 #                         the robot base named; 1.1: typed funnel stages and failures
@@ -178,7 +185,7 @@ class PlanDoc(_M):
 
     @model_validator(mode="before")
     @classmethod
-    def _upgrade(cls, raw):
+    def _upgrade(cls, raw: Any) -> Any:
         """A 1.0 document's funnel ({stage, counts: {id: n}, entered, survived, died}) as 1.1 stages
         (it is then a 1.1 document; 1.1 is read as it is: its scene and robot base are None)."""
         if isinstance(raw, dict) and raw.get("schema_version") == "1.0" and isinstance(raw.get("funnel"), list):
@@ -186,7 +193,7 @@ class PlanDoc(_M):
         return raw
 
 
-def _stage_1_0(f):
+def _stage_1_0(f: Any) -> Any:
     if not isinstance(f, dict) or "stage" not in f:
         return f
     counts = f.get("counts") if isinstance(f.get("counts"), dict) else {}
@@ -195,11 +202,11 @@ def _stage_1_0(f):
             "counts": [{"id": k, "label": k.replace("_", " "), "n": v} for k, v in counts.items()]}
 
 
-def _r(a, nd=9):
+def _r(a: ArrayLike, nd: int = 9) -> Any:
     return np.round(np.asarray(a, float), nd).tolist()
 
 
-def _clean(x):
+def _clean(x: Any) -> Any:
     """JSON-safe: numpy scalars and arrays to lists, NaN/inf to None."""
     if isinstance(x, dict):
         return {str(k): _clean(v) for k, v in x.items()}
@@ -229,7 +236,7 @@ def versions() -> dict[str, str]:
     return out
 
 
-def plan_document(plan, include_timing: bool = True) -> PlanDoc:
+def plan_document(plan: HandoverPlan, include_timing: bool = True) -> PlanDoc:
     """The plan as a validated PlanDoc. ``include_timing=False`` leaves wall-clock times out (for
     byte-identical output across runs)."""
     g = [GraspDoc(arm=u.arm, role=u.role, T_object_tcp=_r(u.T_object_tcp), width=round(float(u.width), 9),
@@ -269,11 +276,11 @@ def with_timing(text: str, timing: dict) -> str:
     return doc.model_copy(update={"timing": dict(timing.get("timing", {})), "funnel": funnel}).model_dump_json(indent=1) + "\n"
 
 
-def plan_json(plan, include_timing: bool = True) -> str:
+def plan_json(plan: HandoverPlan, include_timing: bool = True) -> str:
     return plan_document(plan, include_timing).model_dump_json(indent=1)
 
 
-def write_plan(path, plan, include_timing: bool = True) -> Path:
+def write_plan(path: str | os.PathLike, plan: HandoverPlan, include_timing: bool = True) -> Path:
     """Write the plan JSON atomically (temp file, fsync, rename)."""
     from ..fileio import atomic_write_text
 
@@ -282,7 +289,7 @@ def write_plan(path, plan, include_timing: bool = True) -> Path:
     return path
 
 
-def load_plan(path_or_text) -> PlanDoc:
+def load_plan(path_or_text: str | os.PathLike) -> PlanDoc:
     """A plan JSON (path or text) back as a PlanDoc; bad documents raise ConfigError saying what."""
     text = str(path_or_text)
     p = Path(text) if len(text) < 4096 and not text.lstrip().startswith("{") else None
@@ -302,7 +309,7 @@ def load_plan(path_or_text) -> PlanDoc:
         raise ConfigError(format_pydantic_error(str(p or "plan"), e)) from None
 
 
-def file_sha256(path) -> str:
+def file_sha256(path: str | os.PathLike | None) -> str:
     """The sha256 (hex) of a file's bytes; '' when there is no file (an in-memory scene)."""
     import hashlib
 

@@ -6,12 +6,25 @@ the object model, the presented pose."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import StudioError, UnknownNameError
 from .etiquette import held_segments
 from .plan_json import PlanDoc
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Sequence
+
+    from ..config import PlannerConfig
+    from ..objects.model import ObjectModel
+    from ..robots.model import Robot
+    from ..workspace import Workspace
+    from ..world.request import PlanRequest
+    from ..world.scene import Scene
+
+    ObjectsOf = Callable[[str], ObjectModel | None]  # an object's model by name (None: not known)
 
 
 @dataclass(frozen=True)
@@ -36,14 +49,14 @@ class Replay:
     not), the rebuilt scene and the object model (or why there is none), the presented pose."""
 
     doc: PlanDoc
-    config: object
-    robot: object
+    config: PlannerConfig
+    robot: Robot
     base: np.ndarray | None
     segs: tuple
     malformed: tuple
-    scene: object
+    scene: Scene | None
     scene_why: str
-    model: object
+    model: ObjectModel | None
     model_why: str
     presented: np.ndarray | None  # T_world_object (4, 4) where the motion leaves the object
 
@@ -52,7 +65,8 @@ class Replay:
         return [self.doc.segments[s.k] for s in self.segs]
 
 
-def replay(doc: PlanDoc, config=None, objects=None, workspace=None) -> Replay:
+def replay(doc: PlanDoc, config: PlannerConfig | None = None, objects: ObjectsOf | None = None,
+           workspace: Workspace | None = None) -> Replay:
     from ..config import load_planner_config
     from ..robots import load_named_robot
 
@@ -76,7 +90,7 @@ def replay(doc: PlanDoc, config=None, objects=None, workspace=None) -> Replay:
                    tuple(malformed), scene, scene_why, model, model_why, presented)
 
 
-def segments(doc: PlanDoc, robot):
+def segments(doc: PlanDoc, robot: Robot) -> tuple[list[Seg], list[str]]:
     segs, bad = [], []
     for k, s in enumerate(doc.segments):
         T, t = np.asarray(s.T_world_tcp, float).reshape(-1, 4, 4), np.asarray(s.t, float)
@@ -92,7 +106,7 @@ def segments(doc: PlanDoc, robot):
     return segs, bad
 
 
-def recovered_base(robot, segs) -> np.ndarray | None:
+def recovered_base(robot: Robot, segs: Sequence[Seg]) -> np.ndarray | None:
     """T_world_base implied by the first sample: T_world_tcp @ T_tcp_base."""
     if not segs:
         return None
@@ -100,7 +114,7 @@ def recovered_base(robot, segs) -> np.ndarray | None:
     return s.T[0] @ np.linalg.inv(robot.fk(s.arm, s.q[0])) @ robot.base
 
 
-def plan_request_of(doc: PlanDoc):
+def plan_request_of(doc: PlanDoc) -> PlanRequest:
     """The request that rebuilds the plan's world, from what the document pins (never from the
     paths a request may name): the scene and robot by name, the object by name at its initial
     pose, the person where ``T_world_human`` puts them."""
@@ -115,7 +129,8 @@ def plan_request_of(doc: PlanDoc):
                        human_facing_deg=float(np.degrees(np.arctan2(Th[1, 0], Th[0, 0]))))
 
 
-def plan_scene(doc: PlanDoc, objects=None, config=None, workspace=None):
+def plan_scene(doc: PlanDoc, objects: ObjectsOf | None = None, config: PlannerConfig | None = None,
+               workspace: Workspace | None = None) -> tuple[Scene | None, ObjectModel | None, str, str]:
     """The scene as the plan had it: (scene, object model, why no scene, why no model), a missing
     one None with its reason — built by the world builder's steps from ``plan_request_of(doc)``:
     the scene the plan names (with the plan's robot where the scene puts robots), the person, the
@@ -141,7 +156,8 @@ def plan_scene(doc: PlanDoc, objects=None, config=None, workspace=None):
     return sc, model, why, model_why
 
 
-def _object_model(doc: PlanDoc, scene, objects, config, workspace=None):
+def _object_model(doc: PlanDoc, scene: Scene | None, objects: ObjectsOf | None, config: PlannerConfig | None,
+                  workspace: Workspace | None = None) -> tuple[ObjectModel | None, str]:
     """(model, '') or (None, why): the scene's object of the plan's name, else by name (also without
     the '_planned' that the planner adds to a library object that shares a scene object's name)."""
     from ..errors import UnknownNameError
@@ -150,7 +166,7 @@ def _object_model(doc: PlanDoc, scene, objects, config, workspace=None):
     name, why = doc.object.name, ""
     if scene is not None and any(o.name == name for o in scene.objects):
         return scene.object(name).model, ""
-    def by_name(x):  # a library or workspace name, never a path the plan names
+    def by_name(x: str) -> ObjectModel:  # a library or workspace name, never a path the plan names
         if x not in list_objects(workspace=workspace):
             raise UnknownNameError("object", x, list_objects(workspace=workspace))
         return load_object(x, config=config, workspace=workspace)
@@ -167,7 +183,8 @@ def _object_model(doc: PlanDoc, scene, objects, config, workspace=None):
     return None, why
 
 
-def _placed(req, scene, model, config):
+def _placed(req: PlanRequest, scene: Scene, model: ObjectModel | None,
+            config: PlannerConfig | None) -> tuple[Scene | None, str]:
     """(scene, '') with the person and the object (when its model is known) placed as the plan
     says (``world.builder``'s steps), or (None, why)."""
     from ..world.builder import with_object, with_person

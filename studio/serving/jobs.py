@@ -20,12 +20,12 @@ from concurrent.futures import CancelledError, Future
 from pathlib import Path
 from typing import Literal, get_args
 
-from . import progress
 from ..errors import Busy, StudioError
 from ..workspace import Workspace
-from .store import DataStore
 from ..world.request import PlanRequest
 from ..world.zones import Zone
+from . import progress
+from .store import DataStore
 from .workers import TaskTimeout, WorkerDied, WorkerPool
 
 JobState = Literal["queued", "running", "done", "error"]
@@ -60,6 +60,7 @@ def _warm(workspace: Workspace | None = None) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         import studio.planner  # noqa: F401  (pinocchio, coal, toppra)
+
         from ..world.scene import load_scene
 
         sc = load_scene("default", workspace)

@@ -25,12 +25,20 @@ import yaml
 
 from ..config import PlannerConfig, load_planner_config, yaml_load
 from ..errors import AnnotationError, ConfigError, MeshError, StudioError, UnknownNameError
-from ..objects.model import ObjectModel, list_objects, load_object
 from ..fileio import atomic_write_text
+from ..objects.model import ObjectModel, list_objects, load_object
 from ..workspace import Workspace, current
 from ..world.zones import Zone
-from .uploads import (NAME_RE, UPLOAD_SUFFIXES, ConflictError, NotFoundError, annotation_mapping, validate_annotation,
-                      check_name, guard_archive)
+from .uploads import (
+    NAME_RE,
+    UPLOAD_SUFFIXES,
+    ConflictError,
+    NotFoundError,
+    annotation_mapping,
+    check_name,
+    guard_archive,
+    validate_annotation,
+)
 
 JOB_ID_RE = re.compile(r"^[0-9a-f]{32}$")
 RECORD_LAG = 5.0  # [s] a plan file this old whose job record still says running: its server died in between

@@ -5,12 +5,12 @@ candidates, at once; and the object.yaml saved in the workspace (``studio.object
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
-from ..objects import annotate
 from ..errors import StudioError
+from ..objects import annotate
 from ..objects.model import ROLES, UNITS
 from .context import SessionContext, fresh_name, handle_T, wxyz
 from .stage import Stage

@@ -6,12 +6,12 @@ nothing."""
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
-from ..world import scene_edit
 from ..errors import StudioError
+from ..world import scene_edit
 from .context import SessionContext, fresh_name, handle_T, wxyz
 from .stage import Stage
 

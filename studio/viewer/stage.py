@@ -6,14 +6,14 @@ start from the same scene."""
 from __future__ import annotations
 
 import re
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
 from ..objects.model import ObjectModel
+from ..serving.store import DataStore
 from ..world.person import Human
 from ..world.scene import Scene, SceneObject, scene_with, scene_with_robot
-from ..serving.store import DataStore
 from ..world.zones import Zone
 from .context import fresh_name
 

@@ -45,7 +45,7 @@ class World:
 
     @property
     def robot(self) -> Robot:
-        return self.scene.robot  # type: ignore[return-value]
+        return self.scene.robot
 
 
 def planner_config(request: PlanRequest, config: PlannerConfig | None = None) -> PlannerConfig:

@@ -14,7 +14,6 @@ from ..geometry import Box
 from .scene_spec import HumanSpec
 
 
-
 @dataclass(frozen=True)
 class Human:
     """The receiver. position (3,) feet on the floor; facing (3,) unit, horizontal; height [m];

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,7 +22,11 @@ from ..geometry import Box, make_T, rpy_to_matrix, transform_points
 from ..objects.model import ObjectModel, load_object
 from ..workspace import Workspace, configs_dir, inside, named
 from .person import Human, make_human
-from .scene_spec import HumanSpec, ObstacleSpec, PoseSpec, RobotPlacement, SceneObjectSpec, SceneSpec, TableSpec  # (the format's models, importable from here too)
+
+if TYPE_CHECKING:
+    from ..robots.model import Robot
+from .scene_spec import HumanSpec, SceneObjectSpec, SceneSpec  # (the format's models, importable from here too)
+
 
 @dataclass(frozen=True)
 class SceneObject:
@@ -39,7 +44,7 @@ class Scene:
 
     name: str
     description: str
-    robot: object
+    robot: Robot
     table: Box | None
     obstacles: tuple
     mesh_obstacles: dict

@@ -14,12 +14,12 @@ import yaml
 
 from ..config import read_yaml_mapping
 from ..errors import ConfigError, StudioError
-from ..geometry import make_T, matrix_to_rpy
 from ..fileio import atomic_write_text
+from ..geometry import make_T, matrix_to_rpy
+from ..serving.uploads import check_name
 from ..workspace import Workspace, named, workspace_dir
 from .scene import Scene, is_path
 from .scene_spec import SceneSpec
-from ..serving.uploads import check_name
 
 
 def spec_of(scene: Scene) -> tuple[SceneSpec, Path]:

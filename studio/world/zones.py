@@ -5,6 +5,7 @@ receiver parts."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -33,7 +34,7 @@ class Zone:
         return Part(self.name, "receiver", np.asarray(self.center, float), size, rpy_to_matrix(self.rpy))
 
     def to_dict(self) -> dict:
-        d = {"name": self.name, "shape": self.shape, "center": [float(c) for c in self.center],
+        d: dict[str, Any] = {"name": self.name, "shape": self.shape, "center": [float(c) for c in self.center],
              "rpy": [float(a) for a in self.rpy]}
         if self.shape == "sphere":
             d["radius"] = float(self.radius)
@@ -42,7 +43,7 @@ class Zone:
         return d
 
     @staticmethod
-    def from_dict(d: dict) -> "Zone":
+    def from_dict(d: dict) -> Zone:
         shape = d.get("shape", "box")
         if shape not in ZONE_SHAPES:
             raise StudioError(f"zone {d.get('name')!r}: unknown shape {shape!r}; valid: {', '.join(ZONE_SHAPES)}")

@@ -8,10 +8,10 @@ from typing import Annotated, Optional
 
 from fastapi import APIRouter, File, Form, Response, UploadFile
 
-from ...serving import bundles
-from ...objects.meshio import parse_slot
 from ...grasps.document import robot_document, scene_document
+from ...objects.meshio import parse_slot
 from ...robots import load_robot, robot_names
+from ...serving import bundles
 from ...world.scene import load_scene, scene_names
 from ..deps import MULTIPART, StoreDep
 from ..documents import RobotOut, RobotUploadOut, SceneOut, SceneUploadOut

@@ -9,9 +9,9 @@ from fastapi import APIRouter, Body, Response
 
 from ...planner.plan_json import PlanDoc
 from ...robots import robot_names
-from ...world.scene import scene_names
 from ...serving.jobs import JOB_STATUSES
 from ...serving.store import DataStore
+from ...world.scene import scene_names
 from ..deps import JSON_BODY, JobsDep, StoreDep
 from ..problems import ApiError, responses
 from ..schemas import JobOut, PlanRequest, PlanSchema
