@@ -134,9 +134,12 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
     refuses any sample off the constraint, so an edge between two projected nodes that bulges
     off it is refused like a colliding one). Without it a constrained ``check`` only rejects.
 
-    Written here rather than taken from OMPL: OMPL's random stream can be seeded only once per
-    process, so its paths depend on what ran before in the process, and plans must be
-    deterministic for a given seed. Budgeted by iterations, not seconds, for the same reason.
+    Written here rather than taken from OMPL. OMPL can be seeded per search (not "once per
+    process", as this said before): ``ompl.util.RNG`` instances have local seeds, and
+    ``RNG.setSeed(s)`` right before a search builds its objects makes that search's path depend on
+    s alone. The two were compared on the planner's own searches (``bench/ompl_rrt.py``,
+    ``docs/benchmarks.md``). Plans must be deterministic for a given seed: this search is
+    budgeted by iterations, not seconds, for that reason.
     """
     rng = np.random.default_rng(seed)
     step, js = mc.rrt_step, mc.joint_step
