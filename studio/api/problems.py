@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 from dataclasses import dataclass
+from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -90,7 +91,7 @@ def problem(status: int, detail: str, *, title: str | None = None, headers: dict
     return JSONResponse(body, status_code=status, media_type=PROBLEM, headers=headers)
 
 
-def responses(*codes: int) -> dict:
+def responses(*codes: int) -> dict[int | str, dict[str, Any]]:
     """OpenAPI ``responses`` entries: each listed status documented as a problem+json."""
     return {c: {"model": Problem, "description": TITLES.get(c, "Error"), "content": {PROBLEM: {}}} for c in codes}
 
@@ -131,7 +132,7 @@ def install(app: FastAPI) -> None:
             same = [r for r in routes if r.path == request.url.path]  # a static path shadows /{id} routes
             methods = set()
             for r in same or [r for r in routes if r.path_regex.match(request.url.path)]:
-                methods |= set(r.methods)
+                methods |= set(r.methods or ())
             headers = {"Allow": ", ".join(sorted(methods))}
             detail = f"{request.method} is not allowed on {request.url.path[:200]}; allowed: {headers['Allow']}"
         return _problem(request, exc.status_code, detail, headers=headers, instance=request.url.path[:200])

@@ -134,8 +134,9 @@ def tasks_from(source: str | Path, robots=("humanoid",), scenes=("default",), mo
         rows = [{"object": n.strip()} for n in str(source).split(",") if n.strip()]
     for r in rows:
         cls = str(r.get("class") or object_class(object_label(r["object"])))
-        T = r.get("placement")
-        T = None if T in (None, "") else tuple(tuple(float(x) for x in row) for row in (json.loads(T) if isinstance(T, str) else T))
+        given = r.get("placement")
+        T = None if given in (None, "") else tuple(tuple(float(x) for x in row)
+                                                   for row in (json.loads(given) if isinstance(given, str) else given))
         for robot in ([r["robot"]] if r.get("robot") else robots):
             for scene in ([r["scene"]] if r.get("scene") else scenes):
                 for mode in ([r["mode"]] if r.get("mode") else modes):

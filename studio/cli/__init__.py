@@ -53,7 +53,7 @@ def join_at(argv: list[str]) -> list[str]:
     while k < len(argv):
         out.append(argv[k])
         if argv[k] == "--at" and k + 1 < len(argv) and _is_number(argv[k + 1]):
-            vals = []
+            vals: list[str] = []
             while k + 1 < len(argv) and len(vals) < 3 and _is_number(argv[k + 1]):
                 vals.append(argv[k + 1])
                 k += 1

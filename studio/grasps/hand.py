@@ -36,7 +36,7 @@ def hand_rotations(sites, step_deg: float, down: np.ndarray | None = None) -> tu
         weak = np.linalg.norm(hint, axis=1) < 1e-6
         hint[weak] = any_perpendicular(y[weak]) if weak.any() else hint[weak]
     R0 = frames_from_axis(y, hint)  # (S, 3, 3), columns x, y, z
-    Ry = rotation_about([0, 1, 0], angles)  # (K, 3, 3)
+    Ry = rotation_about(np.array([0, 1, 0], float), angles)  # (K, 3, 3)
     return np.matmul(R0[:, None], Ry[None]), angles
 
 

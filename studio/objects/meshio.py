@@ -140,10 +140,9 @@ def _check_ply_counts(data: bytes, n_vertices: int, n_faces: int, source: str) -
 def _check_off_counts(data: bytes, n_vertices: int, n_faces: int, source: str) -> None:
     """An OFF file's first line after the keyword declares its vertex and face counts; fewer in the
     file is a truncated or forged one (trimesh loads what is there)."""
-    tokens = []
+    tokens: list[str] = []
     for line in data[:4096].decode("ascii", errors="replace").splitlines():
-        line = line.split("#", 1)[0].split()
-        tokens += line
+        tokens += line.split("#", 1)[0].split()
         if len(tokens) >= 3:
             break
     if not tokens or not tokens[0].upper().endswith("OFF"):

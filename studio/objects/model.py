@@ -319,7 +319,9 @@ def save_annotation(obj: ObjectModel, extra_parts: list[Part] | tuple[Part, ...]
 
     The file is written next to the object's mesh; the mesh itself is never touched.
     """
-    path = Path(path or obj.annotation_path or (obj.folder / "object.yaml"))
+    if path is None and obj.annotation_path is None and obj.folder is None:
+        raise AnnotationError(f"{obj.name}: no folder to write its object.yaml in (a mesh without one): give a path")
+    path = Path(path or obj.annotation_path or (Path(obj.folder or ".") / "object.yaml"))
     if obj.folder is not None and not inside(path, obj.folder):
         raise StudioError(f"annotation path {path} must lie in the object's folder {obj.folder}")
     data = obj.annotation_dict()

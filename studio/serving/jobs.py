@@ -186,11 +186,17 @@ class PlanJobs:
 
     def _start(self, job_id: str, request: dict) -> None:
         t0 = time.perf_counter()
+
+        def on_stage(name: str) -> None:
+            self._stage(job_id, name)
+
+        def on_done(f: Future) -> None:
+            self._done(job_id, request, f, t0)
+
         fut = self._pool.submit(run_plan_job, str(self.store.root), job_id, request, self.store.workspace,
-                                timeout=self.timeout,
-                                on_stage=lambda name, j=job_id: self._stage(j, name))
+                                timeout=self.timeout, on_stage=on_stage)
         self._active[job_id] = fut
-        fut.add_done_callback(lambda f, j=job_id, r=request, t=t0: self._done(j, r, f, t))
+        fut.add_done_callback(on_done)
 
     def _stage(self, job_id: str, name: str) -> None:
         """A running job's stage, kept in its record (GET /plans/{id} shows where it is)."""

@@ -8,6 +8,7 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from ..api import Settings, create_app
 from ..api.app import services_for
@@ -15,15 +16,19 @@ from ..api.http import ProblemH11Protocol
 from ..viewer.server import Studio
 from .services import Services
 
+if TYPE_CHECKING:
+    import uvicorn
+    from fastapi import FastAPI
+
 
 @dataclass
 class Launched:
     """The running pair: ``studio`` (its ``url``), the API ``app`` at ``api_url``."""
 
     studio: Studio
-    app: object
+    app: FastAPI
     api_url: str
-    _api: object
+    _api: uvicorn.Server
     _thread: threading.Thread
 
     def stop(self, timeout: float = 10.0) -> None:

@@ -80,6 +80,8 @@ class DataStore:
 
     def mesh_path(self, name: str) -> Path:
         obj = self.load(name)
+        if obj.folder is None or obj.mesh_file is None:
+            raise NotFoundError(f"object {name!r} has no mesh file of its own")
         return Path(obj.folder) / obj.mesh_file
 
     def upload_object(self, mesh_bytes: bytes, filename: str, annotation_text: str | None = None,

@@ -100,7 +100,7 @@ def length_depth(part: Part, pts: np.ndarray) -> np.ndarray:
     return part.size[k] / 2 - np.abs((np.atleast_2d(pts) - part.center) @ part.R[:, k])
 
 
-def _clear_of(points: np.ndarray, avoid: list[Part], width: float) -> np.ndarray:
+def _clear_of(points: np.ndarray, avoid: Sequence[Part], width: float) -> np.ndarray:
     """(N,) points at least ``width`` [m] from every part box of ``avoid``."""
     clear = np.ones(len(points), bool)
     for part in avoid:
@@ -108,7 +108,7 @@ def _clear_of(points: np.ndarray, avoid: list[Part], width: float) -> np.ndarray
     return clear
 
 
-def _eligible(points: np.ndarray, owner: np.ndarray, regions: list[Part], avoid: list[Part],
+def _eligible(points: np.ndarray, owner: np.ndarray, regions: Sequence[Part], avoid: Sequence[Part],
               width: float) -> list[np.ndarray]:
     """Masks over ``points``, strictest first: in a region, clear of ``avoid`` by ``width`` and that
     deep along the region's length (at most half of it); in a region and clear; in a region."""
@@ -121,7 +121,7 @@ def _eligible(points: np.ndarray, owner: np.ndarray, regions: list[Part], avoid:
     return [inside & clear & deep, inside & clear, inside]
 
 
-def _snap(smp, C0: np.ndarray, regions: list[Part], avoid: list[Part] = (),
+def _snap(smp, C0: np.ndarray, regions: Sequence[Part], avoid: Sequence[Part] = (),
           width: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """C0 (N, 3) moved to the nearest surface sample (of ``smp``): inside the regions when any,
     preferring samples a hand can close around (``_eligible``); without regions, clear of ``avoid``

@@ -178,7 +178,7 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None, works
             raise ConfigError(f"scene {spec.name}: obstacle {ob.name!r} needs exactly one of 'box' or 'mesh'")
         if ob.box is not None:
             obstacles.append(Box(ob.name, T[:3, 3], T[:3, :3], np.asarray(ob.box, float)))
-        else:
+        elif ob.mesh is not None:  # (exactly one of the two, checked above)
             from ..objects.meshio import read_mesh_file
 
             mp = folder / ob.mesh
@@ -209,7 +209,7 @@ def build_scene(spec: SceneSpec, folder: Path, source: Path | None = None, works
             R = rpy_to_matrix((0, 0, os_.yaw))
             zmin = float((obj.mesh.vertices @ R.T)[:, 2].min())
             T = make_T(R, np.array([os_.xy[0], os_.xy[1], table.size[2] - zmin]))
-        else:
+        elif os_.pose is not None:  # (exactly one of the two, checked above)
             T = os_.pose.matrix()
         _check_placement(spec.name, name, obj, T, table)
         objects.append(SceneObject(name, obj, T))
@@ -333,8 +333,8 @@ def scene_with(scene: Scene, *, human_xy=None, human_facing_deg: float | None = 
         if any(o.name == object_name for o in objects):
             objects = tuple(SceneObject(o.name, o.model, T) if o.name == object_name else o for o in objects)
         else:
-            if object_model is None:
-                raise StudioError(f"{object_name!r} is not in the scene; give its model to add it")
+            if object_model is None or object_name is None:
+                raise StudioError(f"{object_name!r} is not in the scene; give its name and model to add it")
             objects = tuple(o for o in objects if not _overlap_xy(o, object_model, T)) + \
                 (SceneObject(object_name, object_model, T),)
     return replace(scene, human=h, objects=objects, cache={})

@@ -58,7 +58,7 @@ def upload_robot(store: StoreDep,
     the face cap, and the robot must load; only then is it kept, under ``name`` (default: its
     robot.yaml's)."""
     with parse_slot():  # (the body waits its turn spooled to disk, not in memory)
-        b = bundles.unpack(archive.file.read(), archive.filename, "robots", name, store.config, store.workspace)
+        b = bundles.unpack(archive.file.read(), archive.filename or "upload", "robots", name, store.config, store.workspace)
     return RobotUploadOut(robot=RobotOut(**robot_document(load_robot(b.name, store.workspace))), files=list(b.kept),
                           skipped=list(b.skipped), links={"self": f"{PREFIX}/robots/{b.name}"})
 
@@ -72,7 +72,7 @@ def upload_scene(store: StoreDep,
     scene must load (robot, objects, placements, overlaps) before it is kept under ``name``
     (default: its file's ``name:``)."""
     with parse_slot():  # (the body waits its turn spooled to disk, not in memory)
-        b = bundles.unpack(archive.file.read(), archive.filename, "scenes", name, store.config, store.workspace)
+        b = bundles.unpack(archive.file.read(), archive.filename or "upload", "scenes", name, store.config, store.workspace)
     return SceneUploadOut(scene=SceneOut(**scene_document(load_scene(b.name, store.workspace))), files=list(b.kept),
                           skipped=list(b.skipped), links={"self": f"{PREFIX}/scenes/{b.name}"})
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Optional
+from typing import Annotated, Any, Literal, Optional
 
 from fastapi import APIRouter, File, Form, Response, UploadFile
 from fastapi.responses import FileResponse
@@ -18,7 +18,7 @@ from ..schemas import ObjectSummary, zones_out
 from . import PREFIX
 
 router = APIRouter(tags=["objects"])
-MESH_FILE = {200: {"content": {"application/octet-stream": {}}, "description": "the mesh file"}}
+MESH_FILE: dict[int | str, dict[str, Any]] = {200: {"content": {"application/octet-stream": {}}, "description": "the mesh file"}}
 
 
 def object_out(obj: ObjectModel, source: str, zones: list[dict], links: dict[str, str]) -> ObjectOut:
@@ -78,7 +78,7 @@ def upload_object(store: StoreDep,
     stored file's."""
     _suffix(mesh.filename)
     with parse_slot():  # (the body waits its turn spooled to disk, not in memory)
-        obj = store.upload_object(mesh.file.read(), mesh.filename, _text(annotation), name=name, units=units)
+        obj = store.upload_object(mesh.file.read(), mesh.filename or "", _text(annotation), name=name, units=units)
     return object_out(obj, "upload", [], {"self": f"{PREFIX}/objects/{obj.name}",
                                           "mesh": f"{PREFIX}/objects/{obj.name}/mesh"})
 

@@ -19,7 +19,7 @@ from . import PREFIX, require_known
 
 router = APIRouter(tags=["plans"])
 RECORD = ("state", "created", "finished", "request", "status", "reason", "mode", "error", "timing", "stage")
-PLAN_FILE = {200: {"content": {"application/json": {}}, "description": "the plan JSON document"}}
+PLAN_FILE: dict[int | str, dict[str, Any]] = {200: {"content": {"application/json": {}}, "description": "the plan JSON document"}}
 
 
 def job_out(store: DataStore, rec: dict, with_plan: bool = False) -> JobOut:
