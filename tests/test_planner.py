@@ -12,8 +12,10 @@ import trimesh
 from typer.testing import CliRunner
 
 from studio.cli import app
+from studio.config import load_planner_config
 from studio.human import default_direction
 from studio.planner import plan_handover
+from studio.planner.motion import densify
 from studio.planner.plan_json import load_plan, plan_document, plan_json, validate_plan, write_plan
 from studio.robots.collision import CollisionChecker
 from tests.conftest import write_object
@@ -72,31 +74,27 @@ def test_forced_h2g2_uses_both_hands_that_never_collide(name, robot, knife_plan)
     kinds = [s.kind for s in p.segments]
     for k in ("move", "approach", "decide_grasp_site", "grip", "lift", "transfer", "release", "retreat", "handover"):
         assert k in kinds
-    # arms, grippers, object, table and neighbours at the plan's own samples (the 5x dense replay
-    # below covers the mug's and the knife's plans)
-    assert _replay_collisions(p, density=1) is None
+    # arms, grippers, object, table and neighbours, densely: between the plan's samples too, at the
+    # planner's own resolution (motion.joint_step)
+    assert _replay_collisions(p) is None
     assert validate_plan(load_plan(plan_json(p))) == []
 
 
-def _dense(qs, k=5):
-    out = [qs[0]]
-    for a, b in zip(qs[:-1], qs[1:]):
-        out.extend(a + (b - a) * (i / k) for i in range(1, k + 1))
-    return np.array(out)
+MOTION = load_planner_config().motion
 
 
-def _replay_collisions(p, density=5):
-    """Replay a plan's segments at ``density`` times their sampling against the whole scene: the
-    other arms hold their last configuration and opening; the object lies on the table until a
-    hand grips it, then moves with the hand that holds it (the table ignored while lifting, as the
-    planner does, and checked everywhere else). Grip and release are the contacts themselves and
-    are not checked. Returns the first collision found as (segment kind, pairs), or None."""
-    from studio.scene import object_bvh
-
+def _replay_collisions(p, step=MOTION.joint_step, scene=None):
+    """Replay a plan's segments densified so that no joint moves more than ``step`` [rad] between
+    samples (default: the planner's ``motion.joint_step``, at which it checks its own paths; ``inf``:
+    the plan's samples only) against the whole scene (default: the default scene): the other arms
+    hold their last configuration and opening; the object lies on the table until a hand grips it,
+    then moves with the hand that holds it (the table ignored while lifting, as the planner does,
+    and checked everywhere else). Grip and release are the contacts themselves and are not checked.
+    Returns the first collision found as (segment kind, pairs), or None."""
     from studio.robots import load_robot
-    from studio.scene import scene_with_robot
+    from studio.scene import object_bvh, scene_with_robot
 
-    sc = _scene()
+    sc = scene or _scene()
     if p.robot_name != sc.robot.name:
         sc = scene_with_robot(sc, load_robot(p.robot_name))
     robot = sc.robot
@@ -115,8 +113,10 @@ def _replay_collisions(p, density=5):
             q[robot.arm_info(s.arm).idx] = s.q[-1]
             holder = s.arm if s.kind == "grip" else next(a for a in T_tcp_obj if a != s.arm)
             continue
-        qs = _dense(np.asarray(s.q), density)
-        assert np.abs(np.diff(qs, axis=0)).max() <= 0.25 / density + 1e-9, s.kind
+        samples = np.asarray(s.q)
+        assert np.abs(np.diff(samples, axis=0)).max() <= MOTION.max_joint_step + 1e-9, s.kind  # no jumps
+        qs = densify(samples, step)
+        assert np.abs(np.diff(qs, axis=0)).max() <= min(step, MOTION.max_joint_step) + 1e-9, s.kind
         ck = on_table if holder is None else carry[(holder, ("table",) if s.kind == "lift" else ())]
         opening[s.arm] = float(s.gripper[0])
         for a, w in opening.items():
@@ -130,11 +130,11 @@ def _replay_collisions(p, density=5):
     return None
 
 
-def test_segments_rechecked_at_5x_density_are_collision_free_without_jumps(mug_plan, knife_plan):
+def test_segments_rechecked_five_times_finer_than_the_planner_are_collision_free_without_jumps(mug_plan, knife_plan):
     """Both modes, against the table, the neighbours and the object wherever it is."""
     for p in (mug_plan, knife_plan):
         assert p.ok, p.reason
-        assert _replay_collisions(p) is None, p.object_name
+        assert _replay_collisions(p, step=MOTION.joint_step / 5) is None, p.object_name
 
 
 def test_the_dense_replay_finds_a_collision_it_is_given(mug_plan):
@@ -157,8 +157,46 @@ def test_the_dense_replay_finds_a_collision_it_is_given(mug_plan):
     assert bad_q is not None
     n = int(np.ceil(np.abs(bad_q - last.q[0]).max() / 0.2)) + 1
     bad = replace(last, q=np.linspace(last.q[0], bad_q, n))
-    found = _replay_collisions(replace(mug_plan, segments=(*mug_plan.segments[:-1], bad)), density=1)
+    found = _replay_collisions(replace(mug_plan, segments=(*mug_plan.segments[:-1], bad)))
     assert found is not None and found[0] == "handover"
+
+
+def test_the_dense_replay_finds_a_thin_obstacle_between_two_samples(mug_plan):
+    """A move of two samples a joint jump apart (max_joint_step) and a 2 mm plate across the way a
+    finger goes between them: clear at both samples, struck in between, where the dense replay
+    (at the planner's joint_step) looks and a replay of the samples alone does not."""
+    from dataclasses import replace
+
+    from studio.scene import Box
+
+    sc = _scene()
+    robot = sc.robot
+    move = mug_plan.segments[0]
+    assert move.kind == "move"
+    qa = np.asarray(move.q[0], float)
+    qb = qa + np.eye(len(qa))[1] * MOTION.max_joint_step  # the shoulder's pitch
+    assert MOTION.max_joint_step >= 4 * MOTION.joint_step  # (room for samples in between)
+
+    def finger(v):
+        q = robot.home()
+        q[robot.arm_info(move.arm).idx] = v
+        return robot.link_poses(q)[f"{move.arm}/gripper/finger_a"][:3, 3]
+
+    way = finger(qb) - finger(qa)
+    n = way / np.linalg.norm(way)
+    x = np.cross(n, [0, 0, 1.0])
+    x /= np.linalg.norm(x)
+    plate = Box("plate", finger((qa + qb) / 2), np.column_stack([x, np.cross(n, x), n]), np.array([0.03, 0.03, 0.002]))
+    thin = replace(sc, obstacles=(*sc.obstacles, plate), cache={})
+    ck = CollisionChecker(robot, thin.world_shapes())
+    for v in (qa, qb):
+        q = robot.home()
+        q[robot.arm_info(move.arm).idx] = v
+        assert not ck.in_collision(q)  # the plate stands between the samples, not at them
+    jump = replace(mug_plan, segments=(replace(move, q=np.array([qa, qb]), gripper=move.gripper[:2]),))
+    assert _replay_collisions(jump, step=np.inf, scene=thin) is None  # the samples alone miss it
+    found = _replay_collisions(jump, scene=thin)
+    assert found is not None and found[0] == "move" and any("world/plate" in a + b for a, b in found[1]), found
 
 
 def test_an_object_wider_than_the_gripper_returns_no_grasp(tmp_path):
