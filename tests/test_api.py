@@ -17,6 +17,7 @@ from studio.api import Settings, create_app
 from studio.errors import ConfigError
 from studio.planner.plan_json import SCHEMA_VERSION, load_plan, validate_plan
 from studio.store import DataStore
+from tests.waiting import wait_job
 
 API = "/api/v1"
 
@@ -26,13 +27,7 @@ def box_stl(size=(0.05, 0.04, 0.1)) -> bytes:
 
 
 def wait_done(c, jid, timeout=180):
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        j = c.get(f"{API}/plans/{jid}").json()
-        if j["state"] in ("done", "error"):
-            return j
-        time.sleep(0.1)
-    raise AssertionError(f"job {jid} not done in {timeout} s")
+    return wait_job(c, f"{API}/plans/{jid}", timeout=timeout)
 
 
 @pytest.fixture(scope="module")
@@ -334,16 +329,12 @@ def test_the_same_plan_request_exports_the_same_bytes_on_two_servers(tmp_path):
     byte-identical (before, timings inside the document made 10 of 10 differ). The timings are in
     the job record, and ``?timing=true`` puts them back into the export."""
     import json
-    import time
 
     exports, records = [], []
     for k in range(2):
         with TestClient(create_app(Settings(data_dir=tmp_path / f"d{k}", workers=1, queue_size=2))) as c:
             jid = c.post(f"{API}/plans", json={"object": "mug", "mode": "h2g2", "seed": 4}).json()["id"]
-            t_end = time.monotonic() + 180
-            while (rec := c.get(f"{API}/plans/{jid}").json())["state"] not in ("done", "error"):
-                assert time.monotonic() < t_end
-                time.sleep(0.1)
+            rec = wait_done(c, jid)
             exports.append(c.get(f"{API}/plans/{jid}/export").content)
             records.append(rec)
             timed = json.loads(c.get(f"{API}/plans/{jid}/export?timing=true").content)

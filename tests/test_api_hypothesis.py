@@ -7,7 +7,6 @@ submit (202) must not fail inside its job (bad numbers are refused at the edge).
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 from urllib.parse import quote
 
@@ -20,6 +19,7 @@ from studio.api import Settings, create_app
 from studio.objects import list_objects
 from studio.robots import robot_names
 from studio.scene import scene_names
+from tests.waiting import wait_job
 
 API = "/api/v1"
 REPO = str(Path(__file__).resolve().parents[1])
@@ -160,8 +160,5 @@ def test_plan_requests_are_refused_at_submit_or_planned(client, body):
         assert r.status_code in (404, 422), body
     if r.status_code != 202:
         return
-    jid, t_end = r.json()["id"], time.monotonic() + 150
-    while (rec := client.get(f"{API}/plans/{jid}").json())["state"] not in ("done", "error"):
-        assert time.monotonic() < t_end
-        time.sleep(0.05)
+    rec = wait_job(client, f"{API}/plans/{r.json()['id']}", timeout=150)
     assert rec["state"] == "done", (body, rec.get("error"))

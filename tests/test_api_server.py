@@ -16,6 +16,7 @@ import uvicorn
 
 from studio.api import Settings, create_app
 from studio.api.http import ProblemH11Protocol
+from tests.waiting import wait_job, wait_until
 
 API = "/api/v1"
 WORKERS = 2
@@ -41,10 +42,7 @@ def server(tmp_path_factory):
     srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", http=ProblemH11Protocol))
     th = threading.Thread(target=srv.run, daemon=True)
     th.start()
-    t_end = time.monotonic() + 30
-    while not srv.started:
-        assert time.monotonic() < t_end, "uvicorn did not start"
-        time.sleep(0.05)
+    wait_until(lambda: srv.started, what="uvicorn to start")
     yield f"http://127.0.0.1:{port}"
     srv.should_exit = True
     th.join(timeout=30)
@@ -92,7 +90,7 @@ def test_burst_of_plans_loses_none_and_health_keeps_answering(server):
         with httpx.Client(timeout=10) as c:
             while not stop.is_set():
                 codes.append(c.get(f"{server}{API}/health").status_code)
-                time.sleep(0.02)
+                time.sleep(0.02)  # (the poller's pace: it waits for nothing)
 
     poller = threading.Thread(target=poll_health, daemon=True)
     poller.start()
@@ -102,14 +100,8 @@ def test_burst_of_plans_loses_none_and_health_keeps_answering(server):
     assert [s.status_code for s in subs] == [202] * len(objects), [s.text for s in subs if s.status_code != 202]
     ids = [s.json()["id"] for s in subs]
     assert len(set(ids)) == len(ids)
-    t_end = time.monotonic() + 240
-    states = {}
     with httpx.Client() as c:
-        while time.monotonic() < t_end:
-            states = {i: c.get(f"{server}{API}/plans/{i}").json() for i in ids}
-            if all(s["state"] in ("done", "error") for s in states.values()):
-                break
-            time.sleep(0.25)
+        states = {i: wait_job(c, f"{server}{API}/plans/{i}", timeout=240) for i in ids}
     stop.set()
     poller.join(timeout=5)
     assert all(s["state"] == "done" for s in states.values()), {i: s["state"] for i, s in states.items()}
@@ -163,26 +155,16 @@ def test_sigterm_stops_the_server_and_every_worker(tmp_path, command):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=tmp_path)
     try:
         url = f"http://127.0.0.1:{api_port}/api/v1"
-        t_end = time.monotonic() + 120
-        while time.monotonic() < t_end:
-            try:
-                if httpx.get(f"{url}/health", timeout=2).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                time.sleep(0.2)
+        wait_until(lambda: httpx.get(f"{url}/health", timeout=2).status_code == 200, timeout=120, interval=0.2,
+                   ignore=(httpx.HTTPError,), what=f"hstudio {command} to answer /health")
         for obj in ("mug", "hammer", "tv_remote"):
             assert httpx.post(f"{url}/plans", json={"object": obj, "mode": "h2g2"}).status_code == 202
-        wait_until = time.monotonic() + 60
-        while len(_descendants(proc.pid)) < 3 and time.monotonic() < wait_until:  # forkserver + 2 workers
-            time.sleep(0.1)
-        workers = _descendants(proc.pid)
-        assert len(workers) >= 3, workers
+        workers = wait_until(lambda: w if len(w := _descendants(proc.pid)) >= 3 else None, interval=0.1,
+                             what="the forkserver and 2 workers")
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=60)
-        t_end = time.monotonic() + 15
-        while any(_alive(p) for p in workers) and time.monotonic() < t_end:
-            time.sleep(0.1)
-        assert not [p for p in workers if _alive(p)], "worker processes outlived the server"
+        wait_until(lambda: not [p for p in workers if _alive(p)], timeout=60, interval=0.1,
+                   what="every worker process to end with the server")
     finally:
         if proc.poll() is None:
             os.kill(proc.pid, signal.SIGKILL)

@@ -10,7 +10,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -19,6 +18,7 @@ import trimesh
 from studio.batch import Output, Task, tasks_from
 from studio.batch_exec import ray_available, run_batch
 from studio.planner.plan_json import PlanDoc
+from tests.waiting import wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -84,10 +84,12 @@ def test_a_killed_batch_loses_nothing_and_its_rerun_finishes_it(tmp_path):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     p = subprocess.Popen(_batch_cmd(out), cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                          start_new_session=True)
-    t_end = time.monotonic() + 240
-    while len(list((out / "rows").glob("*.json"))) < 3 if (out / "rows").is_dir() else True:
-        assert p.poll() is None and time.monotonic() < t_end, "the batch ended or stalled before 3 rows"
-        time.sleep(0.05)
+
+    def three_rows() -> bool:
+        assert p.poll() is None, "the batch ended before 3 rows"
+        return len(list((out / "rows").glob("*.json"))) >= 3
+
+    wait_until(three_rows, timeout=240, what="3 rows of the batch")
     os.killpg(p.pid, signal.SIGKILL)  # the driver and its workers, mid-run
     p.wait(30)
     first = {f.name: f.read_bytes() for f in (out / "rows").glob("*.json")}

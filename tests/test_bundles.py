@@ -7,7 +7,6 @@ from __future__ import annotations
 import io
 import subprocess
 import sys
-import time
 import zipfile
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from fastapi.testclient import TestClient
 from studio.api import Settings, create_app
 from tests.test_api import assert_problem
 from tests.test_robot_import import write_twin
+from tests.waiting import wait_job
 
 API = "/api/v1"
 HSTUDIO = [str(Path(sys.executable).parent / "hstudio")]
@@ -204,10 +204,7 @@ def test_an_uploaded_scene_with_a_mesh_obstacle_is_listed_and_planned_in(client,
     assert "lab" in client.get(f"{API}/scenes").json()
     assert (client.data / "scenes/lab/scene.yaml").is_file()
     j = client.post(f"{API}/plans", json={"object": "mug", "scene": "lab", "mode": "direct"}).json()
-    t_end = time.monotonic() + 180
-    while (j := client.get(f"{API}/plans/{j['id']}").json())["state"] not in ("done", "error") \
-            and time.monotonic() < t_end:
-        time.sleep(0.1)
+    j = wait_job(client, f"{API}/plans/{j['id']}")
     assert j["state"] == "done" and j["plan"]["scene"]["name"] == "lab", j
     assert client.delete(f"{API}/scenes/lab").status_code == 204 and leftovers(client) == []
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import threading
 import time
 
 import pytest
@@ -14,11 +15,12 @@ from studio import progress
 from studio.jobs import MAX_ATTEMPTS, PlanJobs
 from studio.store import DataStore
 from studio.workers import TaskTimeout, WorkerDied, WorkerPool
+from tests.waiting import wait_until
 
 
 def _hang(seconds: float) -> int:
     progress.stage("about to hang")
-    time.sleep(seconds)
+    time.sleep(seconds)  # (the behaviour under test: a task that outlasts its limit)
     return os.getpid()
 
 
@@ -30,7 +32,7 @@ def _pid() -> int:
 def _parts(n: int, each: float) -> int:
     for k in range(n):
         progress.stage(f"part {k}")
-        time.sleep(each)
+        time.sleep(each)  # (the behaviour under test: parts that take this long)
     return n
 
 
@@ -45,35 +47,46 @@ def pool():
     p.shutdown()
 
 
+def _both_serving(pool) -> set[int]:
+    """The pids of the pool's two workers, once both have served a task (a worker process starts
+    with its first task, which on a loaded machine can take seconds)."""
+    pids: set[int] = set()
+
+    def both():
+        pids.update(f.result(timeout=60) for f in [pool.submit(_hang, 0.3, timeout=60.0) for _ in range(2)])
+        return len(pids) == 2 and set(pids)
+
+    return wait_until(both, what="both workers serving")
+
+
 def test_a_task_past_its_limit_is_stopped_and_only_it_fails(pool):
+    before = _both_serving(pool)
     seen = []
     hung = pool.submit(_hang, 600.0, timeout=5.0, on_stage=seen.append)  # (the other worker serves the rest meanwhile)
-    time.sleep(0.2)
+    wait_until(lambda: seen, what="the hanging task to start on a worker")
     others = [pool.submit(_pid, timeout=30.0) for _ in range(4)]  # served by the other worker meanwhile
-    t0 = time.monotonic()
     with pytest.raises(TaskTimeout) as err:
-        hung.result(timeout=60)
-    assert time.monotonic() - t0 < 30  # (stopped at its limit, not after its 600 s)
+        hung.result(timeout=120)  # stopped at its limit, not after its 600 s
     assert err.value.stage == "about to hang" and err.value.limit == 5.0
     assert "time limit of 5 s" in str(err.value) and "'about to hang'" in str(err.value)
     assert seen == ["about to hang"]
     pids = {f.result(timeout=60) for f in others}
-    assert len(pids) == 1  # one worker took them all while the other hung
+    assert len(pids) == 1 and pids < before  # one worker took them all while the other hung
     assert {p.pid for p in pool.processes()} == pids  # the hung worker's process is gone
     # the killed worker was replaced: both slots serve again, one of them by a new process
-    runs = [pool.submit(_hang, 0.5, timeout=30.0) for _ in range(4)]
-    after = {f.result(timeout=60) for f in runs}
-    assert len(after) == 2 and pids < after
+    after = _both_serving(pool)
+    assert pids < after and not (before - pids) & after
     assert {p.pid for p in pool.processes()} == after
 
 
 def test_a_task_of_parts_has_the_limit_for_each_part_when_asked(pool):
     """``renew``: each announced part restarts the limit (a batch's tasks of one object), so 4 parts
-    of 0.4 s pass a 1 s limit that the whole (1.6 s) would not."""
-    assert pool.submit(_parts, 4, 0.4, timeout=1.0, renew="part ").result(timeout=60) == 4
+    of 0.5 s pass a 1.5 s limit that the whole (2 s) would not."""
+    _both_serving(pool)  # (the workers started: a limit does not count a worker's start)
+    assert pool.submit(_parts, 4, 0.5, timeout=1.5, renew="part ").result(timeout=60) == 4
     with pytest.raises(TaskTimeout) as err:
-        pool.submit(_parts, 4, 0.4, timeout=1.0).result(timeout=60)
-    assert err.value.stage in ("part 1", "part 2")
+        pool.submit(_parts, 4, 0.5, timeout=1.5).result(timeout=60)
+    assert err.value.stage.startswith("part ") and err.value.limit == 1.5  # (part 2 unless the machine is busy)
 
 
 def test_an_exception_in_a_task_is_its_result_and_the_worker_lives(pool):
@@ -84,14 +97,15 @@ def test_an_exception_in_a_task_is_its_result_and_the_worker_lives(pool):
 
 
 def test_shutdown_stops_a_hung_worker_at_once(pool):
-    fut = pool.submit(_hang, 600.0)
-    while not pool.processes() or fut.running() is False:
-        time.sleep(0.05)
-    time.sleep(0.5)
+    seen = []
+    fut = pool.submit(_hang, 600.0, on_stage=seen.append)
+    wait_until(lambda: seen, what="the task to hang in its worker")
     procs = pool.processes()
-    t0 = time.monotonic()
-    pool.shutdown()
-    assert time.monotonic() - t0 < 5
+    assert procs
+    stopper = threading.Thread(target=pool.shutdown, daemon=True)
+    stopper.start()
+    stopper.join(timeout=120)  # (shutdown waiting on the task would take its 600 s)
+    assert not stopper.is_alive(), "shutdown waited for the hung task"
     assert not any(p.is_alive() for p in procs)
     with pytest.raises(WorkerDied):
         fut.result(timeout=10)

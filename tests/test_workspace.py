@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 
 from studio.cli import app
 from tests.conftest import said
+from tests.waiting import wait_job
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -144,8 +145,6 @@ def test_a_plan_pins_its_robot_and_names_it_where_the_robot_is_missing_or_anothe
 def test_the_rest_api_lists_and_plans_with_workspace_robots_scenes_and_objects(workspace, tmp_path, monkeypatch):
     """The API's lists and plan jobs (run in its worker processes) see the workspace the server was
     started with, and an import of a workspace robot's plan validates without anything else."""
-    import time
-
     from fastapi.testclient import TestClient
 
     from studio.api import Settings, create_app
@@ -159,9 +158,8 @@ def test_the_rest_api_lists_and_plans_with_workspace_robots_scenes_and_objects(w
         assert c.get(f"{api}/robots/twin").json()["arms"]["left"]["gripper"]["name"] == "hand_80"
         r = c.post(f"{api}/plans", json={"object": "my_cup", "scene": "kitchen2", "mode": "direct"})
         assert r.status_code == 202, r.text
-        jid, t_end = r.json()["id"], time.monotonic() + 180
-        while (j := c.get(f"{api}/plans/{jid}").json())["state"] not in ("done", "error") and time.monotonic() < t_end:
-            time.sleep(0.1)
+        jid = r.json()["id"]
+        j = wait_job(c, f"{api}/plans/{jid}")
         assert j["state"] == "done" and j["status"] == "ok" and j["plan"]["robot"]["name"] == "twin", j
         e = c.get(f"{api}/plans/{jid}/export")
         imp = c.post(f"{api}/plans/import", content=e.content, headers={"content-type": "application/json"})
