@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from tests import test_studio as ts
-from tests.test_studio import choose, open_page, wait_for
+from tests.test_studio import choose, open_page
+from tests.waiting import wait_until
 
 launched, studio, browser = ts.launched, ts.studio, ts.browser  # the same fixtures: a studio for this module
 
@@ -26,8 +27,8 @@ def plan_here(page, s, timeout=180):
     """Click Plan and wait for the plan to be shown; returns it."""
     s.timeline.doc = None
     page.get_by_role("button", name="Plan", exact=True).click()
-    wait_for(lambda: s.timeline.doc is not None or "error" in s.plans.md_plan.content, timeout=timeout,
-             what="the plan")
+    wait_until(lambda: s.timeline.doc is not None or "error" in s.plans.md_plan.content, timeout=timeout,
+               what="the plan")
     with s.ctx.lock:  # the session has finished showing it
         return s.timeline.doc
 
@@ -65,15 +66,15 @@ def test_change_the_object_after_the_grasps_then_plan(studio, browser):
     page, s = open_page(studio, browser)
     try:
         page.get_by_role("button", name="Compute grasps").click()
-        wait_for(lambda: s.grasps.scored is not None and s.grasps.markers is not None, what="the grasps")
+        wait_until(lambda: s.grasps.scored is not None and s.grasps.markers is not None, what="the grasps")
         choose(page, "mug", "book")
-        wait_for(lambda: s.stage.object_name == "book", timeout=10, what="the book to be chosen")
+        wait_until(lambda: s.stage.object_name == "book", what="the book to be chosen")
         s.ctx.last_error = ""
         doc = plan_here(page, s)
         assert doc is not None and doc.object.name == "book" and doc.status == "ok", s.plans.md_plan.content
-        wait_for(lambda: enabled(page, "Play") and enabled(page, "Export plan JSON"), timeout=10,
-                 what="Play and Export enabled in the browser")
-        wait_for(lambda: "/plan/tcp_path" in live_nodes(page), timeout=10, what="the TCP path drawn")
+        wait_until(lambda: enabled(page, "Play") and enabled(page, "Export plan JSON"),
+                   what="Play and Export enabled in the browser")
+        wait_until(lambda: "/plan/tcp_path" in live_nodes(page), what="the TCP path drawn")
         assert s.ctx.last_error == ""
     finally:
         page.close()
@@ -102,24 +103,24 @@ def test_import_a_plan_made_for_another_object_and_robot_switches_to_them(studio
     try:
         assert s.stage.object_name == "mug" and s.stage.robot.name == "humanoid"
         page.locator("input[type=file]").nth(2).set_input_files(str(path))
-        wait_for(lambda: s.timeline.doc is not None and enabled(page, "Play"), timeout=60, what="the imported plan")
+        wait_until(lambda: s.timeline.doc is not None and enabled(page, "Play"), timeout=60, what="the imported plan")
         assert s.stage.robot.name == "baxter" and s.scene.dd_robot.value == "baxter"
         assert s.stage.object_name == "book" and s.scene.dd_object.value == "book" and s.stage.obj.name == "book"
         assert np.allclose(s.stage.T_obj, doc["object"]["T_world_object_initial"])
         with s.ctx.lock:
             s.timeline.set_time(s.timeline.replay.duration)
-        wait_for(lambda: np.allclose(_node_position(page, "/object"), np.asarray(doc["T_world_object_handover"])[:3, 3],
-                                     atol=1e-4), timeout=10, what="the book at the handover in the browser")
+        wait_until(lambda: np.allclose(_node_position(page, "/object"), np.asarray(doc["T_world_object_handover"])[:3, 3],
+                                       atol=1e-4), what="the book at the handover in the browser")
         # an unknown object: said, nothing switched, the book's plan still shown
         doc["object"]["name"] = "teapot"
         bad = tmp_path / "teapot.json"
         bad.write_text(json.dumps(doc))
         s.ctx.last_error = ""
         page.locator("input[type=file]").nth(2).set_input_files(str(bad))
-        wait_for(lambda: "teapot" in s.ctx.last_error, timeout=20, what="the refusal")
+        wait_until(lambda: "teapot" in s.ctx.last_error, what="the refusal")
         assert "upload its mesh" in s.ctx.last_error and s.timeline.doc.object.name == "book"
-        wait_for(lambda: page.get_by_text("is not in this studio's library").count() > 0, timeout=10,
-                 what="the refusal in the browser")
+        wait_until(lambda: page.get_by_text("is not in this studio's library").count() > 0,
+                   what="the refusal in the browser")
     finally:
         page.close()
 
@@ -138,17 +139,17 @@ def test_a_stored_plan_is_listed_in_an_open_tab_and_reopens_there_with_its_objec
     pb, b = open_page(studio, browser)
     try:
         choose(pb, "mug", "book")
-        wait_for(lambda: b.stage.object_name == "book", timeout=10, what="the book in tab B")
+        wait_until(lambda: b.stage.object_name == "book", what="the book in tab B")
         doc = plan_here(pa, a)
         assert doc.status == "ok" and doc.object.name == "mug"
         jid = a.plans.job_id
-        label = wait_for(lambda: next((o for o in b.plans.dd_stored.options if o.endswith(jid[:6])), None),
-                         timeout=10, what="tab A's plan in tab B's list")
+        label = wait_until(lambda: next((o for o in b.plans.dd_stored.options if o.endswith(jid[:6])), None),
+                           what="tab A's plan in tab B's list")
         assert label.startswith(f"mug · humanoid · {doc.mode} ok · ") and " s) · " in label
         choose_in(pb, "Stored plans", label)
-        wait_for(lambda: b.plans.dd_stored.value == label, timeout=10, what="the plan chosen in tab B")
+        wait_until(lambda: b.plans.dd_stored.value == label, what="the plan chosen in tab B")
         pb.get_by_role("button", name="Open stored plan").click()
-        wait_for(lambda: b.timeline.doc is not None, timeout=30, what="the stored plan in tab B")
+        wait_until(lambda: b.timeline.doc is not None, what="the stored plan in tab B")
         assert b.stage.object_name == "mug" and np.allclose(b.stage.T_obj, doc.object.T_world_object_initial)
         assert b.timeline.doc.object.name == "mug"
     finally:
@@ -163,18 +164,18 @@ def test_weights_changed_with_a_grasp_selected_update_its_card(studio, browser):
     g = s.grasps
     try:
         page.get_by_role("button", name="Compute grasps").click()
-        wait_for(lambda: g.scored is not None, what="the grasps")
+        wait_until(lambda: g.scored is not None, what="the grasps")
         i = int(g.scored.order[3])
         g.select(i)
         old_total = f"{g.scored.total[i]:.3f}"
-        wait_for(lambda: page.get_by_text(f"Grasp {i} (rank 4)").count() > 0, timeout=10, what="the card")
+        wait_until(lambda: page.get_by_text(f"Grasp {i} (rank 4)").count() > 0, what="the card")
         type_number(page, "w safety", "3")
-        wait_for(lambda: g.scored.weights[3] == 3.0, timeout=10, what="the new weight")
+        wait_until(lambda: g.scored.weights[3] == 3.0, what="the new weight")
         rank = int(np.flatnonzero(g.scored.order == i)[0]) + 1
         total = f"{g.scored.total[i]:.3f}"
         assert total != old_total
-        wait_for(lambda: page.get_by_text(f"Grasp {i} (rank {rank}) — total {total}").count() > 0, timeout=10,
-                 what="the card's new rank and total in the browser")
+        wait_until(lambda: page.get_by_text(f"Grasp {i} (rank {rank}) — total {total}").count() > 0,
+                   what="the card's new rank and total in the browser")
     finally:
         page.close()
 
@@ -183,12 +184,12 @@ def test_changing_the_object_removes_the_selected_gripper(studio, browser):
     page, s = open_page(studio, browser)
     try:
         page.get_by_role("button", name="Compute grasps").click()
-        wait_for(lambda: s.grasps.scored is not None, what="the grasps")
+        wait_until(lambda: s.grasps.scored is not None, what="the grasps")
         s.grasps.select(int(s.grasps.scored.order[0]))
-        wait_for(lambda: "/grasps/selected" in live_nodes(page), timeout=10, what="the selected gripper")
+        wait_until(lambda: "/grasps/selected" in live_nodes(page), what="the selected gripper")
         choose(page, "mug", "cup")
-        wait_for(lambda: s.stage.object_name == "cup", timeout=10, what="the cup")
-        wait_for(lambda: "/grasps/selected" not in live_nodes(page), timeout=10, what="the gripper gone")
+        wait_until(lambda: s.stage.object_name == "cup", what="the cup")
+        wait_until(lambda: "/grasps/selected" not in live_nodes(page), what="the gripper gone")
         assert s.grasps.md_grasp.content == ""
     finally:
         page.close()
@@ -209,28 +210,28 @@ def test_clear_a_plan_and_a_failed_plan_after_a_good_one(studio, browser):
         T0 = np.array(s.stage.T_obj)
         # a time typed past the end: clamped to the end, in the panel too
         type_number(page, "Time [s]", f"{tl.replay.duration + 50:.2f}")
-        wait_for(lambda: abs(tl.t - tl.replay.duration) < 1e-9, timeout=10, what="the time clamped to the end")
-        wait_for(lambda: abs(float(tl.sl_t.value) - round(tl.replay.duration, 2)) < 1e-9, timeout=10,
-                 what="the slider at the end")
+        wait_until(lambda: abs(tl.t - tl.replay.duration) < 1e-9, what="the time clamped to the end")
+        wait_until(lambda: abs(float(tl.sl_t.value) - round(tl.replay.duration, 2)) < 1e-9,
+                   what="the slider at the end")
         # a zone marked on the object makes the plan stale: cleared, everything back at the start
         s.zones.add(np.zeros(3))
         assert tl.doc is None
-        wait_for(lambda: grippers_drawn_at(page, robot, robot.home()), timeout=10, what="the robot at home")
-        wait_for(lambda: np.allclose(_node_position(page, "/object"), T0[:3, 3], atol=1e-4), timeout=10,
-                 what="the object back where it lies")
+        wait_until(lambda: grippers_drawn_at(page, robot, robot.home()), what="the robot at home")
+        wait_until(lambda: np.allclose(_node_position(page, "/object"), T0[:3, 3], atol=1e-4),
+                   what="the object back where it lies")
         s.zones.zones = []
         s.zones.draw()
         # a good plan, then a failed one
         assert plan_here(page, s).status == "ok"
         tl.set_time(tl.replay.duration)
         choose(page, "mug", "kitchen_knife")
-        wait_for(lambda: s.stage.object_name == "kitchen_knife", timeout=10, what="the knife")
+        wait_until(lambda: s.stage.object_name == "kitchen_knife", what="the knife")
         choose(page, "auto", "direct")
         failed = plan_here(page, s)
         assert failed.status != "ok" and not failed.segments
         assert tl.sl_t.disabled and tl.sl_t.value == 0.0 and tl.sl_t.max == 1.0
         assert not enabled(page, "Play")
-        wait_for(lambda: "/plan/tcp_path" not in live_nodes(page), timeout=10, what="no path drawn")
+        wait_until(lambda: "/plan/tcp_path" not in live_nodes(page), what="no path drawn")
         assert grippers_drawn_at(page, robot, robot.home())
     finally:
         page.close()
@@ -251,8 +252,8 @@ def test_zones_ride_on_the_object_during_a_replay(studio, browser):
         with s.ctx.lock:
             s.timeline.set_time(s.timeline.replay.duration)
         want = T_end[:3, :3] @ np.asarray(c) + T_end[:3, 3]
-        wait_for(lambda: np.allclose(_node_position(page, "/zones/zone1"), want, atol=1e-4), timeout=10,
-                 what="the zone on the handle at the handover")
+        wait_until(lambda: np.allclose(_node_position(page, "/zones/zone1"), want, atol=1e-4),
+                   what="the zone on the handle at the handover")
     finally:
         s.zones.zones = []
         page.close()
@@ -285,10 +286,10 @@ def test_robots_that_cannot_load_are_not_offered_and_a_failed_choice_is_undone(s
         s.ctx.last_error = ""
         choose(page, "humanoid", "broken")
         assert page.get_by_text("not offered (cannot load here): ghost").count() == 1
-        wait_for(lambda: "no_such_gripper" in s.ctx.last_error, timeout=20, what="the refusal")
-        wait_for(lambda: s.scene.dd_robot.value == "humanoid", timeout=10, what="the dropdown back on humanoid")
-        wait_for(lambda: page.evaluate("() => [...document.querySelectorAll('input[role=combobox]')]"
-                                       ".some(e => e.value === 'humanoid')"), timeout=10, what="'humanoid' shown")
+        wait_until(lambda: "no_such_gripper" in s.ctx.last_error, what="the refusal")
+        wait_until(lambda: s.scene.dd_robot.value == "humanoid", what="the dropdown back on humanoid")
+        wait_until(lambda: page.evaluate("() => [...document.querySelectorAll('input[role=combobox]')]"
+                                         ".some(e => e.value === 'humanoid')"), what="'humanoid' shown")
         assert s.stage.robot.name == "humanoid"
     finally:
         page.close()
@@ -301,7 +302,7 @@ def test_landing_page_links_open_an_object_or_a_plan_in_the_studio(launched, bro
 
     studio, api = launched.studio, launched.api_url
     jid = httpx.post(f"{api}/api/v1/plans", json={"object": "cup", "mode": "direct"}).json()["id"]
-    wait_for(lambda: httpx.get(f"{api}/api/v1/plans/{jid}").json()["state"] == "done", timeout=180, what="the plan")
+    wait_until(lambda: httpx.get(f"{api}/api/v1/plans/{jid}").json()["state"] == "done", timeout=180, what="the plan")
     page = browser.new_page(viewport={"width": 1200, "height": 900})
     try:
         for link, check in (("#objects a.open[href='/studio?object=bottle']",
@@ -309,13 +310,13 @@ def test_landing_page_links_open_an_object_or_a_plan_in_the_studio(launched, bro
                             (f"#plans a.open[href='/studio?plan={jid}']",
                              lambda s: s.timeline.doc is not None and s.stage.object_name == "cup")):
             page.goto(f"{api}/")
-            page.wait_for_function("() => document.body.dataset.loaded === '1'", timeout=30000)
+            page.wait_for_function("() => document.body.dataset.loaded === '1'", timeout=90000)
             before = set(studio.sessions)
             page.locator(link).click()
             page.wait_for_function("() => !!(window.__viserMutable && window.__viserMutable.nodeRefFromName['/object'])",
                                    timeout=60000)
-            sid = wait_for(lambda: sorted(set(studio.sessions) - before), what="the studio's tab")[0]
-            wait_for(lambda: check(studio.sessions[sid]), timeout=30, what=f"what {link} opens")
+            sid = wait_until(lambda: sorted(set(studio.sessions) - before), what="the studio's tab")[0]
+            wait_until(lambda: check(studio.sessions[sid]), what=f"what {link} opens")
         assert httpx.get(f"{api}/studio?object=teapot", follow_redirects=False).status_code == 404
     finally:
         page.close()
@@ -331,13 +332,13 @@ def test_an_upload_that_displaces_scene_objects_says_which(studio, browser, tmp_
         mesh = tmp_path / "tray.stl"
         trimesh.creation.box(extents=(0.4, 0.4, 0.03)).export(mesh)
         page.locator("input[type=file]").nth(0).set_input_files(str(mesh))
-        wait_for(lambda: s.stage.object_name.startswith("tray"), timeout=20, what="the uploaded tray")
+        wait_until(lambda: s.stage.object_name.startswith("tray"), what="the uploaded tray")
         with s.ctx.lock:  # the upload's callback has finished
             aside = s.stage.set_aside()
             planned = {o.name for o in s.stage.planning_scene().objects}
         assert aside and not planned & set(aside), (aside, planned)
         text = f"Set aside to make room for it: {', '.join(aside)}"
-        wait_for(lambda: page.get_by_text(text).count() > 0, timeout=10, what="the names in the panel")
+        wait_until(lambda: page.get_by_text(text).count() > 0, what="the names in the panel")
         assert not {f"/objects/{n}" for n in aside} & live_nodes(page)  # and they are not drawn
     finally:
         page.close()
@@ -366,27 +367,27 @@ def test_the_camera_frames_any_robot_and_the_person_and_focuses_on_the_object(st
         for robot in ("humanoid", "baxter"):
             if s.stage.robot.name != robot:
                 choose(page, s.stage.robot.name, robot)
-                wait_for(lambda: s.stage.robot.name == robot, timeout=60, what=robot)
+                wait_until(lambda: s.stage.robot.name == robot, timeout=60, what=robot)
             with s.ctx.lock:
                 pts = s.camera.scene_points()
                 want = s.camera.framing()
-            wait_for(lambda: np.allclose(cam.position, want[0], atol=1e-3), timeout=10, what="the camera moved")
-            wait_for(lambda: _on_screen(page, pts).all(), timeout=10, what=f"{robot} and the person in view")
+            wait_until(lambda: np.allclose(cam.position, want[0], atol=1e-3), what="the camera moved")
+            wait_until(lambda: _on_screen(page, pts).all(), what=f"{robot} and the person in view")
         page.get_by_role("button", name="Focus on the object").click()
         c = s.stage.T_obj[:3, :3] @ s.stage.obj.mesh.bounds.mean(axis=0) + s.stage.T_obj[:3, 3]
-        wait_for(lambda: np.allclose(cam.look_at, c, atol=1e-3), timeout=20, what="the camera on the object")
-        wait_for(lambda: _on_screen(page, [c], inset=0.3).all(), timeout=10, what="the object in the middle")
+        wait_until(lambda: np.allclose(cam.look_at, c, atol=1e-3), what="the camera on the object")
+        wait_until(lambda: _on_screen(page, [c], inset=0.3).all(), what="the object in the middle")
         s.ctx.last_error = ""
         page.get_by_role("button", name="Focus on the grasp").click()
-        wait_for(lambda: "no grasp selected" in s.ctx.last_error, timeout=10, what="the refusal")
+        wait_until(lambda: "no grasp selected" in s.ctx.last_error, what="the refusal")
         page.get_by_role("button", name="Compute grasps").click()
-        wait_for(lambda: s.grasps.scored is not None, timeout=60, what="the grasps")
+        wait_until(lambda: s.grasps.scored is not None, timeout=60, what="the grasps")
         with s.ctx.lock:
             s.grasps.select(int(s.grasps.scored.order[0]))
             tcp = s.grasps.selected_tcp()
         page.get_by_role("button", name="Focus on the grasp").click()
         try:
-            wait_for(lambda: np.allclose(cam.look_at, tcp, atol=1e-3), timeout=20, what="the camera on the grasp")
+            wait_until(lambda: np.allclose(cam.look_at, tcp, atol=1e-3), what="the camera on the grasp")
         except AssertionError:
             raise AssertionError(f"look_at {cam.look_at}, tcp {tcp}, position {cam.position}") from None
     finally:
@@ -402,9 +403,9 @@ def test_show_infeasible_has_a_legend_entry_for_every_drawn_kind(studio, browser
     g = s.grasps
     try:
         page.get_by_role("button", name="Compute grasps").click()
-        wait_for(lambda: g.scored is not None, timeout=60, what="the grasps")
+        wait_until(lambda: g.scored is not None, timeout=60, what="the grasps")
         page.get_by_text("Show infeasible").click()
-        wait_for(lambda: "infeasible, by reason" in g.html_legend.content, timeout=10, what="the legend")
+        wait_until(lambda: "infeasible, by reason" in g.html_legend.content, what="the legend")
         rej = np.bincount(np.asarray(g.cands.rejected_reasons, int), minlength=len(REJECT_REASONS))
         assert rej.sum() > 0
         for k in np.flatnonzero(rej):
@@ -414,7 +415,7 @@ def test_show_infeasible_has_a_legend_entry_for_every_drawn_kind(studio, browser
                 assert f"of {rej[k]} drawn" in g.html_legend.content
         for reason in set(g.scored.reasons[~g.scored.feasible]):
             assert reason in g.html_legend.content
-        wait_for(lambda: {"/grasps/markers", "/grasps/rejected"} <= live_nodes(page), timeout=10, what="both drawn")
+        wait_until(lambda: {"/grasps/markers", "/grasps/rejected"} <= live_nodes(page), what="both drawn")
     finally:
         page.close()
 
@@ -436,24 +437,24 @@ def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, tmp_path, 
         page.get_by_text("Edit scene", exact=True).click()
         choose_in(page, "Object to add", "cup")
         page.get_by_role("button", name="Put it on the table").click()
-        wait_for(lambda: "cup" in names(), timeout=20, what="the cup on the table")
-        wait_for(lambda: "/objects/cup" in live_nodes(page), timeout=10, what="the cup drawn")
+        wait_until(lambda: "cup" in names(), what="the cup on the table")
+        wait_until(lambda: "/objects/cup" in live_nodes(page), what="the cup drawn")
         choose_in(page, "On the table", "hammer")
         page.get_by_role("button", name="Take it off the table").click()
-        wait_for(lambda: "hammer" not in names(), timeout=20, what="the hammer off the table")
-        wait_for(lambda: "/objects/hammer" not in live_nodes(page), timeout=10, what="the hammer gone")
+        wait_until(lambda: "hammer" not in names(), what="the hammer off the table")
+        wait_until(lambda: "/objects/hammer" not in live_nodes(page), what="the hammer gone")
         # plans need the edits saved
         s.ctx.last_error = ""
         page.get_by_role("button", name="Plan", exact=True).click()
-        wait_for(lambda: "not saved" in s.ctx.last_error, timeout=10, what="the refusal to plan")
+        wait_until(lambda: "not saved" in s.ctx.last_error, what="the refusal to plan")
         # the book, by its handle, 6 cm along x
         choose_in(page, "On the table", "book")
-        wait_for(lambda: ed.dd_item.value == "book", timeout=10, what="the book chosen")
+        wait_until(lambda: ed.dd_item.value == "book", what="the book chosen")
         book0 = next(o for o in st.base_scene.objects if o.name == "book").T_world_object.copy()
         page.get_by_text("Move it (handle)").click()
         u = drag_handle(page, s, "/edit/handle", book0[:3, 3], book0[:3, :3], 0, 0.2, 0.06)
-        wait_for(lambda: np.linalg.norm(next(o for o in st.base_scene.objects if o.name == "book").T_world_object[:3, 3]
-                                        - book0[:3, 3]) > 0.03, timeout=20, what="the book moved")
+        wait_until(lambda: np.linalg.norm(next(o for o in st.base_scene.objects if o.name == "book").T_world_object[:3, 3]
+                                          - book0[:3, 3]) > 0.03, what="the book moved")
         book1 = next(o for o in st.base_scene.objects if o.name == "book").T_world_object.copy()
         assert np.dot(book1[:3, 3] - book0[:3, 3], u) > 0.03 and abs(book1[2, 3] - book0[2, 3]) < 1e-6
         # the person moved (the drag handles' path is tested in test_studio): saved with the scene
@@ -464,10 +465,10 @@ def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, tmp_path, 
                .locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]").locator("input").first)
         box.fill("my_kitchen")
         box.press("Enter")
-        wait_for(lambda: ed.tx_name.value == "my_kitchen", timeout=10, what="the name typed")
+        wait_until(lambda: ed.tx_name.value == "my_kitchen", what="the name typed")
         page.get_by_role("button", name="Save the scene to the workspace").click()
         path = tmp_path / "ws" / "scenes" / "my_kitchen" / "scene.yaml"
-        wait_for(lambda: path.is_file() and st.scene_name == "my_kitchen", timeout=20, what="the saved scene chosen")
+        wait_until(lambda: path.is_file() and st.scene_name == "my_kitchen", what="the saved scene chosen")
         assert "my_kitchen" in s.scene.dd_scene.options and s.scene.dd_scene.value == "my_kitchen"
         assert yaml.safe_load(path.read_text())["name"] == "my_kitchen" and not st.edited
         saved = load_scene("my_kitchen")
@@ -495,44 +496,44 @@ def test_annotate_the_object_in_the_browser_and_save_it_to_the_workspace(studio,
     a, g = s.annotator, s.grasps
     try:
         page.get_by_role("button", name="Compute grasps").click()
-        wait_for(lambda: g.scored is not None, timeout=60, what="the grasps")
+        wait_until(lambda: g.scored is not None, timeout=60, what="the grasps")
         page.get_by_text("Annotate", exact=True).click()
         page.get_by_text("Annotation mode").click()
-        wait_for(lambda: a.draft is not None, timeout=10, what="annotation mode")
+        wait_until(lambda: a.draft is not None, what="annotation mode")
         n_handle = part_effects(a.draft, g.cands, g.scored)["handle"][0]
         assert n_handle > 0
-        wait_for(lambda: page.get_by_text(f"{n_handle} infeasible: fingers on it").count() > 0, timeout=10,
-                 what="the handle's count in the panel")
+        wait_until(lambda: page.get_by_text(f"{n_handle} infeasible: fingers on it").count() > 0,
+                   what="the handle's count in the panel")
         choose_in(page, "Role", "functional")
         page.get_by_role("button", name="Add a part").click()
-        wait_for(lambda: any(p.name == "functional" for p in a.draft.parts), timeout=10, what="the new part")
+        wait_until(lambda: any(p.name == "functional" for p in a.draft.parts), what="the new part")
         new = next(p for p in a.draft.parts if p.name == "functional")
         T = s.stage.T_obj
         c0 = T[:3, :3] @ new.center + T[:3, 3]
         u = drag_handle(page, s, "/annotate/move", c0, T[:3, :3] @ new.R, 1, 0.12, 0.03)
-        wait_for(lambda: np.linalg.norm(next(p for p in a.draft.parts if p.name == "functional").center - new.center)
-                 > 0.015, timeout=20, what="the part moved")
+        wait_until(lambda: np.linalg.norm(next(p for p in a.draft.parts if p.name == "functional").center - new.center)
+                   > 0.015, what="the part moved")
         moved = next(p for p in a.draft.parts if p.name == "functional")
         assert np.dot(T[:3, :3] @ (moved.center - new.center), u) > 0.015
         assert np.allclose(moved.size, new.size)
         corner = T[:3, :3] @ (moved.center + moved.R @ (moved.size / 2)) + T[:3, 3]
         drag_handle(page, s, "/annotate/size", corner, T[:3, :3] @ moved.R, 0, 0.05, 0.02)
-        wait_for(lambda: next(p for p in a.draft.parts if p.name == "functional").size[0] > moved.size[0] + 0.02,
-                 timeout=20, what="the part wider")
+        wait_until(lambda: next(p for p in a.draft.parts if p.name == "functional").size[0] > moved.size[0] + 0.02,
+                   what="the part wider")
         wide = next(p for p in a.draft.parts if p.name == "functional")
         assert np.allclose(wide.center, moved.center) and np.allclose(wide.size[1:], moved.size[1:], atol=1e-6)
         with s.ctx.lock:
             n_new = part_effects(a.draft, g.cands, g.scored)["functional"][0]
-        wait_for(lambda: f"| functional | functional | {n_new} infeasible" in a.md.content, timeout=10,
-                 what="the new part's count")
+        wait_until(lambda: f"| functional | functional | {n_new} infeasible" in a.md.content,
+                   what="the new part's count")
         page.get_by_role("button", name="Save object.yaml to the workspace").click()
         path = tmp_path / "ws" / "objects" / "mug" / "object.yaml"
-        wait_for(lambda: path.is_file() and a.draft is None, timeout=20, what="the saved object.yaml")
+        wait_until(lambda: path.is_file() and a.draft is None, what="the saved object.yaml")
         saved = load_object("mug")
         assert saved.annotation_path == path.resolve()
         assert any(p.name == "functional" and np.allclose(p.size, wide.size, atol=1e-6) for p in saved.parts)
-        wait_for(lambda: any(p.name == "functional" for p in s.stage.obj.parts), timeout=10,
-                 what="the studio's mug is the saved one")
+        wait_until(lambda: any(p.name == "functional" for p in s.stage.obj.parts),
+                   what="the studio's mug is the saved one")
     finally:
         page.close()
 
@@ -549,22 +550,22 @@ def test_suggested_parts_join_the_draft_for_the_user_to_edit(studio, browser, tm
     a = s.annotator
     try:
         page.locator("input[type=file]").nth(0).set_input_files(str(mesh))
-        wait_for(lambda: s.stage.object_name.startswith("driver") and not s.stage.obj.parts, timeout=20,
-                 what="the uploaded tool")
+        wait_until(lambda: s.stage.object_name.startswith("driver") and not s.stage.obj.parts,
+                   what="the uploaded tool")
         page.get_by_text("Annotate", exact=True).click()
         page.get_by_text("Annotation mode").click()
-        wait_for(lambda: a.draft is not None, timeout=10, what="annotation mode")
+        wait_until(lambda: a.draft is not None, what="annotation mode")
         page.get_by_role("button", name="Suggest parts").click()
-        wait_for(lambda: len(a.draft.parts) >= 2, timeout=20, what="the suggestions in the draft")
+        wait_until(lambda: len(a.draft.parts) >= 2, what="the suggestions in the draft")
         roles = {p.name: p.role for p in a.draft.parts}
         assert roles.get("handle") == "receiver" and "hazard" in roles.values(), roles
-        wait_for(lambda: {f"/annotate/part{i}" for i in range(len(a.draft.parts))} <= live_nodes(page), timeout=10,
-                 what="the suggested boxes drawn")
+        wait_until(lambda: {f"/annotate/part{i}" for i in range(len(a.draft.parts))} <= live_nodes(page),
+                   what="the suggested boxes drawn")
         choose_in(page, "Part", "handle")
-        wait_for(lambda: a.dd_part.value == "handle", timeout=10, what="the handle chosen")
+        wait_until(lambda: a.dd_part.value == "handle", what="the handle chosen")
         choose_in(page, "Role", "robot")
-        wait_for(lambda: {p.name: p.role for p in a.draft.parts}["handle"] == "robot", timeout=10,
-                 what="the suggestion edited")
+        wait_until(lambda: {p.name: p.role for p in a.draft.parts}["handle"] == "robot",
+                   what="the suggestion edited")
     finally:
         page.close()
 
@@ -593,39 +594,39 @@ def test_annotation_axes_upright_mass_and_units_are_set_in_the_browser(studio, b
     a = s.annotator
     try:
         choose(page, "mug", "cup")
-        wait_for(lambda: s.stage.object_name == "cup", timeout=20, what="the cup")
+        wait_until(lambda: s.stage.object_name == "cup", what="the cup")
         page.get_by_text("Annotate", exact=True).click()
         page.get_by_text("Annotation mode").click()
-        wait_for(lambda: a.draft is not None, timeout=10, what="annotation mode")
+        wait_until(lambda: a.draft is not None, what="annotation mode")
         front0, up0 = a.draft.front.copy(), a.draft.up.copy()
         page.get_by_text("Turn up and front (handle)").click()
         c = s.stage.T_obj[:3, 3]
         set_camera(page, s, tuple(c + np.array([0.0, -0.05, 0.6])), tuple(c))  # from above
-        arcs = wait_for(lambda: [p for p in _line_points(page, "/annotate/axes")
-                                 if np.ptp(p[:, 2]) < 1e-3 and np.ptp(p[:, 0]) > 0.02], timeout=10,
-                        what="the handle's arc about the vertical")
+        arcs = wait_until(lambda: [p for p in _line_points(page, "/annotate/axes")
+                                   if np.ptp(p[:, 2]) < 1e-3 and np.ptp(p[:, 0]) > 0.02],
+                          what="the handle's arc about the vertical")
         arc = arcs[0]
         p0, p1 = arc[len(arc) // 3], arc[2 * len(arc) // 3]
         drag(page, p0, p0 + 2.0 * (p1 - p0), steps=16)
-        wait_for(lambda: abs(float(np.dot(a.draft.front, front0))) < 0.95, timeout=20, what="front turned")
+        wait_until(lambda: abs(float(np.dot(a.draft.front, front0))) < 0.95, what="front turned")
         assert np.allclose(a.draft.up, up0, atol=0.05)  # turned about the vertical: up stays
         front = a.draft.front.copy()
         page.get_by_text("Keep upright", exact=True).click()
-        wait_for(lambda: not a.draft.keep_upright, timeout=10, what="keep upright off")
+        wait_until(lambda: not a.draft.keep_upright, what="keep upright off")
         box = (page.locator("label", has_text="Mass [kg]").first
                .locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]").locator("input").first)
         box.fill("0.42")
         box.press("Enter")
-        wait_for(lambda: abs(a.draft.mass - 0.42) < 1e-9, timeout=10, what="the mass")
+        wait_until(lambda: abs(a.draft.mass - 0.42) < 1e-9, what="the mass")
         extent = float(np.max(a.draft.mesh.extents))
         choose_in(page, "Units of the mesh", "cm")  # a mesh modelled in cm: 100× smaller in metres
-        wait_for(lambda: a.draft.units == "cm", timeout=10, what="the units")
+        wait_until(lambda: a.draft.units == "cm", what="the units")
         assert float(np.max(a.draft.mesh.extents)) == pytest.approx(extent / 100)
         choose_in(page, "Units of the mesh", "m")
-        wait_for(lambda: a.draft.units == "m", timeout=10, what="the units back")
+        wait_until(lambda: a.draft.units == "m", what="the units back")
         page.get_by_role("button", name="Save object.yaml to the workspace").click()
         path = tmp_path / "ws" / "objects" / "cup" / "object.yaml"
-        wait_for(lambda: path.is_file(), timeout=20, what="the saved object.yaml")
+        wait_until(lambda: path.is_file(), what="the saved object.yaml")
         doc = yaml.safe_load(path.read_text())
         assert doc["mass"] == pytest.approx(0.42) and doc["etiquette"]["keep_upright"] is False
         assert np.allclose(doc["axes"]["front"], front, atol=1e-6) and doc["units"] == "m"
@@ -655,11 +656,11 @@ def test_a_plan_past_the_job_limit_says_timeout_and_its_stage(launched, studio, 
         with s.ctx.lock:  # (the mode is not what this tests: set on the server)
             s.plans.dd_mode.value = "h2g2"
         page.get_by_role("button", name="Plan", exact=True).click()
-        wait_for(lambda: "**timeout**" in s.plans.md_plan.content, timeout=120, what="the timeout in the panel")
+        wait_until(lambda: "**timeout**" in s.plans.md_plan.content, timeout=120, what="the timeout in the panel")
         text = s.plans.md_plan.content
         assert "time limit of 0.5 s" in text and "in stage '" in text, text
-        page.get_by_text("time limit of 0.5 s").first.wait_for(state="visible", timeout=20_000)  # (the browser's copy)
-        wait_for(lambda: enabled(page, "Plan"), timeout=10, what="Plan usable again")
+        page.get_by_text("time limit of 0.5 s").first.wait_for(state="visible", timeout=90_000)  # (the browser's copy)
+        wait_until(lambda: enabled(page, "Plan"), what="Plan usable again")
         jobs.timeout = old
         with s.ctx.lock:
             s.plans.dd_mode.value = "auto"
