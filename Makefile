@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 FULL   := $(VENV)/.installed-full-stamp
 
-.PHONY: install run api test bench objects chromium clean
+.PHONY: install run api test test-fast bench objects chromium clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -40,6 +40,10 @@ chromium:
 
 test: $(FULL) chromium
 	$(BIN)/python -m pytest -q -n 2
+
+# the quick loop: the suite without the tests marked slow (browsers, real servers, batches, fuzzers, YCB)
+test-fast: $(FULL)
+	$(BIN)/python -m pytest -q -n 2 -m "not slow"
 
 bench: $(FULL)
 	$(BIN)/python bench/grasps.py
