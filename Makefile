@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 FULL   := $(VENV)/.installed-full-stamp
 
-.PHONY: install run api test check bench objects chromium clean
+.PHONY: install run api test test-fast check bench objects chromium clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -45,6 +45,10 @@ check: $(STAMP)
 
 test: $(FULL) chromium check
 	$(BIN)/python -m pytest -q -n 2
+
+# the quick loop: the suite without the tests marked slow (browsers, real servers, batches, fuzzers, YCB)
+test-fast: $(FULL)
+	$(BIN)/python -m pytest -q -n 2 -m "not slow"
 
 bench: $(FULL)
 	$(BIN)/python bench/grasps.py
