@@ -116,7 +116,7 @@ def with_object(sc: Scene, ref: str | ObjectModel, config: PlannerConfig, *, mod
         model = model or load_object(ref, config=config, workspace=workspace)
         name = name or model.name
     if placed:
-        T = T_world_object if T_world_object is not None else on_table(sc, model, *at)  # type: ignore[misc]
+        T = T_world_object if T_world_object is not None else on_table(sc, model, *(at or ()))
         sc = scene_with(sc, object_name=name, object_model=model, T_world_object=T)
         so = sc.object(name)  # (a scene object of that name keeps its model: the scene's)
         return sc, so.name, so.model, so.T_world_object

@@ -22,10 +22,10 @@ from ..geometry import Box, make_T, rpy_to_matrix, transform_points
 from ..objects.model import ObjectModel, load_object
 from ..workspace import Workspace, configs_dir, inside, named
 from .person import Human, make_human
+from .scene_spec import HumanSpec, SceneObjectSpec, SceneSpec
 
 if TYPE_CHECKING:
     from ..robots.model import Robot
-from .scene_spec import HumanSpec, SceneObjectSpec, SceneSpec  # (the format's models, importable from here too)
 
 
 @dataclass(frozen=True)
