@@ -1,9 +1,17 @@
 #!/usr/bin/env python
 """Handover-planning benchmark: every library object on the default scene, with the humanoid and
-with Baxter, direct and forced H2G2. Prints status, median time of N runs and the funnel; asserts
-nothing. Targets: a direct plan <= 1 s, an H2G2 plan <= 3 s, the pair search <= 0.5 s per mid-air pose.
+with Baxter, direct and forced H2G2. Prints status, the cold and warm times and the funnel; asserts
+nothing. Targets: a direct plan <= 1 s, an H2G2 plan <= 3 s, the pair search <= 0.5 s per mid-air
+pose, all judged on the cold plan.
 
-    .venv/bin/python bench/plan.py [--runs 5] [--objects mug,book] [--robots humanoid,baxter]
+Every object × robot × mode is planned in a fresh Python process of its own: **cold** is its first
+plan there (after the imports, timed apart), when the robot, its IK seed tables, the scene, the
+object's grasp candidates, BVHs and resting pose are all built for the first time; **warm** is the
+median (and best) of ``--runs`` further plans in that process, which reuse them, as a running
+studio or API worker does. The mid-air pose and pair-search figures are the cold plan's, with the
+warm plan's pair search beside them.
+
+    .venv/bin/python bench/plan.py [--runs 5] [--objects mug,book] [--robots humanoid,baxter] [--modes direct,h2g2]
 """
 
 from __future__ import annotations
@@ -14,18 +22,16 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
-from rich.console import Console  # noqa: E402
-from rich.markup import escape  # noqa: E402
-from rich.progress import track  # noqa: E402
-from rich.table import Table  # noqa: E402
-
-import studio  # noqa: E402
-from studio.planner import plan_handover  # noqa: E402
-from studio.robots.bench import machine_speed  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
+TARGET = {"direct": 1.0, "h2g2": 3.0}
 
 
 def funnel_summary(plan) -> str:
@@ -42,60 +48,117 @@ def funnel_summary(plan) -> str:
     return f"{len(poses)} poses; {last.id.split()[1]}: " + "→".join(str(last.count(k)) for k in keys)
 
 
+def _poses(plan) -> tuple[float | None, float | None]:
+    """(longest mid-air pose with its exchange motions, longest pair search) of an H2G2 plan [s]."""
+    poses = [f for f in plan.funnel if "mid-air pose" in f.id]
+    return (max((f.time or 0.0 for f in poses), default=None),
+            max((f.pair_search_time or 0.0 for f in poses), default=None))
+
+
+def worker(obj: str, robot: str, mode: str, runs: int) -> dict:
+    """One case in this (fresh) process: the cold plan, then ``runs`` warm ones."""
+    t = time.perf_counter()
+    from studio.planner import plan_handover
+    t_import = time.perf_counter() - t
+    t = time.perf_counter()
+    plan = plan_handover(obj, robot, "default", mode=mode)
+    cold = time.perf_counter() - t
+    pose, search = _poses(plan)
+    times, again = [], plan
+    for _ in range(runs):
+        t = time.perf_counter()
+        again = plan_handover(obj, robot, "default", mode=mode)
+        times.append(time.perf_counter() - t)
+        assert again.status == plan.status, "a warm plan differs from the cold one"
+    return dict(object=obj, robot=robot, mode=mode, status=plan.status, ok=bool(plan.ok), reason=plan.reason,
+                segments=len(plan.segments), funnel=funnel_summary(plan), import_s=t_import, cold_s=cold,
+                warm_s=statistics.median(times) if times else None, best_s=min(times) if times else None,
+                pose_s=pose, search_s=search, search_warm_s=_poses(again)[1] if times else None)
+
+
+def run_fresh(obj: str, robot: str, mode: str, runs: int) -> dict:
+    """``worker`` in a fresh interpreter; its result is the last JSON line it prints."""
+    p = subprocess.run([sys.executable, __file__, "--worker", obj, robot, mode, "--runs", str(runs)],
+                       capture_output=True, text=True, cwd=ROOT)
+    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
+    if p.returncode or not lines:
+        return dict(object=obj, robot=robot, mode=mode, status="crashed", ok=False, segments=0, funnel="",
+                    reason=(p.stderr.strip().splitlines() or ["no output"])[-1], import_s=None, cold_s=None,
+                    warm_s=None, best_s=None, pose_s=None, search_s=None, search_warm_s=None)
+    return json.loads(lines[-1])
+
+
+def _f(x) -> str:
+    return "" if x is None else f"{x:.2f}"
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--objects", default=",".join(studio.list_objects()))
+    ap.add_argument("--runs", type=int, default=5, help="warm plans after the cold one, in the same process")
+    ap.add_argument("--objects", default="")
     ap.add_argument("--robots", default="humanoid,baxter")
     ap.add_argument("--modes", default="direct,h2g2")
+    ap.add_argument("--worker", nargs=3, metavar=("OBJECT", "ROBOT", "MODE"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    console = Console(width=170)
+    if args.worker:
+        print(json.dumps(worker(*args.worker, args.runs)))
+        return
+
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.progress import track
+    from rich.table import Table
+
+    import studio
+    from studio.robots.bench import machine_speed
+
+    console = Console(width=190)
     speed = machine_speed()
     console.print(f"machine speed: {speed:.3f} s for 3M Python additions (lower is faster; this VM "
-                  "ranges 0.18-0.5 s over a day)")
-    jobs = [(o, r, m) for r in args.robots.split(",") for o in args.objects.split(",") for m in args.modes.split(",")]
-    rows = []
-    for obj, robot, mode in track(jobs, description="planning", console=console):
-        times, plan = [], None
-        for _ in range(args.runs):
-            t = time.perf_counter()
-            plan = plan_handover(obj, robot, "default", mode=mode)
-            times.append(time.perf_counter() - t)
-        poses = [f for f in plan.funnel if "mid-air pose" in f.id]
-        pose = max((f.time or 0.0 for f in poses), default=None)
-        search = max((f.pair_search_time or 0.0 for f in poses), default=None)
-        rows.append((obj, robot, mode, plan, statistics.median(times), pose, min(times), search))
-    t = Table(title=f"bench/plan.py — {platform.node()} ({os.cpu_count()} cores), one thread, "
-                    f"{time.strftime('%Y-%m-%d')}, median of {args.runs}")
-    for col in ("object", "robot", "mode", "status", "time [s]", "best [s]", "max per mid-air pose [s]",
-                "max pair search [s]", "segments", "funnel", "reason"):
+                  "ranges 0.08-0.5 s over a day)")
+    objects = args.objects or ",".join(studio.list_objects())
+    jobs = [(o, r, m) for r in args.robots.split(",") for o in objects.split(",") for m in args.modes.split(",")]
+    rows = [run_fresh(*j, args.runs) for j in track(jobs, description="planning (a fresh process each)",
+                                                     console=console)]
+    t = Table(title=f"bench/plan.py — {platform.node()} ({os.cpu_count()} cores), one thread, a fresh process per "
+                    f"case, {time.strftime('%Y-%m-%d')}, warm median of {args.runs}")
+    for col in ("object", "robot", "mode", "status", "cold (fresh process) [s]", "warm median [s]", "warm best [s]",
+                "max per mid-air pose, cold [s]", "max pair search, cold [s]", "max pair search, warm [s]",
+                "segments", "funnel", "reason"):
         t.add_column(escape(col), overflow="fold", justify="right" if "[s]" in col or col == "segments" else "left")
-    for obj, robot, mode, p, med, pose, best, search in rows:
-        target = 1.0 if mode == "direct" else 3.0
-        style = "red" if (p.ok and med > target) else (None if p.ok else "yellow")
-        t.add_row(obj, robot, mode, p.status, f"{med:.2f}", f"{best:.2f}", "" if pose is None else f"{pose:.2f}",
-                  "" if search is None else f"{search:.2f}", str(len(p.segments)), funnel_summary(p), p.reason[:60],
-                  style=style)
+    for r in rows:
+        target = TARGET.get(r["mode"], 3.0)
+        style = "red" if (r["ok"] and r["cold_s"] > target) else (None if r["ok"] else "yellow")
+        t.add_row(r["object"], r["robot"], r["mode"], r["status"], _f(r["cold_s"]), _f(r["warm_s"]), _f(r["best_s"]),
+                  _f(r["pose_s"]), _f(r["search_s"]), _f(r["search_warm_s"]), str(r["segments"]), r["funnel"],
+                  r["reason"][:60], style=style)
     console.print(t)
     console.print("funnel: direct = candidates (all arms) → GC5-feasible and in reach → pick → lift → "
                   "presentation → motion; H2G2 = poses tried; hand order: set 1 picked → set 1 at mid-air → "
                   "set 2 GC5 → pairs past the box test → hand 2 at mid-air → exchange planned")
-    for mode, target in (("direct", 1.0), ("h2g2", 3.0)):
-        ok = [r for r in rows if r[2] == mode and r[3].ok]
-        n = len([r for r in rows if r[2] == mode])
+    for mode, target in TARGET.items():
+        ok = [r for r in rows if r["mode"] == mode and r["ok"]]
+        n = len([r for r in rows if r["mode"] == mode])
         if n:
-            within = sum(r[4] <= target for r in ok)
-            best = sum(r[6] <= target for r in ok)
-            console.print(f"{mode}: {len(ok)}/{n} planned; {within} of them within {target:.0f} s by the median, "
-                          f"{best} by the best run; median "
-                          f"{statistics.median([r[4] for r in ok]) if ok else float('nan'):.2f} s")
-    poses = [r[5] for r in rows if r[5] is not None]
-    searches = [r[7] for r in rows if r[7] is not None]
+            nan = float("nan")
+            warm = [r["warm_s"] for r in ok if r["warm_s"] is not None]
+            console.print(f"{mode}: {len(ok)}/{n} planned; cold (the target's figure): {sum(r['cold_s'] <= target for r in ok)} "
+                          f"of them within {target:.0f} s, median {statistics.median([r['cold_s'] for r in ok]) if ok else nan:.2f} s, "
+                          f"max {max([r['cold_s'] for r in ok], default=nan):.2f} s; warm: "
+                          f"{sum(w <= target for w in warm)} within {target:.0f} s by the median, median "
+                          f"{statistics.median(warm) if warm else nan:.2f} s")
+    poses = [r["pose_s"] for r in rows if r["pose_s"] is not None]
+    searches = [r["search_s"] for r in rows if r["search_s"] is not None]
+    warm_s = [r["search_warm_s"] for r in rows if r["search_warm_s"] is not None]
     if poses:
-        console.print(f"mid-air poses: the longest took {max(poses):.2f} s with its exchange motions, "
-                      f"{max(searches):.2f} s for the pair search alone; {sum(p <= 0.5 for p in searches)} of "
-                      f"{len(searches)} H2G2 runs kept the pair search within 0.5 s at every pose "
-                      f"({sum(p <= 0.5 for p in poses)} with the exchange motions)")
+        console.print(f"mid-air poses, cold plans (the target's figure): the longest took {max(poses):.2f} s with its "
+                      f"exchange motions, {max(searches):.2f} s for the pair search alone; "
+                      f"{sum(p <= 0.5 for p in searches)} of {len(searches)} H2G2 runs kept the pair search within 0.5 s "
+                      f"at every pose ({sum(p <= 0.5 for p in poses)} with the exchange motions)"
+                      + (f"; warm: longest pair search {max(warm_s):.2f} s" if warm_s else ""))
+    imports = [r["import_s"] for r in rows if r["import_s"] is not None]
+    if imports:
+        console.print(f"imports in a fresh process (not in the cold time): median {statistics.median(imports):.2f} s")
     console.print(f"machine speed after: {machine_speed():.3f} s")
 
 
