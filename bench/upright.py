@@ -13,9 +13,11 @@ Measured on the planner's own queries: every keep-upright object of the library 
 development set is planned (humanoid and Baxter, direct and forced H2G2), and each constrained
 search the planner starts is run on the spot both ways, with the same check, seed and the full
 iteration budget: solved or not, iterations, time, path length. Then every plan again with each
-setting, end to end. Asserts nothing.
+setting, end to end, each setting in a fresh process of its own: both start with empty caches (in
+this process the first part has built the grasp candidates under the default setting, projection,
+and a rejection config misses them). Asserts nothing.
 
-    .venv/bin/python bench/upright.py [--robots humanoid,baxter] [--modes direct,h2g2] [--seeds 3]
+    .venv/bin/python bench/upright.py [--robots humanoid,baxter] [--modes direct,h2g2] [--seeds 3] [--no-searches]
 """
 
 from __future__ import annotations
@@ -26,9 +28,13 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 from rich.console import Console  # noqa: E402
@@ -79,18 +85,55 @@ class Recorder:
         return rrt_path(qa, qb, lo, hi, check, seed=seed, max_iter=max_iter, mc=mc, coarse=coarse, project=project)
 
 
+def end_to_end(method: str, robots: str, modes: str) -> dict:
+    """In a fresh process: every case planned with ``motion.constrained_search = method``."""
+    base = load_planner_config()
+    cfg = base.model_copy(update={"motion": base.motion.model_copy(update={"constrained_search": method})})
+    ok, times = 0, []
+    for _label, arg, robot, mode in _cases(robots, modes):
+        s = time.perf_counter()
+        p = plan_handover(arg, robot, "default", mode=mode, config=cfg)
+        times.append(time.perf_counter() - s)
+        ok += p.ok
+    return {"ok": ok, "times": times}
+
+
+def _cases(robots: str, modes: str) -> list[tuple[str, str, str, str]]:
+    objs = upright_objects()
+    return [(label, arg, r, m) for r in robots.split(",") for m in modes.split(",") for label, arg in objs]
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--robots", default="humanoid,baxter")
     ap.add_argument("--modes", default="direct,h2g2")
     ap.add_argument("--seeds", type=int, default=3, help="seeds per recorded search and method")
+    ap.add_argument("--no-searches", action="store_true", help="only the end-to-end plans")
+    ap.add_argument("--e2e", choices=METHODS, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.e2e:
+        print(json.dumps(end_to_end(args.e2e, args.robots, args.modes)))
+        return
     console = Console(width=150)
-    objs = upright_objects()
-    cases = [(label, arg, r, m) for r in args.robots.split(",") for m in args.modes.split(",") for label, arg in objs]
-    base = load_planner_config()
+    cases = _cases(args.robots, args.modes)
 
-    # 1. the planner's constrained searches, each run both ways
+    if not args.no_searches:
+        searches(cases, args, console)
+    # 2. the plans end to end with each setting, each in a fresh process (both cold at the start)
+    t2 = Table(title="plans of the keep-upright objects end to end, each setting in a fresh process")
+    for col in ("method", "planned", "median time [s]", "total [s]"):
+        t2.add_column(escape(col), justify="right" if col != "method" else "left")
+    for method in track(METHODS, description="planning end to end (a fresh process per setting)", console=console):
+        cmd = [sys.executable, __file__, "--e2e", method, "--robots", args.robots, "--modes", args.modes]
+        p = subprocess.run(cmd, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1], check=True)
+        out = json.loads([ln for ln in p.stdout.splitlines() if ln.startswith("{")][-1])
+        t2.add_row(method, f"{out['ok']}/{len(cases)}", f"{statistics.median(out['times']):.2f}",
+                   f"{sum(out['times']):.1f}")
+    console.print(t2)
+
+
+def searches(cases, args, console) -> None:
+    """1. the planner's constrained searches, each run both ways."""
     rec = Recorder(args.seeds)
     real = moves.rrt_path
     moves.rrt_path = rec
@@ -122,21 +165,6 @@ def main(argv=None) -> None:
                       f"{statistics.median([r[3] for _, r in common]):.2f} rad; median time "
                       f"{statistics.median([p[2] for p, _ in common]):.3f} s vs "
                       f"{statistics.median([r[2] for _, r in common]):.3f} s")
-
-    # 2. the plans end to end with each setting
-    t2 = Table(title="plans of the keep-upright objects end to end")
-    for col in ("method", "planned", "median time [s]", "total [s]"):
-        t2.add_column(escape(col), justify="right" if col != "method" else "left")
-    for method in METHODS:
-        cfg = base.model_copy(update={"motion": base.motion.model_copy(update={"constrained_search": method})})
-        ok, times = 0, []
-        for _label, arg, robot, mode in track(cases, description=f"planning ({method})", console=console):
-            s = time.perf_counter()
-            p = plan_handover(arg, robot, "default", mode=mode, config=cfg)
-            times.append(time.perf_counter() - s)
-            ok += p.ok
-        t2.add_row(method, f"{ok}/{len(cases)}", f"{statistics.median(times):.2f}", f"{sum(times):.1f}")
-    console.print(t2)
 
 
 if __name__ == "__main__":
