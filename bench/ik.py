@@ -41,7 +41,7 @@ def main(argv=None) -> None:
     ap.add_argument("--arms", default=",".join(f"{r}:{a}" for r, a in DEFAULT_ARMS))
     args = ap.parse_args(argv)
     arms = [tuple(x.split(":")) for x in args.arms.split(",")]
-    console = Console(width=110)
+    console = Console(width=150)
     speed = machine_speed()
     console.print(f"machine speed: {speed:.3f} s for 3M Python additions (lower is faster)")
     rows = []
