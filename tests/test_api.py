@@ -158,6 +158,7 @@ def test_robots_scenes_schema(client):
     assert_problem(client.get(f"{API}/no/such/route"), 404)
 
 
+@pytest.mark.slow
 def test_plan_job_export_import(client, tmp_path):
     r = client.post(f"{API}/plans", json={"object": "mug", "mode": "direct", "seed": 3})
     assert r.status_code == 202, r.text
@@ -215,6 +216,7 @@ def test_every_json_route_declares_a_typed_response(client):
     assert not untyped, untyped
 
 
+@pytest.mark.slow
 def test_restart_loses_nothing(tmp_path):
     """A job queued when the server stops is run by the next server on the same data folder."""
     settings = Settings(data_dir=tmp_path, workers=1)
@@ -243,6 +245,7 @@ def test_no_nan_anywhere(client):
     assert np.all(np.isfinite(arr))
 
 
+@pytest.mark.slow
 def test_queue_bound_answers_429_with_retry_after(tmp_path):
     with TestClient(create_app(Settings(data_dir=tmp_path, workers=1, queue_size=0))) as c:
         codes, accepted = [], []
@@ -324,6 +327,7 @@ def test_a_restart_cleans_what_a_killed_run_left_and_its_records_say_how_jobs_en
         assert listed["status"] == "ok"
 
 
+@pytest.mark.slow
 def test_the_same_plan_request_exports_the_same_bytes_on_two_servers(tmp_path):
     """Two servers (each its own worker processes) plan the same request: their exports are
     byte-identical (before, timings inside the document made 10 of 10 differ). The timings are in

@@ -17,6 +17,8 @@ from fastapi.testclient import TestClient
 
 from studio.api import Settings, create_app
 
+pytestmark = pytest.mark.slow  # (a corpus of hundreds of malformed requests: make test-fast leaves them out)
+
 API = "/api/v1"
 MAX_FACES = 1000
 

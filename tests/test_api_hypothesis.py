@@ -21,6 +21,8 @@ from studio.robots import robot_names
 from studio.scene import scene_names
 from tests.waiting import wait_job
 
+pytestmark = pytest.mark.slow  # (hypothesis fuzzers, plan jobs among them: make test-fast leaves them out)
+
 API = "/api/v1"
 REPO = str(Path(__file__).resolve().parents[1])
 OBJECTS = ["mug", "hammer", "book", "kitchen_knife"]  # real, and quick to plan

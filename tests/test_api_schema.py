@@ -15,6 +15,8 @@ from schemathesis.specs.openapi.checks import positive_data_acceptance  # noqa: 
 
 from studio.api import Settings, create_app  # noqa: E402
 
+pytestmark = pytest.mark.slow  # (schemathesis over every route: make test-fast leaves them out)
+
 APP = create_app(Settings(data_dir=tempfile.mkdtemp(prefix="hstudio-schemathesis-"), workers=1, queue_size=1))
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 

@@ -18,6 +18,8 @@ from studio.api import Settings, create_app
 from studio.api.http import ProblemH11Protocol
 from tests.waiting import wait_job, wait_until
 
+pytestmark = pytest.mark.slow  # (real uvicorn servers and hstudio processes: make test-fast leaves them out)
+
 API = "/api/v1"
 WORKERS = 2
 LIMIT = 1_000_000

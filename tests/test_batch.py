@@ -56,6 +56,7 @@ def test_tasks_of_a_folder_a_manifest_and_names(tmp_path):
         tasks_from(tmp_path / "typo_scans")
 
 
+@pytest.mark.slow
 def test_a_task_that_raises_is_recorded_and_the_batch_goes_on(tmp_path):
     bad = tmp_path / "broken" / "object.yaml"
     bad.parent.mkdir()
@@ -79,6 +80,7 @@ def _batch_cmd(out: Path, *extra: str) -> list[str]:
             "--out", str(out), "--workers", "2", "--no-report", *extra]
 
 
+@pytest.mark.slow
 def test_a_killed_batch_loses_nothing_and_its_rerun_finishes_it(tmp_path):
     out = tmp_path / "out"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -107,6 +109,7 @@ def test_a_killed_batch_loses_nothing_and_its_rerun_finishes_it(tmp_path):
     assert {f.name: f.read_bytes() for f in (out / "rows").glob("*.json") if f.name in first} == first  # kept as they were
 
 
+@pytest.mark.slow
 def test_a_task_past_the_time_limit_is_a_timeout_row_and_the_rest_of_its_object_goes_on(tmp_path):
     """On the local pool with a tiny per-task limit: the task in flight gets a 'timeout' row (a rerun
     does not repeat it), the object's other tasks go back to the pool, and every task has a row."""
@@ -122,6 +125,7 @@ def test_a_task_past_the_time_limit_is_a_timeout_row_and_the_rest_of_its_object_
     assert "timeout 3" in write_report(tmp_path / "out").read_text()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not ray_available(), reason="Ray is not installed (the 'test' extra installs it)")
 def test_ray_plans_the_same_documents_as_the_local_pool(tmp_path):
     tasks = tasks_from("mug,book", modes=("direct", "h2g2"))
@@ -136,6 +140,7 @@ def test_ray_plans_the_same_documents_as_the_local_pool(tmp_path):
     assert len({r["worker"] for r in rows}) <= 2 and all(r["worker"] != os.getpid() for r in rows)
 
 
+@pytest.mark.slow
 def test_the_report_renders_sorts_and_diffs_in_chromium(tmp_path):
     from playwright.sync_api import sync_playwright
 

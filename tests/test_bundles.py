@@ -193,6 +193,7 @@ def lab_zip(tmp_path: Path, **change) -> bytes:
     return zip_of({"lab/scene.yaml": yaml.safe_dump(doc), "lab/meshes/shelf.stl": shelf.read_bytes()})
 
 
+@pytest.mark.slow
 def test_an_uploaded_scene_with_a_mesh_obstacle_is_listed_and_planned_in(client, tmp_path):
     r = upload(client, "scenes", lab_zip(tmp_path), "lab.zip")
     assert r.status_code == 201, r.text

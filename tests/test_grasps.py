@@ -111,6 +111,7 @@ def test_table_blocks_grasps_from_below_and_midair_frees_them():
     assert len(mid_air) > len(at_rest) and at_rest.funnel["hand rotations"].died["support plane"] > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list_objects())
 def test_scan_like_variants_still_give_50_candidates_on_the_table(name):
     o = load_object(name)

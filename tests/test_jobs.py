@@ -17,6 +17,8 @@ from studio.store import DataStore
 from studio.workers import TaskTimeout, WorkerDied, WorkerPool
 from tests.waiting import wait_until
 
+pytestmark = pytest.mark.slow  # (real worker pools, tasks that run into their time limits: make test-fast leaves them out)
+
 
 def _hang(seconds: float) -> int:
     progress.stage("about to hang")

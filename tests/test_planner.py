@@ -230,6 +230,7 @@ def test_plan_json_round_trips_and_replays(tmp_path, mug_plan):
     assert r.exit_code == 2 and "more problems" in r.output and r.output.count("Field required") <= 12
 
 
+@pytest.mark.slow
 def test_same_seed_gives_byte_identical_json_across_runs():
     code = ("from studio.planner import plan_handover; from studio.planner.plan_json import plan_json; "
             "import sys; sys.stdout.write(plan_json(plan_handover('mug', mode='direct', seed=3), include_timing=False))")

@@ -179,6 +179,7 @@ def test_a_broken_urdf_is_a_config_error_not_a_traceback(tmp_path):
         load_robot(p)
 
 
+@pytest.mark.slow
 def test_robot_init_drafts_a_robot_that_loads_from_a_urdf_outside_any_package(tmp_path):
     urdf = write_twin(tmp_path / "src")
     ws = tmp_path / "ws"
@@ -212,6 +213,7 @@ def test_robot_init_drafts_a_robot_that_loads_from_a_urdf_outside_any_package(tm
     assert r2.returncode != 0 and "--force" in r2.stdout + r2.stderr
 
 
+@pytest.mark.slow
 def test_robot_init_says_which_file_it_cannot_read(tmp_path):
     urdf = write_twin(tmp_path)
     bad = tmp_path / "broken.srdf"
@@ -222,6 +224,7 @@ def test_robot_init_says_which_file_it_cannot_read(tmp_path):
     assert not (tmp_path / "out" / "robot.yaml").exists()
 
 
+@pytest.mark.slow
 def test_robot_init_needs_somewhere_to_write(tmp_path):
     urdf = write_twin(tmp_path)
     r = subprocess.run([*HSTUDIO, "robot", "init", str(urdf)], capture_output=True, text=True,
@@ -264,6 +267,7 @@ def others(tmp_path_factory):
     return ws, out
 
 
+@pytest.mark.slow
 def test_robot_init_drafts_tiago_pro_kinova_and_romeo_with_every_urdf_joint(others, monkeypatch):
     from studio.robots import load_robot
     from studio.robots.bench import source_dof
@@ -289,6 +293,7 @@ def test_robot_init_drafts_tiago_pro_kinova_and_romeo_with_every_urdf_joint(othe
     assert not any("finger" in lk for lk in kinova["arms"]["arm"]["collision_links"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n, v in OTHERS.items() if v[3]])
 def test_a_drafted_robot_plans_on_the_default_scene_and_its_plans_validate(others, name, tmp_path):
     ws, _ = others

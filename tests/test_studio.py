@@ -17,8 +17,7 @@ playwright = pytest.importorskip("playwright.sync_api", reason="playwright is in
 from tests.browser import chromium_path, launch  # noqa: E402
 from tests.waiting import wait_until  # noqa: E402
 
-if chromium_path() is None:  # make test installs it; a bare pytest run without it says why
-    pytest.fail("Debian's chromium is missing: apt-get install -y chromium (make test does it)", pytrace=False)
+pytestmark = pytest.mark.slow  # (Chromium drives the studio: make test-fast leaves them out)
 
 SHOTS = Path(__file__).resolve().parent.parent / "artifacts" / "screenshots"
 PROJECT = """([x, y, z]) => {
@@ -53,6 +52,8 @@ def studio(launched):
 def browser():
     from playwright.sync_api import sync_playwright
 
+    if chromium_path() is None:  # make test installs it; a bare pytest run without it says why (each test fails)
+        pytest.fail("Debian's chromium is missing: apt-get install -y chromium (make test does it)", pytrace=False)
     with sync_playwright() as pw:
         b = launch(pw)
         yield b

@@ -14,6 +14,8 @@ from tests import test_studio as ts
 from tests.test_studio import choose, open_page
 from tests.waiting import wait_until
 
+pytestmark = pytest.mark.slow  # (Chromium drives the studio: make test-fast leaves them out)
+
 launched, studio, browser = ts.launched, ts.studio, ts.browser  # the same fixtures: a studio for this module
 
 

@@ -120,6 +120,7 @@ def test_a_scene_names_an_object_by_a_path_relative_to_itself_wherever_it_is_loa
     assert [o.model.name for o in sc.objects] == ["my_cup"]
 
 
+@pytest.mark.slow
 def test_a_plan_pins_its_robot_and_names_it_where_the_robot_is_missing_or_another(workspace, tmp_path,
                                                                                   monkeypatch):
     runner = CliRunner()
@@ -142,6 +143,7 @@ def test_a_plan_pins_its_robot_and_names_it_where_the_robot_is_missing_or_anothe
     assert r.exit_code == 1 and "the plan was made with another robot named 'twin'" in said(r), r.output
 
 
+@pytest.mark.slow
 def test_the_rest_api_lists_and_plans_with_workspace_robots_scenes_and_objects(workspace, tmp_path, monkeypatch):
     """The API's lists and plan jobs (run in its worker processes) see the workspace the server was
     started with, and an import of a workspace robot's plan validates without anything else."""

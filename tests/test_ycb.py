@@ -18,6 +18,8 @@ from studio.datasets import ycb
 from studio.errors import AnnotationError, StudioError
 from studio.geometry import obb_overlap
 
+pytestmark = pytest.mark.slow  # (the YCB scans: make test-fast leaves them out)
+
 # the acceptance set (issue 14): never annotated, tested or tuned on
 ACCEPTANCE = {"048_hammer", "032_knife", "037_scissors", "043_phillips_screwdriver", "033_spatula",
               "042_adjustable_wrench", "035_power_drill", "025_mug", "006_mustard_bottle",
