@@ -36,11 +36,28 @@ FRAMES = "() => new Promise(done => requestAnimationFrame(() => requestAnimation
 
 @pytest.fixture(scope="module")
 def launched(tmp_path_factory):
+    """A studio and its API over services with a workspace folder of their own (as ``hstudio
+    --workspace DIR serve`` builds them): the tests put robots and scenes there (``ws``)."""
+    from studio.api.app import services_for
     from studio.serving.launch import launch as launch_studio
+    from studio.workspace import Workspace
 
-    running = launch_studio(Settings(data_dir=tmp_path_factory.mktemp("studio"), port=0, workers=1), studio_port=0)
+    settings = Settings(data_dir=tmp_path_factory.mktemp("studio"), port=0, workers=1)
+    services = services_for(settings, Workspace.from_env().with_user(tmp_path_factory.mktemp("ws")))
+    running = launch_studio(settings, studio_port=0, services=services)
     yield running
     running.stop()
+
+
+@pytest.fixture
+def ws(launched):
+    """The studio's workspace folder; what a test puts in it is taken away after it."""
+    import shutil
+
+    root = launched.studio.workspace.user
+    yield root
+    for sub in ("robots", "scenes", "objects", "grippers"):
+        shutil.rmtree(root / sub, ignore_errors=True)
 
 
 @pytest.fixture(scope="module")
@@ -522,17 +539,16 @@ def test_dragging_the_person_and_the_object_replans_from_there(studio, browser):
     page.close()
 
 
-def test_the_robot_dropdown_offers_a_workspace_robot_and_switches_to_it(studio, browser, tmp_path, monkeypatch):
+def test_the_robot_dropdown_offers_a_workspace_robot_and_switches_to_it(studio, browser, ws):
     """A robot in the user's workspace (here the humanoid's definition under another name) is offered
     beside the built-in ones in a new page's Robot dropdown, and choosing it puts it on the stage."""
     import yaml
 
     from tests.test_workspace import REPO
 
-    (tmp_path / "ws" / "robots" / "twin").mkdir(parents=True)
+    (ws / "robots" / "twin").mkdir(parents=True)
     doc = yaml.safe_load((REPO / "robots/humanoid/robot.yaml").read_text())
-    (tmp_path / "ws" / "robots" / "twin" / "robot.yaml").write_text(yaml.safe_dump({**doc, "name": "twin"}))
-    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
+    (ws / "robots" / "twin" / "robot.yaml").write_text(yaml.safe_dump({**doc, "name": "twin"}))
     page, s = open_page(studio, browser)
     try:
         box_id = page.evaluate("() => [...document.querySelectorAll('input[role=combobox]')]"
@@ -546,22 +562,20 @@ def test_the_robot_dropdown_offers_a_workspace_robot_and_switches_to_it(studio, 
         page.close()
 
 
-def test_choosing_a_workspace_scene_draws_its_mesh_obstacle_and_clears_the_previous_scene(studio, browser, tmp_path,
-                                                                                          monkeypatch):
+def test_choosing_a_workspace_scene_draws_its_mesh_obstacle_and_clears_the_previous_scene(studio, browser, ws):
     """A scene of the user's workspace (a folder: scene.yaml and an STL shelf) in the Scene dropdown:
     choosing it draws the shelf where the scene puts it, its two objects, and none of the default
     scene's other objects or its fruit bowl."""
     import trimesh
     import yaml
 
-    folder = tmp_path / "ws" / "scenes" / "lab"
+    folder = ws / "scenes" / "lab"
     (folder / "meshes").mkdir(parents=True)
     trimesh.creation.box((0.3, 0.3, 0.8)).export(folder / "meshes" / "shelf.stl")
     (folder / "scene.yaml").write_text(yaml.safe_dump({
         "name": "lab", "robot": {"name": "humanoid"},
         "obstacles": [{"name": "shelf", "mesh": "meshes/shelf.stl", "pose": {"xyz": [0.62, 0.75, 0.4]}}],
         "objects": [{"object": "mug", "xy": [0.45, 0.25]}, {"object": "bottle", "xy": [0.60, -0.20]}]}))
-    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
     page, s = open_page(studio, browser)
     names = lambda: set(page.evaluate("() => Object.entries(window.__viserMutable.nodeRefFromName)"  # noqa: E731
                                       ".filter(([k, v]) => v).map(([k]) => k)"))

@@ -16,7 +16,7 @@ from tests.waiting import wait_until
 
 pytestmark = pytest.mark.slow  # (Chromium drives the studio: make test-fast leaves them out)
 
-launched, studio, browser = ts.launched, ts.studio, ts.browser  # the same fixtures: a studio for this module
+launched, studio, browser, ws = ts.launched, ts.studio, ts.browser, ts.ws  # the same fixtures: a studio for this module
 
 
 def live_nodes(page) -> set[str]:
@@ -261,8 +261,7 @@ def test_zones_ride_on_the_object_during_a_replay(studio, browser):
         page.close()
 
 
-def test_robots_that_cannot_load_are_not_offered_and_a_failed_choice_is_undone(studio, browser, tmp_path,
-                                                                              monkeypatch):
+def test_robots_that_cannot_load_are_not_offered_and_a_failed_choice_is_undone(studio, browser, ws):
     """A workspace robot whose URDF package is not installed (as Panda and Baxter are without the
     robots extra) is not offered, and the panel says so; one that fails when it is built (a gripper
     that does not exist) is offered, and choosing it says why and puts the dropdown back on the
@@ -271,16 +270,15 @@ def test_robots_that_cannot_load_are_not_offered_and_a_failed_choice_is_undone(s
 
     from tests.test_workspace import REPO
 
-    ws = tmp_path / "ws" / "robots"
+    robots = ws / "robots"
     panda = yaml.safe_load((REPO / "robots/panda/robot.yaml").read_text())
-    (ws / "ghost").mkdir(parents=True)
-    (ws / "ghost" / "robot.yaml").write_text(yaml.safe_dump({**panda, "name": "ghost",
+    (robots / "ghost").mkdir(parents=True)
+    (robots / "ghost" / "robot.yaml").write_text(yaml.safe_dump({**panda, "name": "ghost",
                                                              "urdf": {**panda["urdf"], "package": "no_such_pkg"}}))
     human = yaml.safe_load((REPO / "robots/humanoid/robot.yaml").read_text())
     human["arms"]["left"]["gripper"] = "no_such_gripper"
-    (ws / "broken").mkdir()
-    (ws / "broken" / "robot.yaml").write_text(yaml.safe_dump({**human, "name": "broken"}))
-    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
+    (robots / "broken").mkdir()
+    (robots / "broken" / "robot.yaml").write_text(yaml.safe_dump({**human, "name": "broken"}))
     page, s = open_page(studio, browser)
     try:
         offered = list(s.scene.dd_robot.options)
@@ -422,7 +420,7 @@ def test_show_infeasible_has_a_legend_entry_for_every_drawn_kind(studio, browser
         page.close()
 
 
-def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, tmp_path, monkeypatch):
+def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, ws):
     """Put a cup on the table, take the hammer off, drag the book 6 cm with its handle, move the
     person, then save the scene: the workspace has it as a file, the Scene dropdown offers and shows it, and it loads with
     exactly those edits. A plan while the edits are unsaved is refused; after saving, a plan asks for it."""
@@ -431,7 +429,6 @@ def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, tmp_path, 
     from studio.world.scene import load_scene
     from tests.test_studio import drag_handle
 
-    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
     page, s = open_page(studio, browser)
     ed, st = s.editor, s.stage
     names = lambda: {o.name for o in st.base_scene.objects}  # noqa: E731
@@ -469,7 +466,7 @@ def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, tmp_path, 
         box.press("Enter")
         wait_until(lambda: ed.tx_name.value == "my_kitchen", what="the name typed")
         page.get_by_role("button", name="Save the scene to the workspace").click()
-        path = tmp_path / "ws" / "scenes" / "my_kitchen" / "scene.yaml"
+        path = ws / "scenes" / "my_kitchen" / "scene.yaml"
         wait_until(lambda: path.is_file() and st.scene_name == "my_kitchen", what="the saved scene chosen")
         assert "my_kitchen" in s.scene.dd_scene.options and s.scene.dd_scene.value == "my_kitchen"
         assert yaml.safe_load(path.read_text())["name"] == "my_kitchen" and not st.edited
@@ -484,7 +481,7 @@ def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, tmp_path, 
         page.close()
 
 
-def test_annotate_the_object_in_the_browser_and_save_it_to_the_workspace(studio, browser, tmp_path, monkeypatch):
+def test_annotate_the_object_in_the_browser_and_save_it_to_the_workspace(studio, browser, ws):
     """Annotation mode on the mug, with its grasps computed: the panel says how many candidates each
     part makes infeasible; add a functional part, move it with its handle and widen it with its
     corner handle (by the mouse); the counts follow at once; save: the workspace's object.yaml is
@@ -493,7 +490,6 @@ def test_annotate_the_object_in_the_browser_and_save_it_to_the_workspace(studio,
     from studio.objects.model import load_object
     from tests.test_studio import drag_handle
 
-    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
     page, s = open_page(studio, browser)
     a, g = s.annotator, s.grasps
     try:
@@ -529,7 +525,7 @@ def test_annotate_the_object_in_the_browser_and_save_it_to_the_workspace(studio,
         wait_until(lambda: f"| functional | functional | {n_new} infeasible" in a.md.content,
                    what="the new part's count")
         page.get_by_role("button", name="Save object.yaml to the workspace").click()
-        path = tmp_path / "ws" / "objects" / "mug" / "object.yaml"
+        path = ws / "objects" / "mug" / "object.yaml"
         wait_until(lambda: path.is_file() and a.draft is None, what="the saved object.yaml")
         saved = load_object("mug")
         assert saved.annotation_path == path.resolve()
@@ -583,7 +579,7 @@ def _line_points(page, name) -> list[np.ndarray]:
     return [np.asarray(p, float) for p in raw if len(p) >= 8]
 
 
-def test_annotation_axes_upright_mass_and_units_are_set_in_the_browser(studio, browser, tmp_path, monkeypatch):
+def test_annotation_axes_upright_mass_and_units_are_set_in_the_browser(studio, browser, ws):
     """In annotation mode: turn the up/front handle about the vertical by dragging its arc with the
     mouse (front turns, up stays), untick *Keep upright*, type a mass, choose the units; saved, the
     object.yaml has them."""
@@ -591,7 +587,6 @@ def test_annotation_axes_upright_mass_and_units_are_set_in_the_browser(studio, b
 
     from tests.test_studio import drag, set_camera
 
-    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(tmp_path / "ws"))
     page, s = open_page(studio, browser)
     a = s.annotator
     try:
@@ -627,7 +622,7 @@ def test_annotation_axes_upright_mass_and_units_are_set_in_the_browser(studio, b
         choose_in(page, "Units of the mesh", "m")
         wait_until(lambda: a.draft.units == "m", what="the units back")
         page.get_by_role("button", name="Save object.yaml to the workspace").click()
-        path = tmp_path / "ws" / "objects" / "cup" / "object.yaml"
+        path = ws / "objects" / "cup" / "object.yaml"
         wait_until(lambda: path.is_file(), what="the saved object.yaml")
         doc = yaml.safe_load(path.read_text())
         assert doc["mass"] == pytest.approx(0.42) and doc["etiquette"]["keep_upright"] is False

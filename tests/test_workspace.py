@@ -131,7 +131,6 @@ def test_a_plan_pins_its_robot_and_names_it_where_the_robot_is_missing_or_anothe
     doc = __import__("json").loads(plan.read_text())
     assert doc["schema_version"] == SCHEMA_VERSION and len(doc["robot"]["sha256"]) == 64
     assert doc["robot"]["arms"]["left"][0]  # the joint names
-    monkeypatch.delenv("HSTUDIO_WORKSPACE")
     r = runner.invoke(app, ["validate", str(plan)])  # no workspace: the robot is not here
     assert r.exit_code == 2 and f"The plan was made with robot 'twin' (content sha256 {doc['robot']['sha256'][:12]})" \
         in said(r) and "put its folder in your workspace" in said(r), r.output
