@@ -9,7 +9,8 @@ is a case name with both hashes, to be explained.
     .venv/bin/python bench/golden.py --out /tmp/before.json [--jobs 2] [--only plan/mug]
     .venv/bin/python bench/golden.py --compare /tmp/before.json
 
-Plans are written without wall-clock times (the same bytes for the same inputs and seed).
+Plans are written without wall-clock times (the same bytes for the same inputs and seed); a grasp
+document carries its timing, so compare them with ``--strip-grasps timing``.
 ``--strip KEY[,KEY]`` leaves top-level keys out of the plan documents before hashing, for a change
 that adds a key on purpose (say which in the note).
 """
@@ -33,6 +34,7 @@ ROBOTS = ("humanoid", "panda", "baxter")
 MODES = ("auto", "direct", "h2g2")
 GRIPPERS = ("parallel_85", "parallel_panda")
 STRIP: tuple[str, ...] = ()
+GRASP_STRIP: tuple[str, ...] = ()
 
 
 def _sha(text: str) -> str:
@@ -54,13 +56,15 @@ def _verdict_sha(plan, model) -> str:
 
     doc = PlanDoc.model_validate_json(plan_json(plan, include_timing=False))
     v = referee(doc, None, {model.name: model, plan.object_name: model}.get)
-    return _sha(json.dumps([[c.name, c.ok, c.figure, c.limit, c.detail] for c in v.checks], default=str))
+    # (the schema check names the document's version: compared by its verdict alone)
+    return _sha(json.dumps([[c.name, c.ok] if c.name == "schema version" and STRIP else
+                            [c.name, c.ok, c.figure, c.limit, c.detail] for c in v.checks], default=str))
 
 
 def objects() -> dict[str, str]:
     """label -> reference (a library name, or a dev-set scan's object.yaml path)."""
     from studio.datasets.ycb import ycb_objects
-    from studio.objects import list_objects
+    from studio.objects.model import list_objects
 
     out = {n: n for n in list_objects() if n != "ycb"}
     out.update({f"ycb/{k}": str(v) for k, v in ycb_objects().items()})
@@ -72,9 +76,9 @@ def run_object(label: str, ref: str, robots: tuple[str, ...], modes: tuple[str, 
     from studio.config import load_gripper, load_planner_config
     from studio.gc5 import score_grasps
     from studio.grasps import compute_grasps
-    from studio.objects import load_object
+    from studio.grasps.document import grasps_document
+    from studio.objects.model import load_object
     from studio.planner import plan_handover
-    from studio.report import grasps_document
 
     cfg = load_planner_config()
     model = load_object(ref, config=cfg)
@@ -83,6 +87,10 @@ def run_object(label: str, ref: str, robots: tuple[str, ...], modes: tuple[str, 
         for support in ("rest", None):
             c = compute_grasps(model, load_gripper(g), config=cfg, support=support)
             doc = grasps_document(model, score_grasps(model, c, config=cfg))
+            for k in GRASP_STRIP:
+                doc.pop(k, None)
+                for row in doc.get("grasps", []):
+                    row.pop(k, None)
             out[f"grasps/{label}/{g}/{support or 'mid-air'}"] = _sha(json.dumps(doc, sort_keys=True))
     for robot in robots:
         for mode in modes:
@@ -98,15 +106,14 @@ def run_entry_points() -> dict[str, str]:
     import numpy as np
 
     from studio.datasets.ycb import ycb_objects
-    from studio.objects import load_object
-    from studio.planner import plan_handover
-    from studio.planner.placement import default_pose
-    from studio.scene import load_scene
+    from studio.objects.model import load_object
+    from studio.world.placement import default_pose
+    from studio.world.scene import load_scene
 
     out: dict[str, str] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        from studio.jobs import plan_request
-        from studio.store import DataStore
+        from studio.serving.jobs import plan_request
+        from studio.serving.store import DataStore
 
         store = DataStore(Path(tmp))
         sc = load_scene("default")
@@ -134,17 +141,26 @@ def run_entry_points() -> dict[str, str]:
                 out[f"jobs/{k}"] = _plan_sha(plan_request(store, r))
             except Exception as exc:  # noqa: BLE001 - a refusal is a result too
                 out[f"jobs/{k}"] = "error: " + _sha(f"{type(exc).__name__}: {exc}")
-    from studio.cli import _placed
+    from typer.testing import CliRunner
+
+    from studio.cli import app, join_at
 
     for obj, robot, at in (("spatula", None, "0.45 -0.05 90"), ("mug", None, "0.5 0.1"), ("book", None, "0.42,0.0,45"),
                            ("hammer", "baxter", "0.5 0.05 30")):
-        try:
-            name, scene = _placed(obj, robot, "default", at)
-            out[f"cli-at/{obj}/{robot}/{at}"] = _plan_sha(plan_handover(name, robot, scene, mode="auto", seed=0))
-        except Exception as exc:  # noqa: BLE001 - a refusal is a result too
-            out[f"cli-at/{obj}/{robot}/{at}"] = "error: " + _sha(f"{type(exc).__name__}: {exc}")
+        key = f"cli-at/{obj}/{robot}/{at}"
+        with tempfile.TemporaryDirectory() as tmp:
+            out_file = Path(tmp) / "plan.json"
+            args = ["plan", obj, "--at", *at.split(), "-o", str(out_file)] + (["--robot", robot] if robot else [])
+            r = CliRunner().invoke(app, join_at(args))
+            if out_file.is_file():
+                doc = json.loads(out_file.read_text())
+                for k in STRIP:
+                    doc.pop(k, None)
+                out[key] = _sha(json.dumps(doc, sort_keys=True))
+            else:
+                out[key] = "error: exit " + str(r.exit_code)
     with tempfile.TemporaryDirectory() as tmp:
-        from studio.batch import Output, Task, run_task
+        from studio.batch.tasks import Output, Task, run_task
 
         o = Output(Path(tmp))
         scan = str(next(iter(ycb_objects().values())))
@@ -164,7 +180,7 @@ def run_entry_points() -> dict[str, str]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    global STRIP
+    global STRIP, GRASP_STRIP
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, help="write the hashes here (JSON)")
     ap.add_argument("--compare", type=Path, help="compare with hashes written before")
@@ -173,8 +189,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--robots", default=",".join(ROBOTS))
     ap.add_argument("--modes", default=",".join(MODES))
     ap.add_argument("--strip", default="", help="top-level plan keys left out before hashing")
+    ap.add_argument("--strip-grasps", default="", help="grasp document keys (top-level and per row) left out")
     a = ap.parse_args(argv)
     STRIP = tuple(k for k in a.strip.split(",") if k)
+    GRASP_STRIP = tuple(k for k in a.strip_grasps.split(",") if k)
     robots, modes = tuple(a.robots.split(",")), tuple(a.modes.split(","))
     objs = objects()
     if a.only:
@@ -182,7 +200,7 @@ def main(argv: list[str] | None = None) -> None:
     hashes: dict[str, str] = {}
     from rich.progress import Progress
 
-    with ProcessPoolExecutor(a.jobs, initializer=_init_strip, initargs=(STRIP,)) as ex, Progress() as bar:
+    with ProcessPoolExecutor(a.jobs, initializer=_init_strip, initargs=(STRIP, GRASP_STRIP)) as ex, Progress() as bar:
         task = bar.add_task("golden cases", total=len(objs) + 1)
         futs = [ex.submit(run_object, k, v, robots, modes) for k, v in objs.items()]
         if not a.only:
@@ -212,9 +230,9 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(1 if diff else 0)
 
 
-def _init_strip(strip: tuple[str, ...]) -> None:
-    global STRIP
-    STRIP = strip
+def _init_strip(strip: tuple[str, ...], grasp_strip: tuple[str, ...]) -> None:
+    global STRIP, GRASP_STRIP
+    STRIP, GRASP_STRIP = strip, grasp_strip
 
 
 if __name__ == "__main__":

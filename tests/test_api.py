@@ -15,8 +15,10 @@ from fastapi.testclient import TestClient
 
 from studio.api import Settings, create_app
 from studio.errors import ConfigError
-from studio.planner.plan_json import SCHEMA_VERSION, load_plan, validate_plan
-from studio.store import DataStore
+from studio.planner.plan_json import SCHEMA_VERSION, load_plan
+from studio.planner.referee import validate_plan
+from studio.serving.store import DataStore
+from tests.waiting import wait_job
 
 API = "/api/v1"
 
@@ -26,13 +28,7 @@ def box_stl(size=(0.05, 0.04, 0.1)) -> bytes:
 
 
 def wait_done(c, jid, timeout=180):
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        j = c.get(f"{API}/plans/{jid}").json()
-        if j["state"] in ("done", "error"):
-            return j
-        time.sleep(0.1)
-    raise AssertionError(f"job {jid} not done in {timeout} s")
+    return wait_job(c, f"{API}/plans/{jid}", timeout=timeout)
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +64,7 @@ def test_objects_list_get_mesh(client):
     assert any(p["role"] == "receiver" for p in mug["annotation"]["parts"])
     r = client.get(f"{API}/objects/mug/mesh")
     assert r.status_code == 200
-    from studio.paths import objects_dir
+    from studio.workspace import objects_dir
 
     assert r.content == (objects_dir() / "mug" / mug["annotation"]["mesh"]).read_bytes()
     mesh = trimesh.load(io.BytesIO(r.content), file_type=mug["annotation"]["mesh"].rsplit(".", 1)[-1])
@@ -163,6 +159,7 @@ def test_robots_scenes_schema(client):
     assert_problem(client.get(f"{API}/no/such/route"), 404)
 
 
+@pytest.mark.slow
 def test_plan_job_export_import(client, tmp_path):
     r = client.post(f"{API}/plans", json={"object": "mug", "mode": "direct", "seed": 3})
     assert r.status_code == 202, r.text
@@ -220,6 +217,7 @@ def test_every_json_route_declares_a_typed_response(client):
     assert not untyped, untyped
 
 
+@pytest.mark.slow
 def test_restart_loses_nothing(tmp_path):
     """A job queued when the server stops is run by the next server on the same data folder."""
     settings = Settings(data_dir=tmp_path, workers=1)
@@ -248,6 +246,7 @@ def test_no_nan_anywhere(client):
     assert np.all(np.isfinite(arr))
 
 
+@pytest.mark.slow
 def test_queue_bound_answers_429_with_retry_after(tmp_path):
     with TestClient(create_app(Settings(data_dir=tmp_path, workers=1, queue_size=0))) as c:
         codes, accepted = [], []
@@ -290,7 +289,7 @@ def test_a_restart_cleans_what_a_killed_run_left_and_its_records_say_how_jobs_en
     import os
     import time
 
-    from studio.store import DataStore
+    from studio.serving.store import DataStore
 
     data = tmp_path / "data"
     store = DataStore(data)
@@ -329,21 +328,18 @@ def test_a_restart_cleans_what_a_killed_run_left_and_its_records_say_how_jobs_en
         assert listed["status"] == "ok"
 
 
+@pytest.mark.slow
 def test_the_same_plan_request_exports_the_same_bytes_on_two_servers(tmp_path):
     """Two servers (each its own worker processes) plan the same request: their exports are
     byte-identical (before, timings inside the document made 10 of 10 differ). The timings are in
     the job record, and ``?timing=true`` puts them back into the export."""
     import json
-    import time
 
     exports, records = [], []
     for k in range(2):
         with TestClient(create_app(Settings(data_dir=tmp_path / f"d{k}", workers=1, queue_size=2))) as c:
             jid = c.post(f"{API}/plans", json={"object": "mug", "mode": "h2g2", "seed": 4}).json()["id"]
-            t_end = time.monotonic() + 180
-            while (rec := c.get(f"{API}/plans/{jid}").json())["state"] not in ("done", "error"):
-                assert time.monotonic() < t_end
-                time.sleep(0.1)
+            rec = wait_done(c, jid)
             exports.append(c.get(f"{API}/plans/{jid}/export").content)
             records.append(rec)
             timed = json.loads(c.get(f"{API}/plans/{jid}/export?timing=true").content)
@@ -467,7 +463,7 @@ def test_an_upload_refused_after_its_check_names_no_server_folder(client, data_d
 def test_zones_of_a_library_object_are_the_data_folders_copy(client, tmp_path):
     """PUT zones of a library object: kept in this data folder, the library's files untouched, a
     server on another data folder unaffected; ``[]`` clears the copy."""
-    from studio.objects import load_object
+    from studio.objects.model import load_object
 
     lib = load_object("mug").annotation_path
     before = {p.name: p.read_bytes() for p in lib.parent.iterdir() if p.is_file()}

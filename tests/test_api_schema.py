@@ -10,10 +10,11 @@ import pytest
 
 schemathesis = pytest.importorskip("schemathesis", reason="schemathesis is in the 'test' extra (make test installs it)")
 from hypothesis import HealthCheck, settings  # noqa: E402
-
 from schemathesis.specs.openapi.checks import positive_data_acceptance  # noqa: E402
 
 from studio.api import Settings, create_app  # noqa: E402
+
+pytestmark = pytest.mark.slow  # (schemathesis over every route: make test-fast leaves them out)
 
 APP = create_app(Settings(data_dir=tempfile.mkdtemp(prefix="hstudio-schemathesis-"), workers=1, queue_size=1))
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)

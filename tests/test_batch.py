@@ -10,15 +10,15 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 import trimesh
 
-from studio.batch import Output, Task, tasks_from
-from studio.batch_exec import ray_available, run_batch
+from studio.batch.executors import ray_available, run_batch
+from studio.batch.tasks import Output, Task, tasks_from
 from studio.planner.plan_json import PlanDoc
+from tests.waiting import wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -56,6 +56,7 @@ def test_tasks_of_a_folder_a_manifest_and_names(tmp_path):
         tasks_from(tmp_path / "typo_scans")
 
 
+@pytest.mark.slow
 def test_a_task_that_raises_is_recorded_and_the_batch_goes_on(tmp_path):
     bad = tmp_path / "broken" / "object.yaml"
     bad.parent.mkdir()
@@ -79,15 +80,18 @@ def _batch_cmd(out: Path, *extra: str) -> list[str]:
             "--out", str(out), "--workers", "2", "--no-report", *extra]
 
 
+@pytest.mark.slow
 def test_a_killed_batch_loses_nothing_and_its_rerun_finishes_it(tmp_path):
     out = tmp_path / "out"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     p = subprocess.Popen(_batch_cmd(out), cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                          start_new_session=True)
-    t_end = time.monotonic() + 240
-    while len(list((out / "rows").glob("*.json"))) < 3 if (out / "rows").is_dir() else True:
-        assert p.poll() is None and time.monotonic() < t_end, "the batch ended or stalled before 3 rows"
-        time.sleep(0.05)
+
+    def three_rows() -> bool:
+        assert p.poll() is None, "the batch ended before 3 rows"
+        return len(list((out / "rows").glob("*.json"))) >= 3
+
+    wait_until(three_rows, timeout=240, what="3 rows of the batch")
     os.killpg(p.pid, signal.SIGKILL)  # the driver and its workers, mid-run
     p.wait(30)
     first = {f.name: f.read_bytes() for f in (out / "rows").glob("*.json")}
@@ -105,10 +109,11 @@ def test_a_killed_batch_loses_nothing_and_its_rerun_finishes_it(tmp_path):
     assert {f.name: f.read_bytes() for f in (out / "rows").glob("*.json") if f.name in first} == first  # kept as they were
 
 
+@pytest.mark.slow
 def test_a_task_past_the_time_limit_is_a_timeout_row_and_the_rest_of_its_object_goes_on(tmp_path):
     """On the local pool with a tiny per-task limit: the task in flight gets a 'timeout' row (a rerun
     does not repeat it), the object's other tasks go back to the pool, and every task has a row."""
-    from studio.batch_report import write_report
+    from studio.batch.report import write_report
 
     tasks = tasks_from("mug", modes=("direct", "h2g2", "auto"))
     s = run_batch(tasks, tmp_path / "out", executor="local", workers=1, task_timeout=0.01)
@@ -120,6 +125,7 @@ def test_a_task_past_the_time_limit_is_a_timeout_row_and_the_rest_of_its_object_
     assert "timeout 3" in write_report(tmp_path / "out").read_text()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not ray_available(), reason="Ray is not installed (the 'test' extra installs it)")
 def test_ray_plans_the_same_documents_as_the_local_pool(tmp_path):
     tasks = tasks_from("mug,book", modes=("direct", "h2g2"))
@@ -134,10 +140,11 @@ def test_ray_plans_the_same_documents_as_the_local_pool(tmp_path):
     assert len({r["worker"] for r in rows}) <= 2 and all(r["worker"] != os.getpid() for r in rows)
 
 
+@pytest.mark.slow
 def test_the_report_renders_sorts_and_diffs_in_chromium(tmp_path):
     from playwright.sync_api import sync_playwright
 
-    from studio.batch_report import write_report
+    from studio.batch.report import write_report
     from tests.browser import chromium_path, launch
 
     if chromium_path() is None:
@@ -172,7 +179,7 @@ def test_the_web_pages_serve_a_batch_report_from_the_data_folder(tmp_path):
     from fastapi.testclient import TestClient
 
     from studio.api import Settings, create_app
-    from studio.batch_report import write_report
+    from studio.batch.report import write_report
 
     data = tmp_path / "data"
     run_batch([Task("mug", mode="direct")], data / "batches" / "lab-set", executor="serial")

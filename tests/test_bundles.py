@@ -1,4 +1,4 @@
-"""Robots and scenes uploaded to the REST API as a zip (``studio.bundles``): kept in the workspace,
+"""Robots and scenes uploaded to the REST API as a zip (``studio.serving.bundles``): kept in the workspace,
 listed and planned with by name; every archive member and every path a robot.yaml or scene names
 confined to the upload; bombs refused before inflating; nothing kept from an upload that fails."""
 
@@ -7,7 +7,6 @@ from __future__ import annotations
 import io
 import subprocess
 import sys
-import time
 import zipfile
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from fastapi.testclient import TestClient
 from studio.api import Settings, create_app
 from tests.test_api import assert_problem
 from tests.test_robot_import import write_twin
+from tests.waiting import wait_job
 
 API = "/api/v1"
 HSTUDIO = [str(Path(sys.executable).parent / "hstudio")]
@@ -193,6 +193,7 @@ def lab_zip(tmp_path: Path, **change) -> bytes:
     return zip_of({"lab/scene.yaml": yaml.safe_dump(doc), "lab/meshes/shelf.stl": shelf.read_bytes()})
 
 
+@pytest.mark.slow
 def test_an_uploaded_scene_with_a_mesh_obstacle_is_listed_and_planned_in(client, tmp_path):
     r = upload(client, "scenes", lab_zip(tmp_path), "lab.zip")
     assert r.status_code == 201, r.text
@@ -204,10 +205,7 @@ def test_an_uploaded_scene_with_a_mesh_obstacle_is_listed_and_planned_in(client,
     assert "lab" in client.get(f"{API}/scenes").json()
     assert (client.data / "scenes/lab/scene.yaml").is_file()
     j = client.post(f"{API}/plans", json={"object": "mug", "scene": "lab", "mode": "direct"}).json()
-    t_end = time.monotonic() + 180
-    while (j := client.get(f"{API}/plans/{j['id']}").json())["state"] not in ("done", "error") \
-            and time.monotonic() < t_end:
-        time.sleep(0.1)
+    j = wait_job(client, f"{API}/plans/{j['id']}")
     assert j["state"] == "done" and j["plan"]["scene"]["name"] == "lab", j
     assert client.delete(f"{API}/scenes/lab").status_code == 204 and leftovers(client) == []
 

@@ -14,15 +14,16 @@ from scipy.spatial.transform import Rotation
 
 import studio
 from studio import compute_grasps, load_gripper, load_object
-from studio.meshgen import scan_like
-from studio.objects import list_objects
+from studio.objects.meshgen import scan_like
+from studio.objects.model import list_objects
 
 from .conftest import write_object
 
 
 def _grid_count(a, b, r_pad, g):
     """Sites of the paper's grid on an a x b overlap: centroid grid, eroded by the pad radius."""
-    n = lambda L: 2 * int(np.floor((L / 2 - r_pad) / g + 1e-9)) + 1
+    def n(L):
+        return 2 * int(np.floor((L / 2 - r_pad) / g + 1e-9)) + 1
     return n(a) * n(b)
 
 
@@ -70,7 +71,7 @@ def _random_pose(seed):
 @given(seed=st.integers(0, 10_000), scale=st.sampled_from([("m", 1.0), ("cm", 100.0), ("mm", 1000.0)]))
 def test_rigid_transforms_and_units_move_the_sites_accordingly(tmp_path_factory, exact_config, seed, scale):
     base = trimesh.creation.box([0.03, 0.05, 0.12])
-    ref = compute_grasps(studio.objects.load_object(_write(tmp_path_factory, base, "m", 1.0)),
+    ref = compute_grasps(studio.load_object(_write(tmp_path_factory, base, "m", 1.0)),
                          config=exact_config, support=None)
     T = _random_pose(seed)
     moved = base.copy()
@@ -111,6 +112,7 @@ def test_table_blocks_grasps_from_below_and_midair_frees_them():
     assert len(mid_air) > len(at_rest) and at_rest.funnel["hand rotations"].died["support plane"] > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list_objects())
 def test_scan_like_variants_still_give_50_candidates_on_the_table(name):
     o = load_object(name)
@@ -125,6 +127,7 @@ def test_scan_like_variants_still_give_50_candidates_on_the_table(name):
 
 def test_candidates_are_collision_free_by_an_exact_check():
     import fcl
+
     from studio.grasps.prep import fcl_object
 
     o = load_object("mug")

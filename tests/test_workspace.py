@@ -12,7 +12,9 @@ import yaml
 from typer.testing import CliRunner
 
 from studio.cli import app
+from studio.planner.plan_json import SCHEMA_VERSION
 from tests.conftest import said
+from tests.waiting import wait_job
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -59,7 +61,7 @@ def test_the_cli_lists_plans_and_validates_with_a_workspace(workspace, tmp_path,
     assert r.exit_code == 0, r.output
     r = runner.invoke(app, ["--workspace", str(workspace), "validate", str(plan)])
     assert r.exit_code == 0 and "all 17 checks passed" in said(r), r.output
-    monkeypatch.delenv("HSTUDIO_WORKSPACE", raising=False)  # (the callback set it for this process)
+    assert "HSTUDIO_WORKSPACE" not in __import__("os").environ  # (given to the commands, never written)
     r = runner.invoke(app, ["robots"])
     assert "twin" not in r.output
     r = runner.invoke(app, ["--workspace", str(tmp_path / "nowhere"), "robots"])
@@ -67,8 +69,8 @@ def test_the_cli_lists_plans_and_validates_with_a_workspace(workspace, tmp_path,
 
 
 def test_a_workspace_entry_shadows_the_built_in_of_its_name(workspace, monkeypatch):
-    from studio.objects import load_object
-    from studio.paths import named
+    from studio.objects.model import load_object
+    from studio.workspace import named
 
     shutil.copytree(workspace / "objects" / "my_cup", workspace / "objects" / "mug")
     ann = yaml.safe_load((workspace / "objects/mug/object.yaml").read_text())
@@ -96,7 +98,7 @@ def test_a_gripper_path_resolves_against_the_robot_file_and_stays_inside_its_fol
 
 
 def test_a_scene_names_its_robot_by_a_path_relative_to_itself(workspace, monkeypatch):
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
 
     monkeypatch.setenv("HSTUDIO_WORKSPACE", str(workspace))  # (for my_cup and the gripper)
     scene = yaml.safe_load((workspace / "scenes/kitchen2.yaml").read_text())
@@ -108,7 +110,7 @@ def test_a_scene_names_its_robot_by_a_path_relative_to_itself(workspace, monkeyp
 
 def test_a_scene_names_an_object_by_a_path_relative_to_itself_wherever_it_is_loaded_from(workspace, tmp_path,
                                                                                           monkeypatch):
-    from studio.scene import load_scene
+    from studio.world.scene import load_scene
 
     scene = yaml.safe_load((workspace / "scenes/kitchen2.yaml").read_text())
     scene["robot"] = {"name": "humanoid"}
@@ -119,6 +121,7 @@ def test_a_scene_names_an_object_by_a_path_relative_to_itself_wherever_it_is_loa
     assert [o.model.name for o in sc.objects] == ["my_cup"]
 
 
+@pytest.mark.slow
 def test_a_plan_pins_its_robot_and_names_it_where_the_robot_is_missing_or_another(workspace, tmp_path,
                                                                                   monkeypatch):
     runner = CliRunner()
@@ -126,9 +129,8 @@ def test_a_plan_pins_its_robot_and_names_it_where_the_robot_is_missing_or_anothe
     r = runner.invoke(app, ["--workspace", str(workspace), "plan", "mug", "--robot", "twin", "-o", str(plan)])
     assert r.exit_code == 0, r.output
     doc = __import__("json").loads(plan.read_text())
-    assert doc["schema_version"] == "1.3" and len(doc["robot"]["sha256"]) == 64
+    assert doc["schema_version"] == SCHEMA_VERSION and len(doc["robot"]["sha256"]) == 64
     assert doc["robot"]["arms"]["left"][0]  # the joint names
-    monkeypatch.delenv("HSTUDIO_WORKSPACE")
     r = runner.invoke(app, ["validate", str(plan)])  # no workspace: the robot is not here
     assert r.exit_code == 2 and f"The plan was made with robot 'twin' (content sha256 {doc['robot']['sha256'][:12]})" \
         in said(r) and "put its folder in your workspace" in said(r), r.output
@@ -141,11 +143,10 @@ def test_a_plan_pins_its_robot_and_names_it_where_the_robot_is_missing_or_anothe
     assert r.exit_code == 1 and "the plan was made with another robot named 'twin'" in said(r), r.output
 
 
+@pytest.mark.slow
 def test_the_rest_api_lists_and_plans_with_workspace_robots_scenes_and_objects(workspace, tmp_path, monkeypatch):
     """The API's lists and plan jobs (run in its worker processes) see the workspace the server was
     started with, and an import of a workspace robot's plan validates without anything else."""
-    import time
-
     from fastapi.testclient import TestClient
 
     from studio.api import Settings, create_app
@@ -159,9 +160,8 @@ def test_the_rest_api_lists_and_plans_with_workspace_robots_scenes_and_objects(w
         assert c.get(f"{api}/robots/twin").json()["arms"]["left"]["gripper"]["name"] == "hand_80"
         r = c.post(f"{api}/plans", json={"object": "my_cup", "scene": "kitchen2", "mode": "direct"})
         assert r.status_code == 202, r.text
-        jid, t_end = r.json()["id"], time.monotonic() + 180
-        while (j := c.get(f"{api}/plans/{jid}").json())["state"] not in ("done", "error") and time.monotonic() < t_end:
-            time.sleep(0.1)
+        jid = r.json()["id"]
+        j = wait_job(c, f"{api}/plans/{jid}")
         assert j["state"] == "done" and j["status"] == "ok" and j["plan"]["robot"]["name"] == "twin", j
         e = c.get(f"{api}/plans/{jid}/export")
         imp = c.post(f"{api}/plans/import", content=e.content, headers={"content-type": "application/json"})
@@ -170,24 +170,28 @@ def test_the_rest_api_lists_and_plans_with_workspace_robots_scenes_and_objects(w
 
 def test_the_servers_data_folder_is_their_workspace_by_default(workspace, monkeypatch):
     """``hstudio serve``/``api`` without --workspace: the data folder is the workspace, so robots and
-    scenes put there are seen, and its uploads (its objects/) are listed once."""
+    scenes put there are seen, and its uploads (its objects/) are listed once. The workspace is the
+    services' value, built once; the environment is never written."""
+    import os
+
     import trimesh
 
-    from studio.cli import _settings
+    from studio.api.app import services_for
+    from studio.api.settings import Settings
     from studio.robots import robot_names
-    from studio.store import DataStore
+    from studio.workspace import Workspace
 
-    monkeypatch.setenv("HSTUDIO_WORKSPACE", "")  # (not set; restored after the test)
-    _settings(data_dir=workspace)
-    assert Path(__import__("os").environ["HSTUDIO_WORKSPACE"]) == workspace.resolve()
-    assert "twin" in robot_names()
-    store = DataStore(workspace)
+    monkeypatch.delenv("HSTUDIO_WORKSPACE", raising=False)
+    services = services_for(Settings(data_dir=workspace), Workspace.from_env(), data_is_workspace=True)
+    assert services.workspace.user == workspace.resolve() and "HSTUDIO_WORKSPACE" not in os.environ
+    assert "twin" in robot_names(services.workspace) and "twin" not in robot_names()
+    store = services.store
     store.upload_object(trimesh.creation.box([0.05, 0.04, 0.1]).export(file_type="stl"), "brick.stl")
     names = store.object_names()
     assert names.count("brick") == 1 and names.count("my_cup") == 1 and "mug" in names
     assert store.load("brick").name == "brick"
     store.delete_object("brick")
     assert "brick" not in store.object_names()
-    monkeypatch.setenv("HSTUDIO_WORKSPACE", str(workspace))  # --workspace given: kept
-    _settings(data_dir=workspace / "elsewhere")
-    assert Path(__import__("os").environ["HSTUDIO_WORKSPACE"]) == workspace
+    given = Workspace.from_env().with_user(workspace)  # --workspace given: kept, the data folder elsewhere
+    assert services_for(Settings(data_dir=workspace / "elsewhere"), given, data_is_workspace=True).workspace.user \
+        == workspace.resolve()

@@ -16,7 +16,8 @@ from pydantic import ConfigDict, Field, field_validator
 
 from ..planner.plan_json import PlanDoc
 from ..schema import F, Strict
-from ..store import Zone
+from ..serving.jobs import JobState, JobStatus
+from ..world.zones import Zone
 
 Vec3 = Annotated[list[F], Field(min_length=3, max_length=3)]
 Mat3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
@@ -108,7 +109,7 @@ class PlanRequest(Body):
         return T
 
     def job_request(self) -> dict:
-        """The request as a plan job stores it (``studio.jobs.plan_request`` reads it): zones as dicts."""
+        """The request as a plan job stores it (``studio.serving.jobs.plan_request`` reads it): zones as dicts."""
         body = self.model_dump()
         if self.human_zones is not None:
             body["human_zones"] = [z.zone().to_dict() for z in self.human_zones]
@@ -129,7 +130,7 @@ class ObjectSummary(Strict):
 
 
 class BoxZone(Strict):
-    """A stored box zone (``studio.store.Zone.to_dict``): size [m] full extents."""
+    """A stored box zone (``studio.serving.store.Zone.to_dict``): size [m] full extents."""
 
     name: str
     shape: Literal["box"]
@@ -139,7 +140,7 @@ class BoxZone(Strict):
 
 
 class SphereZone(Strict):
-    """A stored sphere zone (``studio.store.Zone.to_dict``): radius [m]."""
+    """A stored sphere zone (``studio.serving.store.Zone.to_dict``): radius [m]."""
 
     name: str
     shape: Literal["sphere"]
@@ -167,11 +168,12 @@ class JobOut(Strict):
     """A plan job; ``plan`` is the plan JSON document when it is done and asked for."""
 
     id: str
-    state: Literal["queued", "running", "done", "error"]
+    state: JobState
     created: Optional[float] = None
     finished: Optional[float] = None
     request: Optional[dict[str, Any]] = Field(None, description="the PlanRequest as stored, or {imported: true}")
-    status: Optional[str] = None
+    status: Optional[JobStatus] = Field(None, description="the plan's status, or 'timeout' when the job was stopped "
+                                        "at its time limit")
     reason: Optional[str] = None
     mode: Optional[str] = None
     error: Optional[str] = None

@@ -8,14 +8,14 @@ hand rotations → support plane → object collision (samples, then exact BVH w
 from __future__ import annotations
 
 import time
-from types import SimpleNamespace
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 
 from ..config import GripperSpec, PlannerConfig, load_gripper, load_planner_config
 from ..geometry import make_T
-from ..objects import ObjectModel, load_object
+from ..objects.model import ObjectModel, load_object
 from .funnel import Funnel
 from .hand import box_geometry, exact_check, hand_rotations, object_check, openings, support_check
 from .sites import Sites, facet_pair_sites, measure_pads, merge_sites, ray_pair_sites, select_sites, site_regions
@@ -92,7 +92,7 @@ def site_clears_support(s: dict, g: GripperSpec, plane, cfg) -> np.ndarray:
 
 
 def compute_grasps(obj, gripper: GripperSpec | str | None = None, *, config: PlannerConfig | None = None,
-                   support: "tuple[np.ndarray, float] | str | None" = "rest", seed: int = 0) -> GraspCandidates:
+                   support: tuple[np.ndarray, float] | str | None = "rest", seed: int = 0) -> GraspCandidates:
     """Grasp candidates of ``obj`` (name, path or ObjectModel) for a parallel gripper.
 
     ``support``: "rest" (the table under the object as modelled), None (mid-air, no table) or an

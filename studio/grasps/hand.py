@@ -14,7 +14,7 @@ import numpy as np
 
 from ..config import GraspConfig, GripperSpec
 from ..geometry import any_perpendicular, frames_from_axis, rotation_about
-from ..objects import ObjectModel
+from ..objects.model import ObjectModel
 from .prep import fcl_object, surface_samples
 from .sites import Sites
 
@@ -36,7 +36,7 @@ def hand_rotations(sites, step_deg: float, down: np.ndarray | None = None) -> tu
         weak = np.linalg.norm(hint, axis=1) < 1e-6
         hint[weak] = any_perpendicular(y[weak]) if weak.any() else hint[weak]
     R0 = frames_from_axis(y, hint)  # (S, 3, 3), columns x, y, z
-    Ry = rotation_about([0, 1, 0], angles)  # (K, 3, 3)
+    Ry = rotation_about(np.array([0, 1, 0], float), angles)  # (K, 3, 3)
     return np.matmul(R0[:, None], Ry[None]), angles
 
 
@@ -126,7 +126,7 @@ def collision_spacing(obj: ObjectModel, cfg: GraspConfig) -> float:
 
 
 @lru_cache(maxsize=32)
-def _raster(g: GripperSpec, K: int, cfg: GraspConfig, spacing: float) -> "_Raster":
+def _raster(g: GripperSpec, K: int, cfg: GraspConfig, spacing: float) -> _Raster:
     """The masks depend only on the gripper, the rotation count, the config and the spacing: build once."""
     return _Raster(g, K, cfg, spacing)
 

@@ -6,11 +6,23 @@ then time-parameterized under the joint velocity and acceleration limits (TOPP-R
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal, Protocol
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from ..config import MotionConfig
+from .failures import Kind
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from typing import TypeAlias
+
+    from numpy.typing import ArrayLike
+
+    from ..robots.model import Robot
+
+    _Tree: TypeAlias = tuple[list[np.ndarray], list[int]]  # RRT nodes, parent indices
 
 # Steps, tolerances and budgets: ``configs/planner.yaml`` -> ``PlannerConfig.motion``; every
 # function takes the ``MotionConfig`` it uses (default: the built-in values).
@@ -36,17 +48,35 @@ class Segment:
         return float(self.t[-1]) if len(self.t) else 0.0
 
 
+class SampleCheck(Protocol):
+    """What a path search checks a configuration with (``context.ArmCheck``, or a constraint on
+    the held object wrapping one, ``etiquette``): ``check(q)`` '' or why it is refused (words the
+    reason), ``fast(q)`` the same yes/no without the words, ``first(Q)`` the first refused row of
+    Q (N, n) (-1: none), ``last_kind`` the failure kind of the last refusal, ``constraint`` what is
+    held beside collisions ('' when nothing)."""
+
+    last_kind: Kind
+    constraint: str
+
+    def __call__(self, q: np.ndarray) -> str: ...
+
+    def fast(self, q: np.ndarray) -> str: ...
+
+    def first(self, Q: np.ndarray) -> int: ...
+
+
 @dataclass(frozen=True)
 class PathResult:
     """ok; q (K, n); reason (why not); planner used; iterations (RRT-Connect's, when it ran);
-    kind: the failure's kind when not ok ('no_ik', 'joint_jump', 'collision', 'no_path')."""
+    kind: the failure's kind when not ok ('no_ik', 'out_of_reach', 'joint_jump', 'collision',
+    'no_path', or the check's ``last_kind``: 'tilt', 'hazard'), '' when ok."""
 
     ok: bool
     q: np.ndarray
     reason: str = ""
     planner: str = ""
     iterations: int = 0
-    kind: str = ""
+    kind: Kind | Literal[""] = ""
 
 
 def interpolate_poses(Ta: np.ndarray, Tb: np.ndarray, mc: MotionConfig = _DEFAULT) -> np.ndarray:
@@ -64,7 +94,7 @@ def interpolate_poses(Ta: np.ndarray, Tb: np.ndarray, mc: MotionConfig = _DEFAUL
     return out
 
 
-def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, check,
+def cartesian_path(robot: Robot, arm: str, poses: np.ndarray, q_start: np.ndarray, check: SampleCheck,
                    mc: MotionConfig = _DEFAULT) -> PathResult:
     """IK along poses (K, 4, 4), each warm-started from the previous solution; ``check(q) -> str``
     returns '' when q is free, else why. Fails on an IK failure, a joint jump or a collision."""
@@ -80,12 +110,12 @@ def cartesian_path(robot, arm: str, poses: np.ndarray, q_start: np.ndarray, chec
         why = check(res.q)
         if why:
             return PathResult(False, np.array(qs), f"{why} at sample {k}/{len(poses) - 1}", "cartesian",
-                              kind=getattr(check, "last_kind", "collision"))
+                              kind=check.last_kind)
         qs.append(res.q)
     return PathResult(True, np.array(qs), "", "cartesian")
 
 
-def joint_path(qa: np.ndarray, qb: np.ndarray, check, mc: MotionConfig = _DEFAULT) -> PathResult:
+def joint_path(qa: np.ndarray, qb: np.ndarray, check: SampleCheck, mc: MotionConfig = _DEFAULT) -> PathResult:
     """Straight line in joint space, sampled every ``mc.joint_step`` rad (max over joints) and
     checked. ``check.fast`` (yes/no) is used when present; ``check`` only words the reason."""
     n = max(2, int(np.ceil(np.abs(qb - qa).max() / mc.joint_step)) + 1)
@@ -94,11 +124,11 @@ def joint_path(qa: np.ndarray, qb: np.ndarray, check, mc: MotionConfig = _DEFAUL
     if k > 0:
         why = check(qs[k])
         return PathResult(False, qs[:k], f"{why} at sample {k}/{n - 1} of the straight joint path",
-                          "joint", kind=getattr(check, "last_kind", "collision"))
+                          "joint", kind=check.last_kind)
     return PathResult(True, qs, "", "joint")
 
 
-def first_colliding(Q: np.ndarray, check) -> int:
+def first_colliding(Q: np.ndarray, check: SampleCheck) -> int:
     """Index of the first state of Q (N, n) that ``check`` refuses, -1 if none: one batch call when
     the check offers ``check.first`` (see ``context.ArmCheck``), else state by state."""
     first = getattr(check, "first", None)
@@ -117,13 +147,14 @@ def densify(qs: np.ndarray, step: float = _DEFAULT.joint_step) -> np.ndarray:
     return np.array(out)
 
 
-def _edge_free(qa, qb, check, step: float = _DEFAULT.joint_step) -> bool:
+def _edge_free(qa: np.ndarray, qb: np.ndarray, check: SampleCheck, step: float = _DEFAULT.joint_step) -> bool:
     n = max(1, int(np.ceil(np.abs(qb - qa).max() / step)))
     return first_colliding(qa + (qb - qa) * (np.arange(1, n + 1)[:, None] / n), check) < 0
 
 
-def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, mc: MotionConfig = _DEFAULT,
-             coarse: bool = True, project=None) -> PathResult:
+def rrt_path(qa: ArrayLike, qb: ArrayLike, lower: ArrayLike, upper: ArrayLike, check: SampleCheck, seed: int = 0,
+             max_iter: int = 1500, mc: MotionConfig = _DEFAULT, coarse: bool = True,
+             project: Callable[[np.ndarray], np.ndarray | None] | None = None) -> PathResult:
     """RRT-Connect in the arm's joint space (a straight segment was blocked), extending by
     ``mc.rrt_step``: edges checked every 2 × ``mc.joint_step`` while the trees grow, then the
     shortcut path densified to ``mc.joint_step`` and every sample checked again; when that dense
@@ -134,9 +165,12 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
     refuses any sample off the constraint, so an edge between two projected nodes that bulges
     off it is refused like a colliding one). Without it a constrained ``check`` only rejects.
 
-    Written here rather than taken from OMPL: OMPL's random stream can be seeded only once per
-    process, so its paths depend on what ran before in the process, and plans must be
-    deterministic for a given seed. Budgeted by iterations, not seconds, for the same reason.
+    Written here rather than taken from OMPL. OMPL can be seeded per search (not "once per
+    process", as this said before): ``ompl.util.RNG`` instances have local seeds, and
+    ``RNG.setSeed(s)`` right before a search builds its objects makes that search's path depend on
+    s alone. The two were compared on the planner's own searches (``bench/ompl_rrt.py``,
+    ``docs/benchmarks.md``). Plans must be deterministic for a given seed: this search is
+    budgeted by iterations, not seconds, for that reason.
     """
     rng = np.random.default_rng(seed)
     step, js = mc.rrt_step, mc.joint_step
@@ -144,16 +178,16 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
     trees = [([qa], [-1]), ([qb], [-1])]
 
-    def nearest(tree, q):
+    def nearest(tree: _Tree, q: np.ndarray) -> int:
         nodes = np.asarray(tree[0])
         return int(np.argmin(np.abs(nodes - q).max(axis=1)))
 
-    def steer(q_from, q_to):
+    def steer(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
         d = q_to - q_from
         m = np.abs(d).max()
         return q_to if m <= step else q_from + d * (step / m)
 
-    def extend(tree, q):
+    def extend(tree: _Tree, q: np.ndarray) -> int | None:
         i = nearest(tree, q)
         q_new = steer(tree[0][i], q)
         if project is not None:
@@ -166,7 +200,7 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
         tree[1].append(i)
         return len(tree[0]) - 1
 
-    def branch(tree, i):
+    def branch(tree: _Tree, i: int) -> list[np.ndarray]:
         out = []
         while i >= 0:
             out.append(tree[0][i])
@@ -201,13 +235,13 @@ def rrt_path(qa, qb, lower, upper, check, seed: int = 0, max_iter: int = 1500, m
                     return rrt_path(qa, qb, lower, upper, check, seed, max_iter, mc, coarse=False, project=project)
                 return PathResult(False, qs[:bad], f"RRT-Connect's path fails the dense re-check at sample {bad}",
                                   "rrtconnect", kind="collision")
-    held = getattr(check, "constraint", "")
+    held = check.constraint
     return PathResult(False, np.array([qa]), f"no collision-free{' ' + held if held else ''} joint path found by "
                                              f"RRT-Connect in {max_iter} iterations", "rrtconnect", max_iter,
                       kind="no_path")
 
 
-def _shortcut(path: np.ndarray, check, rng, step: float, tries: int = 60) -> np.ndarray:
+def _shortcut(path: np.ndarray, check: SampleCheck, rng: np.random.Generator, step: float, tries: int = 60) -> np.ndarray:
     """Random shortcuts (seeded): replace a stretch by a straight edge when that edge is free."""
     path = list(path)
     for _ in range(tries):
@@ -268,7 +302,7 @@ def _within_velocity(qs: np.ndarray, t: np.ndarray, vmax: np.ndarray) -> np.ndar
     return np.concatenate([[0.0], np.cumsum(dt * np.maximum(ratio, 1.0))])
 
 
-def _trapezoid(qs, s, vmax, amax):
+def _trapezoid(qs: np.ndarray, s: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
     """A trapezoidal profile in s scaled so that no joint exceeds its limits (conservative)."""
     dq_ds = np.abs(np.gradient(qs, s, axis=0)).max(axis=0) + 1e-12  # (n,)
     v = float(np.min(vmax / dq_ds))

@@ -10,17 +10,24 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import TYPE_CHECKING, Annotated, Any, Optional
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..errors import ConfigError, StudioError, format_pydantic_error
+from ..errors import ConfigError, format_pydantic_error
 from ..schema import F, Vec3
 
-SCHEMA_VERSION = "1.3"  # 1.3: the robot's content sha256; 1.2: the scene and the robot base named; 1.1: typed
-#                         funnel stages and failures
-READABLE = ("1.1", "1.2", "1.3")  # as read: a 1.0 document is upgraded to 1.1; 1.1 names no scene and no robot base
+if TYPE_CHECKING:
+    import os
+
+    from numpy.typing import ArrayLike
+
+    from .handover import HandoverPlan
+
+SCHEMA_VERSION = "1.4"  # 1.4: the request the plan answers; 1.3: the robot's content sha256; 1.2: the scene and
+#                         the robot base named; 1.1: typed funnel stages and failures
+READABLE = ("1.1", "1.2", "1.3", "1.4")  # as read: a 1.0 document is upgraded to 1.1; 1.1 names no scene and no robot base
 Mat4 = Annotated[list[Annotated[list[F], Field(min_length=4, max_length=4)]], Field(min_length=4, max_length=4)]
 
 
@@ -50,6 +57,37 @@ class SceneDoc(_M):
 
     name: str
     sha256: str = ""
+
+
+class ZoneDoc(_M):
+    """A human grasp zone of the request (``world.zones.Zone.to_dict``): a box (size, full extents
+    [m]) or a sphere (radius [m]), in the object frame."""
+
+    name: str
+    shape: str
+    center: Vec3
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+    size: Optional[Vec3] = None
+    radius: Optional[F] = None
+
+
+class RequestDoc(_M):
+    """What was asked (``world.request.PlanRequest``): the object as it was named, the robot (None:
+    the scene's), the scene, mode, seed, where the object lies (a pose or a spot on the table,
+    x y [m] yaw [deg]), the person (floor x y [m], facing [deg]), the zones (None: the object's
+    stored ones), config overrides. The rest of the document pins what these resolved to."""
+
+    object: str
+    robot: Optional[str] = None
+    scene: str = "default"
+    mode: str = "auto"
+    seed: int = 0
+    T_world_object: Optional[Mat4] = None
+    at: Optional[Annotated[list[F], Field(min_length=2, max_length=3)]] = None
+    human_xy: Optional[Annotated[list[F], Field(min_length=2, max_length=2)]] = None
+    human_facing_deg: Optional[F] = None
+    zones: Optional[list[ZoneDoc]] = None
+    config: dict[str, dict[str, Any]] = {}
 
 
 class HumanDoc(_M):
@@ -133,6 +171,7 @@ class PlanDoc(_M):
     object: ObjectDoc
     robot: RobotDoc
     scene: Optional[SceneDoc] = None
+    request: Optional[RequestDoc] = None
     human: HumanDoc
     grasps: list[GraspDoc]
     human_grasp: HumanGraspDoc
@@ -146,7 +185,7 @@ class PlanDoc(_M):
 
     @model_validator(mode="before")
     @classmethod
-    def _upgrade(cls, raw):
+    def _upgrade(cls, raw: Any) -> Any:
         """A 1.0 document's funnel ({stage, counts: {id: n}, entered, survived, died}) as 1.1 stages
         (it is then a 1.1 document; 1.1 is read as it is: its scene and robot base are None)."""
         if isinstance(raw, dict) and raw.get("schema_version") == "1.0" and isinstance(raw.get("funnel"), list):
@@ -154,7 +193,7 @@ class PlanDoc(_M):
         return raw
 
 
-def _stage_1_0(f):
+def _stage_1_0(f: Any) -> Any:
     if not isinstance(f, dict) or "stage" not in f:
         return f
     counts = f.get("counts") if isinstance(f.get("counts"), dict) else {}
@@ -163,11 +202,11 @@ def _stage_1_0(f):
             "counts": [{"id": k, "label": k.replace("_", " "), "n": v} for k, v in counts.items()]}
 
 
-def _r(a, nd=9):
+def _r(a: ArrayLike, nd: int = 9) -> Any:
     return np.round(np.asarray(a, float), nd).tolist()
 
 
-def _clean(x):
+def _clean(x: Any) -> Any:
     """JSON-safe: numpy scalars and arrays to lists, NaN/inf to None."""
     if isinstance(x, dict):
         return {str(k): _clean(v) for k, v in x.items()}
@@ -197,7 +236,7 @@ def versions() -> dict[str, str]:
     return out
 
 
-def plan_document(plan, include_timing: bool = True) -> PlanDoc:
+def plan_document(plan: HandoverPlan, include_timing: bool = True) -> PlanDoc:
     """The plan as a validated PlanDoc. ``include_timing=False`` leaves wall-clock times out (for
     byte-identical output across runs)."""
     g = [GraspDoc(arm=u.arm, role=u.role, T_object_tcp=_r(u.T_object_tcp), width=round(float(u.width), 9),
@@ -212,6 +251,7 @@ def plan_document(plan, include_timing: bool = True) -> PlanDoc:
                        T_world_base=None if plan.T_world_base is None else _r(plan.T_world_base),
                        sha256=plan.robot_sha256),
         scene=SceneDoc(name=plan.scene_name, sha256=plan.scene_sha256),
+        request=None if plan.request is None else RequestDoc.model_validate(_clean(plan.request.to_dict())),
         human=HumanDoc(T_world_human=_r(plan.T_world_human), hand_position=_r(plan.hand_position)),
         grasps=g,
         human_grasp=HumanGraspDoc(point_object=None if plan.human_grasp_point_object is None
@@ -236,20 +276,20 @@ def with_timing(text: str, timing: dict) -> str:
     return doc.model_copy(update={"timing": dict(timing.get("timing", {})), "funnel": funnel}).model_dump_json(indent=1) + "\n"
 
 
-def plan_json(plan, include_timing: bool = True) -> str:
+def plan_json(plan: HandoverPlan, include_timing: bool = True) -> str:
     return plan_document(plan, include_timing).model_dump_json(indent=1)
 
 
-def write_plan(path, plan, include_timing: bool = True) -> Path:
+def write_plan(path: str | os.PathLike, plan: HandoverPlan, include_timing: bool = True) -> Path:
     """Write the plan JSON atomically (temp file, fsync, rename)."""
-    from ..objects import atomic_write_text
+    from ..fileio import atomic_write_text
 
     path = Path(path)
     atomic_write_text(path, plan_json(plan, include_timing) + "\n")
     return path
 
 
-def load_plan(path_or_text) -> PlanDoc:
+def load_plan(path_or_text: str | os.PathLike) -> PlanDoc:
     """A plan JSON (path or text) back as a PlanDoc; bad documents raise ConfigError saying what."""
     text = str(path_or_text)
     p = Path(text) if len(text) < 4096 and not text.lstrip().startswith("{") else None
@@ -269,84 +309,9 @@ def load_plan(path_or_text) -> PlanDoc:
         raise ConfigError(format_pydantic_error(str(p or "plan"), e)) from None
 
 
-def file_sha256(path) -> str:
+def file_sha256(path: str | os.PathLike | None) -> str:
     """The sha256 (hex) of a file's bytes; '' when there is no file (an in-memory scene)."""
     import hashlib
 
     p = Path(path) if path else None
     return hashlib.sha256(p.read_bytes()).hexdigest() if p is not None and p.is_file() else ""
-
-
-def plan_scene(doc: PlanDoc, objects=None, config=None):
-    """The scene as the plan had it: (scene, object model, why no scene, why no model), a missing
-    one None with its reason. The scene the plan names (with the plan's robot where the scene puts
-    robots), the person where ``T_world_human`` says, the object (when its model is found) at
-    ``T_world_object_initial``. The model is the scene's object of that name, else
-    ``objects(name)`` (default ``load_object``)."""
-    from ..errors import UnknownNameError
-    from ..robots import load_named_robot
-    from ..scene import load_scene, scene_names, scene_with_robot
-
-    sc, why = None, f"the plan (schema {doc.schema_version}) does not name its scene"
-    if doc.scene is not None:
-        try:  # by name only: a plan's names never make the studio open a file they point at
-            if doc.scene.name not in scene_names():
-                raise UnknownNameError("scene", doc.scene.name, scene_names())
-            sc, why = load_scene(doc.scene.name), ""
-        except StudioError as exc:
-            why = f"scene {doc.scene.name!r} cannot be loaded: {exc}"
-    if sc is not None and sc.robot.name != doc.robot.name:
-        sc = scene_with_robot(sc, load_named_robot(doc.robot.name))
-    model, model_why = _object_model(doc, sc, objects, config)
-    if sc is not None:
-        sc, why = _placed(doc, sc, model)
-    return sc, model, why, model_why
-
-
-def _object_model(doc: PlanDoc, scene, objects, config):
-    """(model, '') or (None, why): the scene's object of the plan's name, else by name (also without
-    the '_planned' that the planner adds to a library object that shares a scene object's name)."""
-    from ..errors import UnknownNameError
-    from ..objects import list_objects, load_object
-
-    name, why = doc.object.name, ""
-    if scene is not None and any(o.name == name for o in scene.objects):
-        return scene.object(name).model, ""
-    def by_name(x):  # a library or workspace name, never a path the plan names
-        if x not in list_objects():
-            raise UnknownNameError("object", x, list_objects())
-        return load_object(x, config=config)
-
-    for n in dict.fromkeys((name, name.removesuffix("_planned"))):
-        try:
-            model = (objects or by_name)(n)
-        except StudioError as exc:
-            why = why or f"object {name!r} cannot be loaded: {exc}"
-            continue
-        if model is not None:
-            return model, ""
-        why = why or f"object {name!r} is not known here"
-    return None, why
-
-
-def _placed(doc: PlanDoc, scene, model):
-    """(scene, '') with the person and the object (when its model is known) placed as the plan
-    says, or (None, why)."""
-    from ..scene import scene_with
-
-    Th = np.asarray(doc.human.T_world_human, float)
-    obj = {} if model is None else dict(object_name=doc.object.name, object_model=model,
-                                        T_world_object=np.asarray(doc.object.T_world_object_initial, float))
-    try:
-        return scene_with(scene, human_xy=Th[:2, 3], human_facing_deg=float(np.degrees(np.arctan2(Th[1, 0], Th[0, 0]))),
-                          **obj), ""
-    except StudioError as exc:
-        return None, f"the plan's object or person cannot be placed in scene {scene.name!r}: {exc}"
-
-
-def validate_plan(doc: PlanDoc, config=None) -> list[str]:
-    """The messages of the referee's failed checks (``planner.referee``): [] when the plan is sound.
-    A failed or empty plan is not sound."""
-    from .referee import referee
-
-    return [c.message for c in referee(doc, config).checks if not c.ok]

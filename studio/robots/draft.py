@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import re
 import shutil
-from collections import Counter
 import xml.etree.ElementTree as ET
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import unquote, urlparse
@@ -22,7 +22,7 @@ from urllib.parse import unquote, urlparse
 import numpy as np
 
 from ..errors import ConfigError, PathEscapeError
-from ..paths import inside
+from ..workspace import inside
 
 _NOT_ARM = re.compile(r"leg|hip|knee|ankle|foot|head|neck|wheel|caster|gripper|finger|thumb|hand", re.I)
 _FINGER = re.compile(r"finger|gripper|thumb|hand|jaw|claw", re.I)
@@ -275,8 +275,9 @@ def draft_robot(urdf_path: Path, srdf_path: Path | None = None, name: str | None
                            "your table")
         top = chain[0].child
         tops.append(top)
+        # without a grip, the built-in gripper stands in for the finger links
         own = set(grip["fingers"]) | {grip.get("palm")} if grip else \
-            {lk for lk in below if lk != tip and _FINGER.search(lk) and lk not in [j.child for j in chain]}  # the built-in gripper stands in for them
+            {lk for lk in below if lk != tip and _FINGER.search(lk) and lk not in [j.child for j in chain]}
         entry["collision_links"] = [lk for lk in _subtree(top, children) if lk in has_geo and lk not in own]
         if not grip and own & has_geo:
             d.notes.append(f"arm {arm!r}: the links {', '.join(sorted(own & has_geo))} (fingers that do not move) "

@@ -4,12 +4,12 @@ drawn as markers coloured by a term; clicking one shows its scores."""
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
 from ..gc5 import TERMS
-from ..store import Zone
+from ..world.zones import Zone
 from .context import SessionContext, wxyz
 from .geometry import REASON_COLOURS, gripper_mesh, legend_html, reasons_html, viridis
 from .stage import Stage

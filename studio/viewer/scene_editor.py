@@ -1,17 +1,17 @@
 """The Edit scene folder: put objects on the table, move them with a handle, take them off, and
 save the scene — its objects, the robot and the person where they are now — as a scene file of the
 workspace, which the Scene dropdown (of this tab and of tabs opened later) then offers. The edits
-are the format's own (``studio.scene_edit``): one the file could not hold is refused and changes
+are the format's own (``studio.world.scene_edit``): one the file could not hold is refused and changes
 nothing."""
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
-from .. import scene_edit
 from ..errors import StudioError
+from ..world import scene_edit
 from .context import SessionContext, fresh_name, handle_T, wxyz
 from .stage import Stage
 
@@ -127,7 +127,8 @@ class SceneEditor:
             spec = scene_edit.with_object(spec, self._names(), self.stage.object_name, None, self.stage.T_obj)
         name = str(name).strip().lower()
         path = scene_edit.save_scene(spec, folder, name,
-                                     overwrite=name == self.stage.scene_name and self.stage.scene_name != "default")
+                                     overwrite=name == self.stage.scene_name and self.stage.scene_name != "default",
+                                     workspace=self.stage.store.workspace)
         self.ctx.notify("Saved", f"scene {name!r}: {path}")
         self.on_saved(name)
 

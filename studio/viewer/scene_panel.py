@@ -3,8 +3,8 @@ its object.yaml), and the drag handles that move the person and the object on th
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from contextlib import contextmanager
-from typing import Callable
 
 import numpy as np
 import viser.transforms as vtf
@@ -75,7 +75,7 @@ class ScenePanel:
         if self._reverting:
             return
         with self._or_revert():
-            robot = load_robot(self.dd_robot.value)
+            robot = load_robot(self.dd_robot.value, self.stage.store.workspace)
         self.stage.set_robot(robot)
         self.on_robot()
 

@@ -5,12 +5,12 @@ plans find them too."""
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
 from ..errors import StudioError
-from ..store import Zone
+from ..world.zones import Zone
 from .context import SessionContext, wxyz
 from .stage import Stage
 

@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Optional
+from typing import Annotated, Any, Literal, Optional
 
 from fastapi import APIRouter, File, Form, Response, UploadFile
 from fastapi.responses import FileResponse
 
-from ...meshio import parse_slot
-from ...objects import ObjectModel, list_objects
-from ...report import object_document
-from ...store import UPLOAD_SUFFIXES
+from ...grasps.document import object_document
+from ...objects.meshio import parse_slot
+from ...objects.model import ObjectModel, list_objects
+from ...serving.uploads import UPLOAD_SUFFIXES
 from ..deps import MULTIPART, StoreDep
 from ..documents import ObjectOut
 from ..problems import ApiError, responses
@@ -18,7 +18,7 @@ from ..schemas import ObjectSummary, zones_out
 from . import PREFIX
 
 router = APIRouter(tags=["objects"])
-MESH_FILE = {200: {"content": {"application/octet-stream": {}}, "description": "the mesh file"}}
+MESH_FILE: dict[int | str, dict[str, Any]] = {200: {"content": {"application/octet-stream": {}}, "description": "the mesh file"}}
 
 
 def object_out(obj: ObjectModel, source: str, zones: list[dict], links: dict[str, str]) -> ObjectOut:
@@ -29,7 +29,7 @@ def object_out(obj: ObjectModel, source: str, zones: list[dict], links: dict[str
 def list_objects_(store: StoreDep) -> list[ObjectSummary]:
     """The library (and workspace) objects, then the uploads; once each."""
     uploads = store.uploaded_names()
-    return [ObjectSummary(name=n, source="library") for n in list_objects() if n not in uploads] + \
+    return [ObjectSummary(name=n, source="library") for n in list_objects(workspace=store.workspace) if n not in uploads] + \
            [ObjectSummary(name=n, source="upload") for n in uploads]
 
 
@@ -78,7 +78,7 @@ def upload_object(store: StoreDep,
     stored file's."""
     _suffix(mesh.filename)
     with parse_slot():  # (the body waits its turn spooled to disk, not in memory)
-        obj = store.upload_object(mesh.file.read(), mesh.filename, _text(annotation), name=name, units=units)
+        obj = store.upload_object(mesh.file.read(), mesh.filename or "", _text(annotation), name=name, units=units)
     return object_out(obj, "upload", [], {"self": f"{PREFIX}/objects/{obj.name}",
                                           "mesh": f"{PREFIX}/objects/{obj.name}/mesh"})
 

@@ -1,5 +1,5 @@
 """Plan jobs (``/plans``): submit, list, poll, export and import plan JSON documents, and the plan
-JSON Schema. Planning runs in the worker pool (``studio.jobs``); nothing here plans."""
+JSON Schema. Planning runs in the worker pool (``studio.serving.jobs``); nothing here plans."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ from fastapi import APIRouter, Body, Response
 
 from ...planner.plan_json import PlanDoc
 from ...robots import robot_names
-from ...scene import scene_names
-from ...store import DataStore
+from ...serving.jobs import JOB_STATUSES
+from ...serving.store import DataStore
+from ...world.scene import scene_names
 from ..deps import JSON_BODY, JobsDep, StoreDep
 from ..problems import ApiError, responses
 from ..schemas import JobOut, PlanRequest, PlanSchema
@@ -18,7 +19,7 @@ from . import PREFIX, require_known
 
 router = APIRouter(tags=["plans"])
 RECORD = ("state", "created", "finished", "request", "status", "reason", "mode", "error", "timing", "stage")
-PLAN_FILE = {200: {"content": {"application/json": {}}, "description": "the plan JSON document"}}
+PLAN_FILE: dict[int | str, dict[str, Any]] = {200: {"content": {"application/json": {}}, "description": "the plan JSON document"}}
 
 
 def job_out(store: DataStore, rec: dict, with_plan: bool = False) -> JobOut:
@@ -33,6 +34,8 @@ def job_out(store: DataStore, rec: dict, with_plan: bool = False) -> JobOut:
     keep = {k: rec.get(k) for k in RECORD}
     if plan is not None:
         keep.update(status=plan.status, reason=plan.reason, mode=plan.mode)
+    if keep.get("status") not in JOB_STATUSES:  # (an imported document's own word is not a status)
+        keep["status"] = None
     return JobOut(id=jid, links=links, plan=plan, **keep)
 
 
@@ -41,8 +44,8 @@ def job_out(store: DataStore, rec: dict, with_plan: bool = False) -> JobOut:
 def submit_plan(req: PlanRequest, response: Response, store: StoreDep, jobs: JobsDep) -> JobOut:
     """Queue a handover plan; poll ``GET /plans/{id}``. Past the queue bound: 429 with Retry-After."""
     if req.robot is not None:
-        require_known("robot", req.robot, robot_names())
-    require_known("scene", req.scene, scene_names())
+        require_known("robot", req.robot, robot_names(store.workspace))
+    require_known("scene", req.scene, scene_names(store.workspace))
     jid = jobs.submit(req.job_request())
     response.headers["Location"] = f"{PREFIX}/plans/{jid}"
     return job_out(store, store.read_job(jid))
