@@ -470,7 +470,7 @@ def test_edit_the_scene_and_save_it_to_the_workspace(studio, browser, ws):
         wait_until(lambda: path.is_file() and st.scene_name == "my_kitchen", what="the saved scene chosen")
         assert "my_kitchen" in s.scene.dd_scene.options and s.scene.dd_scene.value == "my_kitchen"
         assert yaml.safe_load(path.read_text())["name"] == "my_kitchen" and not st.edited
-        saved = load_scene("my_kitchen")
+        saved = load_scene("my_kitchen", studio.workspace)  # (the studio's workspace: given, not in the environment)
         assert {o.name for o in saved.objects} == names() and "cup" in names() and "hammer" not in names()
         assert np.allclose(next(o for o in saved.objects if o.name == "book").T_world_object, book1, atol=1e-5)
         assert np.allclose(saved.human.position[:2], [0.95, 0.10], atol=1e-6)
@@ -527,7 +527,7 @@ def test_annotate_the_object_in_the_browser_and_save_it_to_the_workspace(studio,
         page.get_by_role("button", name="Save object.yaml to the workspace").click()
         path = ws / "objects" / "mug" / "object.yaml"
         wait_until(lambda: path.is_file() and a.draft is None, what="the saved object.yaml")
-        saved = load_object("mug")
+        saved = load_object("mug", workspace=studio.workspace)
         assert saved.annotation_path == path.resolve()
         assert any(p.name == "functional" and np.allclose(p.size, wide.size, atol=1e-6) for p in saved.parts)
         wait_until(lambda: any(p.name == "functional" for p in s.stage.obj.parts),
