@@ -28,12 +28,10 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
 import time  # noqa: E402
-from pathlib import Path  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+from fresh_process import run_fresh  # noqa: E402  (bench/ is on the path of a bench script)
+
 MESHES = {"library": "library", "scan": "scan 20k"}
 SUPPORTS = {"table": "rest", "mid-air": None}
 TARGET = 0.3  # [s] per 20k-face object, one core
@@ -69,14 +67,12 @@ def worker(name: str, mesh: str, where: str, runs: int) -> dict:
                 warm_s=statistics.median(times) if times else None)
 
 
-def run_fresh(name: str, mesh: str, where: str, runs: int) -> dict:
-    """``worker`` in a fresh interpreter; its result is the last JSON line it prints."""
-    cmd = [sys.executable, __file__, "--worker", name, mesh, where, "--runs", str(runs)]
-    p = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
-    if p.returncode or not lines:
-        raise RuntimeError(f"{name} {mesh} {where}: " + ((p.stderr.strip().splitlines() or ["no output"])[-1]))
-    return json.loads(lines[-1])
+def run_worker(name: str, mesh: str, where: str, runs: int) -> dict:
+    """``worker`` in a fresh interpreter."""
+    out, why = run_fresh(__file__, "--worker", name, mesh, where, "--runs", str(runs))
+    if out is None:
+        raise RuntimeError(f"{name} {mesh} {where}: {why}")
+    return out
 
 
 def main(argv=None) -> None:
@@ -103,7 +99,7 @@ def main(argv=None) -> None:
     jobs = [(n, m, w) for n in names for m in args.meshes.split(",") for w in args.supports.split(",")]
     console = Console(width=130)
     console.print(f"machine speed: {machine_speed():.3f} s for 3M Python additions (lower is faster)")
-    rows = [run_fresh(*j, args.runs) for j in track(jobs, description="benchmarking (a fresh process each)",
+    rows = [run_worker(*j, args.runs) for j in track(jobs, description="benchmarking (a fresh process each)",
                                                      console=console)]
     t = Table(title=f"bench/grasps.py — {platform.node()} ({os.cpu_count()} cores), one thread, a fresh process "
                     f"per row, {time.strftime('%Y-%m-%d')}, warm median of {args.runs}")

@@ -25,12 +25,10 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
 import time  # noqa: E402
-from pathlib import Path  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+from fresh_process import run_fresh  # noqa: E402  (bench/ is on the path of a bench script)
+
 TARGET = {"direct": 1.0, "h2g2": 3.0}
 
 
@@ -76,16 +74,14 @@ def worker(obj: str, robot: str, mode: str, runs: int) -> dict:
                 pose_s=pose, search_s=search, search_warm_s=_poses(again)[1] if times else None)
 
 
-def run_fresh(obj: str, robot: str, mode: str, runs: int) -> dict:
-    """``worker`` in a fresh interpreter; its result is the last JSON line it prints."""
-    p = subprocess.run([sys.executable, __file__, "--worker", obj, robot, mode, "--runs", str(runs)],
-                       capture_output=True, text=True, cwd=ROOT)
-    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
-    if p.returncode or not lines:
+def run_worker(obj: str, robot: str, mode: str, runs: int) -> dict:
+    """``worker`` in a fresh interpreter; a crashed one is a row saying so."""
+    out, why = run_fresh(__file__, "--worker", obj, robot, mode, "--runs", str(runs))
+    if out is None:
         return dict(object=obj, robot=robot, mode=mode, status="crashed", ok=False, segments=0, funnel="",
-                    reason=(p.stderr.strip().splitlines() or ["no output"])[-1], import_s=None, cold_s=None,
-                    warm_s=None, best_s=None, pose_s=None, search_s=None, search_warm_s=None)
-    return json.loads(lines[-1])
+                    reason=why, import_s=None, cold_s=None, warm_s=None, best_s=None, pose_s=None, search_s=None,
+                    search_warm_s=None)
+    return out
 
 
 def _f(x) -> str:
@@ -118,7 +114,7 @@ def main(argv=None) -> None:
                   "ranges 0.08-0.5 s over a day)")
     objects = args.objects or ",".join(studio.list_objects())
     jobs = [(o, r, m) for r in args.robots.split(",") for o in objects.split(",") for m in args.modes.split(",")]
-    rows = [run_fresh(*j, args.runs) for j in track(jobs, description="planning (a fresh process each)",
+    rows = [run_worker(*j, args.runs) for j in track(jobs, description="planning (a fresh process each)",
                                                      console=console)]
     t = Table(title=f"bench/plan.py — {platform.node()} ({os.cpu_count()} cores), one thread, a fresh process per "
                     f"case, {time.strftime('%Y-%m-%d')}, warm median of {args.runs}")

@@ -31,11 +31,11 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
 import time  # noqa: E402
 from concurrent.futures import ThreadPoolExecutor  # noqa: E402
 from pathlib import Path  # noqa: E402
+
+from fresh_process import run_fresh  # noqa: E402  (bench/ is on the path of a bench script)
 
 TARGET_COLD = {"direct": 1.5, "h2g2": 3.0}
 TILT_TOL = 15.0
@@ -78,17 +78,14 @@ def worker(obj_name: str, robot: str, mode: str, warm: int) -> dict:
     return out
 
 
-def run_fresh(obj: str, robot: str, mode: str, warm: int) -> dict:
-    """``worker`` in a fresh interpreter; its result is the last line it prints."""
-    cmd = [sys.executable, __file__, "--worker", obj, robot, mode, "--warm", str(warm)]
-    p = subprocess.run(cmd, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1])
-    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
-    if p.returncode or not lines:
+def run_worker(obj: str, robot: str, mode: str, warm: int) -> dict:
+    """``worker`` in a fresh interpreter; a crashed one is a row saying so."""
+    out, why = run_fresh(__file__, "--worker", obj, robot, mode, "--warm", str(warm))
+    if out is None:
         return dict(object=obj, robot=robot, mode=mode, status="crashed", planned_mode="", segments=0,
-                    reason=(p.stderr.strip().splitlines() or ["no output"])[-1], import_s=None, cold_s=None,
-                    warm_s=None, keep_upright=False, receiver_or_hazard=False, tilt_deg=None, checks=[],
-                    referee_ok=False)
-    return json.loads(lines[-1])
+                    reason=why, import_s=None, cold_s=None, warm_s=None, keep_upright=False,
+                    receiver_or_hazard=False, tilt_deg=None, checks=[], referee_ok=False)
+    return out
 
 
 def _fmt(x, nd=2):
@@ -158,7 +155,7 @@ def main(argv=None) -> None:
     rows = []
     with Progress(console=console) as progress, ThreadPoolExecutor(args.jobs) as pool:
         task = progress.add_task("planning (a fresh process per object)", total=len(jobs))
-        for row in pool.map(lambda j: run_fresh(*j, args.warm), jobs):
+        for row in pool.map(lambda j: run_worker(*j, args.warm), jobs):
             rows.append(row)
             progress.advance(task)
     t = Table(title=f"bench/real.py — YCB dev set, {platform.node()} ({os.cpu_count()} cores), one thread, "

@@ -31,12 +31,10 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
 import time  # noqa: E402
-from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from fresh_process import run_fresh  # noqa: E402  (bench/ is on the path of a bench script)
 from rich.console import Console  # noqa: E402
 from rich.markup import escape  # noqa: E402
 from rich.progress import track  # noqa: E402
@@ -124,9 +122,9 @@ def main(argv=None) -> None:
     for col in ("method", "planned", "median time [s]", "total [s]"):
         t2.add_column(escape(col), justify="right" if col != "method" else "left")
     for method in track(METHODS, description="planning end to end (a fresh process per setting)", console=console):
-        cmd = [sys.executable, __file__, "--e2e", method, "--robots", args.robots, "--modes", args.modes]
-        p = subprocess.run(cmd, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1], check=True)
-        out = json.loads([ln for ln in p.stdout.splitlines() if ln.startswith("{")][-1])
+        out, why = run_fresh(__file__, "--e2e", method, "--robots", args.robots, "--modes", args.modes)
+        if out is None:
+            raise RuntimeError(f"the {method} plans failed: {why}")
         t2.add_row(method, f"{out['ok']}/{len(cases)}", f"{statistics.median(out['times']):.2f}",
                    f"{sum(out['times']):.1f}")
     console.print(t2)
