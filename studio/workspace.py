@@ -29,7 +29,6 @@ _LAYOUT = {
     "scenes": ("configs/scenes", "scenes", ("*/scene.yaml", "*.yaml")),
     "grippers": ("configs/grippers", "grippers", ("*.yaml",)),
 }
-KINDS = tuple(_LAYOUT)
 
 
 @dataclass(frozen=True)
@@ -92,10 +91,6 @@ def configs_dir() -> Path:
     return data_root() / "configs"
 
 
-def grippers_dir() -> Path:
-    return configs_dir() / "grippers"
-
-
 def inside(path: Path, root: Path) -> bool:
     """True when ``path`` resolves (symlinks followed) to ``root`` or below it."""
     try:
@@ -108,10 +103,6 @@ def inside(path: Path, root: Path) -> bool:
 def workspace_dir(workspace: Workspace | None = None) -> Path | None:
     """The user's workspace folder, or None when there is none."""
     return current(workspace).user
-
-
-def library_dirs(kind: str, workspace: Workspace | None = None) -> list[tuple[str, Path]]:
-    return current(workspace).library_dirs(kind)
 
 
 def named(kind: str, only: str | None = None, workspace: Workspace | None = None) -> dict[str, tuple[str, Path]]:
