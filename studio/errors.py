@@ -34,6 +34,10 @@ class ConfigError(StudioError, ValueError):
     """A planner or gripper configuration that is invalid."""
 
 
+class URDFError(ConfigError):
+    """A URDF or SRDF that cannot be read: not XML, entities, not one tree, a bad number or shape."""
+
+
 class MeshError(StudioError, ValueError):
     """A mesh that cannot be used: missing, unreadable, empty, non-finite, bad indices, too large."""
 

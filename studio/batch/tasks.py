@@ -20,6 +20,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from ..config import yaml_load
 from ..errors import StudioError
 from ..fileio import atomic_write_text
 from ..objects.model import MESH_SUFFIXES
@@ -93,9 +94,7 @@ def _manifest_rows(path: Path) -> list[dict]:
     if path.suffix == ".json":
         data = json.loads(text)
     else:
-        import yaml
-
-        data = yaml.safe_load(text)
+        data = yaml_load(text, source=path.name, error=StudioError)  # (bounded: no aliases, capped sizes)
     rows = data.get("tasks") if isinstance(data, dict) else data
     if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
         raise StudioError(f"{path.name}: a manifest is a list of tasks (or {{tasks: [...]}}), each a mapping with "

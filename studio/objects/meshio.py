@@ -19,10 +19,13 @@ import numpy as np
 import trimesh
 from trimesh.resolvers import Resolver
 
+from ..archives import inflate
 from ..errors import Busy, MeshError, PathEscapeError
 from ..workspace import inside
 
 MESH_SUFFIXES = ("stl", "obj", "ply", "off", "glb", "gltf", "dae", "3mf")
+#: [m] per unit of a 3MF's ``<model unit=…>`` (3MF core spec; millimeter when it says none)
+THREEMF_UNITS = {"micron": 1e-6, "millimeter": 1e-3, "centimeter": 1e-2, "inch": 0.0254, "foot": 0.3048, "meter": 1.0}
 
 
 class FolderResolver(Resolver):
@@ -97,7 +100,9 @@ def parse_slot(wait: float = PARSE_WAIT) -> Iterator[None]:
 
 def mesh_from_bytes(data: bytes, file_type: str, *, resolver: Resolver | None = None,
                     max_faces: int = 500_000, source: str = "mesh") -> trimesh.Trimesh:
-    """Parse mesh bytes of ``file_type`` into a validated, processed ``Trimesh``.
+    """Parse mesh bytes of ``file_type`` into a validated, processed ``Trimesh``. A 3MF, which
+    states its own unit, comes back in metres (its members first inflated with their real sizes
+    counted, ``studio.archives``); other formats as the file's numbers are.
 
     Raises ``MeshError`` for unreadable, empty, non-finite, badly indexed or oversized meshes.
     """
@@ -106,6 +111,8 @@ def mesh_from_bytes(data: bytes, file_type: str, *, resolver: Resolver | None = 
         raise MeshError(f"{source}: unsupported mesh format {file_type!r}; valid: {', '.join(MESH_SUFFIXES)}")
     if not data:
         raise MeshError(f"{source}: the file is empty (0 bytes)")
+    if ft == "3mf":  # (trimesh inflates each member in one call: first check what they really inflate to)
+        inflate(data, source, keep=False, error=MeshError)
     try:
         loaded = trimesh.load(io.BytesIO(data), file_type=ft, resolver=resolver, process=False)
     except PathEscapeError:
@@ -113,6 +120,8 @@ def mesh_from_bytes(data: bytes, file_type: str, *, resolver: Resolver | None = 
     except Exception as exc:  # parsers raise anything on corrupt input
         raise MeshError(f"{source}: could not parse as {ft.upper()}: {type(exc).__name__}: {exc}"[:500]) from None
     vertices, faces = _arrays(loaded, source)
+    if ft == "3mf":
+        vertices = vertices * _threemf_scale(loaded, source)
     if ft == "ply":
         _check_ply_counts(data, len(vertices), len(faces), source)
     elif ft == "off":
@@ -120,6 +129,15 @@ def mesh_from_bytes(data: bytes, file_type: str, *, resolver: Resolver | None = 
     elif ft == "obj":
         _check_obj_faces(data, source)
     return validate_arrays(vertices, faces, max_faces=max_faces, source=source)
+
+
+def _threemf_scale(loaded, source: str) -> float:
+    """[m] per unit of a loaded 3MF (trimesh keeps ``<model unit=…>`` in ``metadata['units']``)."""
+    unit = str(getattr(loaded, "metadata", {}).get("units") or "millimeter").strip().lower()
+    unit = {"millimeters": "millimeter"}.get(unit, unit)  # (trimesh's spelling of the spec's default)
+    if unit not in THREEMF_UNITS:
+        raise MeshError(f"{source}: the 3MF's unit {unit[:40]!r} is not a 3MF unit; valid: {', '.join(THREEMF_UNITS)}")
+    return THREEMF_UNITS[unit]
 
 
 def _check_ply_counts(data: bytes, n_vertices: int, n_faces: int, source: str) -> None:

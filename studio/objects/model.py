@@ -275,11 +275,12 @@ def _scaled(mesh: trimesh.Trimesh, units: str, source: str, limits=None) -> trim
     """The mesh in metres, refused unless it can be a hand-held object: at least 4 faces, its
     largest extent within ``limits.min_extent``..``max_extent``, its thinnest (``_thinnest``) at
     least ``limits.min_thickness`` — a single triangle, a flat sheet or a 10 m sphere is not one
-    (and a flat mesh would stall the resting-pose search)."""
+    (and a flat mesh would stall the resting-pose search). ``units`` scales formats without a unit
+    of their own; a 3MF states its own and is read in metres already (``meshio.mesh_from_bytes``)."""
     from ..config import Limits
 
     limits = limits or Limits()
-    if UNITS[units] != 1.0:
+    if UNITS[units] != 1.0 and not source.lower().endswith(".3mf"):
         mesh.apply_scale(UNITS[units])
     if len(mesh.faces) < 4:
         raise MeshError(f"{source}: {len(mesh.faces)} faces: an object needs at least 4 (a closed surface)")

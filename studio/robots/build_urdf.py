@@ -15,6 +15,7 @@ from ..workspace import Workspace, inside
 from .model import ArmInfo, Robot
 from .shapes import add_gripper, coal_shape, gripper_spec, se3
 from .spec import RobotSpec
+from .urdf_check import parse_xml, read_urdf
 from .urdf_gripper import gripper_links
 
 CONTINUOUS_RANGE = np.pi  # [rad] a continuous joint is planned within ±this (a full turn either way of zero)
@@ -128,6 +129,15 @@ def _urdf_grippers(spec: RobotSpec, full: pin.Model, mimic: dict, keep: set, urd
     return out
 
 
+def _srdf(path: Path):
+    """The SRDF's root element (read as safely as the URDF)."""
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise ConfigError(f"cannot read the SRDF {path.name}: {e.strerror or e}") from None
+    return parse_xml(data, path.name)
+
+
 def build_urdf(spec: RobotSpec, folder: Path, workspace: Workspace | None = None) -> Robot:
     import coal
 
@@ -158,7 +168,7 @@ def build_urdf(spec: RobotSpec, folder: Path, workspace: Workspace | None = None
         raise PathEscapeError(f"{spec.name}: urdf path {src.path!r} is outside the package folder {root}")
     if not urdf_path.is_file():
         raise ConfigError(f"{spec.name}: URDF not found: {urdf_path}")
-    xml, bounded = bounded_continuous(urdf_path.read_text())
+    xml, bounded = bounded_continuous(read_urdf(urdf_path)[0])  # (checked first: every failure says what is wrong)
     try:
         full = pin.buildModelFromXML(xml)
     except Exception as e:  # noqa: BLE001 - pinocchio's parser raises plain errors on a bad URDF
@@ -245,13 +255,11 @@ def build_urdf(spec: RobotSpec, folder: Path, workspace: Workspace | None = None
     for arm_name in spec.arms:
         add_gripper(shapes, model, arm_name, arms[arm_name].gripper)
     if src.srdf:
-        import xml.etree.ElementTree as ET
-
         srdf_path = ((pkg if src.package else folder) / src.srdf).resolve()
         if not inside(srdf_path, root):
             raise PathEscapeError(f"{spec.name}: srdf path {src.srdf!r} is outside the package folder {root}")
         pairs = [(f"{e.get('link1')}/", f"{e.get('link2')}/")
-                 for e in ET.parse(srdf_path).getroot().iter("disable_collisions")]
+                 for e in _srdf(srdf_path).iter("disable_collisions")]
         spec = spec.model_copy(update={"allow_contact": list(spec.allow_contact) + pairs})
     return Robot(spec, folder, model, arms, shapes, meta={"urdf": str(urdf_path), "display": display,
                                                               "continuous": tuple(bounded),

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import ConfigError, PathEscapeError
 from ..workspace import inside
+from .urdf_check import parse_xml, read_urdf
 
 _NOT_ARM = re.compile(r"leg|hip|knee|ankle|foot|head|neck|wheel|caster|gripper|finger|thumb|hand", re.I)
 _FINGER = re.compile(r"finger|gripper|thumb|hand|jaw|claw", re.I)
@@ -94,7 +95,7 @@ def _path_joints(link: str, stop: str | None, by_child) -> list[_Joint]:
 def chain_dof(urdf_path, base: str, tip: str) -> int:
     """The moving joints between ``base`` and ``tip`` as the URDF file lists them (read apart from
     pinocchio's model, so that a joint the studio locked or dropped shows: ``bench ik``)."""
-    _, by_child, _, _ = _tree(ET.parse(urdf_path).getroot())
+    _, by_child, _, _ = _tree(read_urdf(Path(urdf_path))[1])
     return sum(_moving(j) for j in _path_joints(tip, base, by_child))
 
 
@@ -185,8 +186,8 @@ def draft_robot(urdf_path: Path, srdf_path: Path | None = None, name: str | None
         raise ConfigError(f"URDF not found: {urdf_path}")
     def parse(path):
         try:
-            return ET.parse(path).getroot()
-        except (ET.ParseError, OSError) as e:
+            return parse_xml(Path(path).read_bytes(), str(path))  # (entities refused, UTF-8, one root)
+        except OSError as e:
             raise ConfigError(f"cannot read {path}: {e}") from None
 
     urdf = parse(urdf_path)

@@ -7,7 +7,6 @@ robot's package folder. pinocchio reads the URDF text for the kinematics only (n
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -18,6 +17,7 @@ import numpy as np
 from ..errors import ConfigError, MeshError, PathEscapeError
 from ..geometry import make_T, rpy_to_matrix
 from ..workspace import inside
+from .urdf_check import read_urdf
 
 #: pip distributions that install ROS-style description packages, and where their share folder is
 PACKAGE_DISTRIBUTIONS = {"example-robot-data": ("example-robot-data", "cmeel.prefix/share/example-robot-data")}
@@ -85,7 +85,7 @@ def collision_shapes(urdf_path: Path, links: set[str], packages: dict[str, Path]
     """The URDF collision elements of ``links``; meshes become their convex hulls (trimesh)."""
     import trimesh
 
-    tree = ET.parse(urdf_path).getroot()
+    tree = read_urdf(urdf_path)[1]
     out = []
     for link in tree.findall("link"):
         name = link.get("name")

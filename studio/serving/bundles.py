@@ -9,8 +9,10 @@ optionally, the objects and the robot it names by path; it is kept as
 YAML.
 
 The guards are the meshes' ones, and more: the zip's directory is read before anything is inflated
-(``store.guard_archive``: total size and ratio), members with absolute paths, ``..``, backslashes
-or links are refused, every member must be under the mesh file limit, every mesh is parsed with its
+(``store.guard_archive``: total size and ratio), members with absolute paths, ``..``, backslashes,
+links or paths too long or deep are refused, every member is inflated in chunks with its real bytes
+counted against the limits (``studio.archives``: a zip whose headers lie stops at the limit), every
+member must be under the mesh file limit, every mesh is parsed with its
 references confined to the bundle and the face cap, and every path the robot.yaml or scene names
 must stay inside the bundle. Nothing is written to the workspace unless the robot or scene loads
 from the unpacked copy (then one rename). Members of other kinds (a ROS package's CMakeLists.txt,
@@ -19,17 +21,15 @@ launch files) are not unpacked; they are listed in the result.
 
 from __future__ import annotations
 
-import io
 import os
 import shutil
-import stat
 import time
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 import yaml
 
+from ..archives import inflate
 from ..config import PlannerConfig, read_yaml_mapping
 from ..errors import ConfigError, PathEscapeError, StudioError, UnknownNameError
 from ..objects.meshio import parse_slot, read_mesh_file
@@ -42,7 +42,6 @@ KEPT_SUFFIXES = {
     "robots": ("yaml", "yml", "urdf", "srdf", "xml", "mtl", "bin", "png", "jpg", "jpeg", *MESH_SUFFIXES),
     "scenes": ("yaml", "yml", "mtl", "bin", "png", "jpg", "jpeg", *MESH_SUFFIXES),
 }
-MAX_MEMBERS = 5000
 
 
 @dataclass(frozen=True)
@@ -57,27 +56,15 @@ class Bundle:
     skipped: tuple
 
 
-def _members(data: bytes, source: str) -> dict[str, bytes]:
+def _members(data: bytes, source: str, max_file_bytes: int) -> dict[str, bytes]:
     """The files of a zip upload, by their path inside it; refused (StudioError) when it is not a
-    zip, would inflate too far, or names a member outside itself or a link."""
+    zip, its directory says it would inflate too far, it names a member outside itself or a link,
+    or while inflating its members really do (``archives.inflate``: real bytes counted, whatever
+    the headers say)."""
     if data[:4] != b"PK\x03\x04":
         raise StudioError(f"{source}: not a zip archive (upload a .zip of the folder)")
     guard_archive(data, "zip", source)
-    out = {}
-    with zipfile.ZipFile(io.BytesIO(data)) as z:
-        infos = [i for i in z.infolist() if not i.is_dir()]
-        if len(infos) > MAX_MEMBERS:
-            raise StudioError(f"{source}: {len(infos)} files in the archive; at most {MAX_MEMBERS}")
-        for info in infos:
-            name = info.filename
-            parts = PurePosixPath(name).parts
-            if "\\" in name or name.startswith("/") or ".." in parts or (parts and ":" in parts[0]):
-                raise PathEscapeError(f"{source}: member {name[:120]!r} points outside the archive; "
-                                      "members must be relative paths without '..'")
-            if stat.S_ISLNK(info.external_attr >> 16):
-                raise PathEscapeError(f"{source}: member {name[:120]!r} is a symbolic link; links are not unpacked")
-            out[name] = z.read(info)
-    return out
+    return inflate(data, source, max_member=max_file_bytes)
 
 
 def _root(members: dict[str, bytes], kind: str, source: str) -> tuple[str, str]:
@@ -129,7 +116,7 @@ def _unpack(data: bytes, filename: str, kind: str, name: str | None, config: Pla
     if kind == "scenes" and data[:4] != b"PK\x03\x04" and source.lower().endswith((".yaml", ".yml")):
         members, prefix, main = {"scene.yaml": data}, "", "scene.yaml"
     else:
-        members = _members(data, source)
+        members = _members(data, source, config.limits.max_file_bytes)
         prefix, main = _root(members, kind, source)
     kept, skipped = {}, []
     for n, b in members.items():
@@ -145,8 +132,11 @@ def _unpack(data: bytes, filename: str, kind: str, name: str | None, config: Pla
     tmp = parent / f".upload-{time.time_ns()}-{os.getpid()}.tmp"
     try:
         for rel, b in kept.items():
-            (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
-            (tmp / rel).write_bytes(b)
+            try:
+                (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+                (tmp / rel).write_bytes(b)
+            except OSError as e:  # (paths are checked first: this is a name the file system refuses)
+                raise StudioError(f"{source}: cannot unpack {rel[:120]!r}: {e.strerror or e}") from None
         for rel in kept:
             if PurePosixPath(rel).suffix.lower().lstrip(".") in MESH_SUFFIXES:
                 read_mesh_file(tmp / rel, tmp, max_faces=config.limits.max_faces,

@@ -8,8 +8,6 @@ import io
 import re
 import zipfile
 
-import yaml
-
 from ..config import validate_model, yaml_load
 from ..errors import AnnotationError, MeshError, StudioError
 from ..objects.model import Annotation
@@ -52,12 +50,7 @@ def guard_archive(data: bytes, file_type: str, source: str) -> None:
 
 def annotation_mapping(text: str) -> dict:
     """An uploaded object.yaml's text as a mapping, or AnnotationError saying what is wrong."""
-    try:
-        data = yaml_load(text)
-    except yaml.YAMLError as e:
-        raise AnnotationError(f"object.yaml: not valid YAML: {str(e)[:300]}") from None
-    except ValueError as e:  # e.g. an integer of thousands of digits
-        raise AnnotationError(f"object.yaml: a value cannot be read: {str(e)[:200]}") from None
+    data = yaml_load(text, source="object.yaml", error=AnnotationError)  # (bounded: no aliases, capped sizes)
     if not isinstance(data, dict):
         raise AnnotationError("object.yaml: the document must be a mapping (name, mesh, parts…)")
     return data
