@@ -47,6 +47,7 @@ def main(argv=None) -> None:
     ws = Path(tempfile.mkdtemp(prefix="hstudio-robots-"))
     os.environ["HSTUDIO_WORKSPACE"] = str(ws)
     import studio
+    from studio.config import yaml_load
     from studio.planner import plan_handover
     from studio.planner.plan_json import plan_document
     from studio.planner.referee import referee
@@ -61,7 +62,7 @@ def main(argv=None) -> None:
         cmd = [hstudio, "robot", "init", str(share / urdf), "--name", name] + (["--srdf", str(share / srdf)] if srdf else [])
         subprocess.run(cmd, check=True, capture_output=True, text=True)
         p = ws / "robots" / name / "robot.yaml"
-        doc = yaml.safe_load(p.read_text())
+        doc = yaml_load(p.read_text(), source=str(p))
         doc["base"]["xyz"] = base or [0.2, 0.0, doc["base"]["xyz"][2]]
         p.write_text(yaml.safe_dump(doc, sort_keys=False))
         console.print(f"{name}: drafted by robot init in {time.perf_counter() - t:.1f} s")

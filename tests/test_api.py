@@ -399,8 +399,10 @@ def test_files_their_own_data_does_not_fill_get_a_422(client, data_dir, name, bo
 
 
 def test_a_3mf_upload_loads(client):
-    """3MF is offered, so it must work (its reader needs lxml, a dependency now)."""
-    r = client.post(f"{API}/objects", files={"mesh": ("crate.3mf", _box_file("3mf"), "application/octet-stream")})
+    """3MF is offered, so it must work (its reader needs lxml, a dependency now). trimesh writes a
+    3MF in millimetres (unit="millimeter"), which is how it is read: a 50 x 60 x 70 mm crate."""
+    mm = trimesh.creation.box([50, 60, 70]).export(file_type="3mf")
+    r = client.post(f"{API}/objects", files={"mesh": ("crate.3mf", mm, "application/octet-stream")})
     assert r.status_code == 201, r.text
     doc = client.get(f"{API}/objects/crate").json()
     assert doc["faces"] == 12 and sorted(round(e, 3) for e in doc["extents"]) == [0.05, 0.06, 0.07]

@@ -18,6 +18,7 @@ from .spec import RobotSpec
 from .urdf_check import parse_xml, read_urdf
 from .urdf_gripper import gripper_links
 
+BODY = pin.FrameType.BODY  # links are looked up as bodies: a URDF may name a joint like a link (ANYmal)
 CONTINUOUS_RANGE = np.pi  # [rad] a continuous joint is planned within ±this (a full turn either way of zero)
 CONTINUOUS_VELOCITY = 3.14  # [rad/s] its velocity limit when the URDF gives none
 
@@ -68,11 +69,11 @@ def _chain(full: pin.Model, robot: str, arm_name: str, arm, mimic: dict) -> list
     joints in pinocchio's model); a clear error for an unknown link, a tip not below the base, a
     joint of more than one coordinate or a mimic joint on the chain."""
     for link in (arm.base, arm.tip):
-        if not full.existFrame(link):
+        if not full.existFrame(link, BODY):
             links = sorted({f.name for f in full.frames if f.type == pin.FrameType.BODY})
             raise UnknownNameError(f"link of {robot}", link, links)
-    jb = full.frames[full.getFrameId(arm.base)].parentJoint
-    j = full.frames[full.getFrameId(arm.tip)].parentJoint
+    jb = full.frames[full.getFrameId(arm.base, BODY)].parentJoint
+    j = full.frames[full.getFrameId(arm.tip, BODY)].parentJoint
     chain = []
     while j != jb and j != 0:
         chain.append(j)
@@ -199,10 +200,10 @@ def build_urdf(spec: RobotSpec, folder: Path, workspace: Workspace | None = None
     link_groups: dict[str, str] = {}
     for arm_name, arm in spec.arms.items():
         names = arm_joints[arm_name]
-        tip = model.frames[model.getFrameId(arm.tip)]
+        tip = model.frames[model.getFrameId(arm.tip, BODY)]
         m = measured.get(arm_name)
         T_tcp = arm.tcp.matrix() if arm.tcp else (m.T_tip_tcp if m else np.eye(4))
-        model.addFrame(pin.Frame(f"tcp_{arm_name}", tip.parentJoint, model.getFrameId(arm.tip),
+        model.addFrame(pin.Frame(f"tcp_{arm_name}", tip.parentJoint, model.getFrameId(arm.tip, BODY),
                                  tip.placement * se3(T_tcp), pin.FrameType.OP_FRAME))
         ids = [model.getJointId(n) for n in names]
         idx = np.array([model.joints[j].idx_q for j in ids])
@@ -224,14 +225,14 @@ def build_urdf(spec: RobotSpec, folder: Path, workspace: Workspace | None = None
     for link in spec.body_links:
         link_groups.setdefault(link, "body")
     for link in list(link_groups) + list(spec.shapes):
-        if not model.existFrame(link):
+        if not model.existFrame(link, BODY):
             links = sorted({f.name for f in model.frames if f.type == pin.FrameType.BODY})
             raise UnknownNameError(f"link of {spec.name}", link, links)
     shapes = []
     display: dict = {}  # shape name -> (vertices, faces) of the URDF mesh, for drawing
     from_urdf = collision_shapes(urdf_path, set(link_groups) - set(spec.shapes), packages, root)
     for s in from_urdf:
-        f = model.frames[model.getFrameId(s.link)]
+        f = model.frames[model.getFrameId(s.link, BODY)]
         if s.kind == "box":
             geo = coal.Box(*s.params)
         elif s.kind == "sphere":
@@ -248,7 +249,7 @@ def build_urdf(spec: RobotSpec, folder: Path, workspace: Workspace | None = None
         if s.display is not None:
             display[f"{s.link}/{k}"] = s.display
     for link, lst in spec.shapes.items():
-        f = model.frames[model.getFrameId(link)]
+        f = model.frames[model.getFrameId(link, BODY)]
         for k, s in enumerate(lst):
             shapes.append((f"{link}/{k}", f.parentJoint, f.placement * se3(s.pose.matrix()), coal_shape(s),
                            link_groups.get(link, "body")))

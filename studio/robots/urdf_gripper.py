@@ -58,7 +58,7 @@ def measure_gripper(robot: str, arm: str, g, full: pin.Model, q_at, tip: str, sh
         raise ConfigError(f"{robot}: arm {arm!r}: gripper joint {g.joint!r} must have one coordinate")
     links = list(g.fingers) + ([g.palm] if g.palm else [])
     for link in links:
-        if not full.existFrame(link):
+        if not full.existFrame(link, pin.FrameType.BODY):
             raise UnknownNameError(f"link of {robot} (arm {arm!r} gripper)", link,
                                    sorted({f.name for f in full.frames if f.type == pin.FrameType.BODY}))
     verts = _vertices(shapes)
@@ -73,10 +73,10 @@ def measure_gripper(robot: str, arm: str, g, full: pin.Model, q_at, tip: str, sh
     def pts_at(v):  # each link's points in the tip link's frame at joint value v
         q = q_at({g.joint: v})
         pin.framesForwardKinematics(full, data, q)
-        T_tip = data.oMf[full.getFrameId(tip)].inverse()
+        T_tip = data.oMf[full.getFrameId(tip, pin.FrameType.BODY)].inverse()
         out = {}
         for link in links:
-            M = T_tip * data.oMf[full.getFrameId(link)]
+            M = T_tip * data.oMf[full.getFrameId(link, pin.FrameType.BODY)]
             out[link] = verts[link] @ M.rotation.T + M.translation
         return out
 
