@@ -213,15 +213,20 @@ class Limits(Strict):
     min_extent: float = Field(0.005, gt=0)  # [m] an object's largest extent, at least (a hand-held object)…
     max_extent: float = Field(2.0, gt=0)  # […and at most]
     min_thickness: float = Field(0.0005, gt=0)  # [m] its thinnest extent (oriented box): flat meshes are refused
-    # every YAML the studio reads (object, robot, scene, gripper, planner, batch manifest): shipped files are
-    # < 4 KB, 200-character scalars, 18 entries per collection, 7 levels deep
+
+
+class YamlLimits(Strict):
+    """What ``yaml_load`` accepts in every YAML the studio reads (object, robot, scene, gripper,
+    planner config, batch manifest). Not part of ``PlannerConfig``: planner.yaml is itself read with
+    them. The shipped files have < 4 KB, 200-character scalars, 18 entries a collection, 7 levels."""
+
     max_yaml_bytes: int = Field(4_000_000, ge=1)  # [bytes] of a YAML file's text
     max_yaml_scalar: int = Field(10_000, ge=1)  # [characters] of one value or key
     max_yaml_items: int = Field(100_000, ge=1)  # [entries] of one list or mapping
     max_yaml_depth: int = Field(32, ge=1)  # [levels] of nested lists and mappings
 
 
-_LIMITS = Limits()  # (the defaults: yaml_load also reads planner.yaml, before any limits are known)
+YAML_LIMITS = YamlLimits()
 
 
 class PlannerConfig(Strict):
@@ -244,14 +249,14 @@ _NODE = (yaml.ScalarEvent, yaml.AliasEvent, *_OPEN)
 
 
 def yaml_load(text: str | bytes, *, source: str = "YAML", error: type[StudioError] = ConfigError,
-              limits: Limits | None = None):
+              limits: YamlLimits = YAML_LIMITS):
     """The document of ``text``, read safely: its event stream is scanned first (libyaml, nothing
-    composed) and anchors, aliases (so no billion laughs), scalars longer than
-    ``limits.max_yaml_scalar``, collections of more than ``max_yaml_items`` entries, nesting deeper than
-    ``max_yaml_depth`` and texts over ``max_yaml_bytes`` are refused; then it is composed with the safe
+    composed) and anchors, aliases (so no billion laughs), scalars longer than ``max_yaml_scalar``,
+    collections of more than ``max_yaml_items`` entries, nesting deeper than ``max_yaml_depth`` and
+    texts over ``max_yaml_bytes`` (``limits``) are refused; then it is composed with the safe
     loader. Every failure, invalid YAML included, is ``error`` with one line naming ``source``, what
     was refused and what is valid."""
-    lim = limits or _LIMITS
+    lim = limits
     if isinstance(text, bytes):
         if len(text) > lim.max_yaml_bytes:
             raise error(f"{source}: {len(text)} bytes of YAML is over the limit of {lim.max_yaml_bytes}")
@@ -277,7 +282,7 @@ def yaml_load(text: str | bytes, *, source: str = "YAML", error: type[StudioErro
         raise error(f"{source}: a value cannot be read: {' '.join(str(e).split())}"[:300]) from None
 
 
-def _scan_yaml(text: str, source: str, error: type[StudioError], lim: Limits) -> None:
+def _scan_yaml(text: str, source: str, error: type[StudioError], lim: YamlLimits) -> None:
     """Walk ``text``'s YAML events (constant memory) and raise ``error`` at the first refused one."""
     counts: list[int] = []  # nodes so far in each open collection (a mapping's: its keys and values)
     caps: list[int] = []
@@ -295,24 +300,23 @@ def _scan_yaml(text: str, source: str, error: type[StudioError], lim: Limits) ->
             counts[-1] += 1
             if counts[-1] > caps[-1]:
                 raise error(f"{source}: {line}: a list or mapping of more than {lim.max_yaml_items} entries; "
-                            f"at most {lim.max_yaml_items} (limits.max_yaml_items)")
+                            f"at most {lim.max_yaml_items}")
         if isinstance(ev, yaml.ScalarEvent) and len(ev.value) > lim.max_yaml_scalar:
-            raise error(f"{source}: {line}: a value of {len(ev.value)} characters; at most {lim.max_yaml_scalar} "
-                        "(limits.max_yaml_scalar)")
+            raise error(f"{source}: {line}: a value of {len(ev.value)} characters; at most {lim.max_yaml_scalar}")
         if isinstance(ev, _OPEN):
             counts.append(0)
             caps.append(lim.max_yaml_items * (2 if isinstance(ev, yaml.MappingStartEvent) else 1))
             if len(counts) > lim.max_yaml_depth:
                 raise error(f"{source}: {line}: lists and mappings nested more than {lim.max_yaml_depth} levels "
-                            f"deep; at most {lim.max_yaml_depth} (limits.max_yaml_depth)")
+                            f"deep; at most {lim.max_yaml_depth}")
 
 
 def read_yaml_mapping(path: Path, kind: str = "config", error=ConfigError) -> dict:
     """A YAML file whose top level is a mapping, read by ``yaml_load`` (and at most
-    ``limits.max_yaml_bytes`` of it); ``error`` (a StudioError class) says what is wrong."""
+    ``YAML_LIMITS.max_yaml_bytes`` of it); ``error`` (a StudioError class) says what is wrong."""
     try:
         with open(path, "rb") as f:
-            raw = f.read(_LIMITS.max_yaml_bytes + 1)
+            raw = f.read(YAML_LIMITS.max_yaml_bytes + 1)
     except FileNotFoundError:
         raise error(f"{kind} file not found: {path}") from None
     except IsADirectoryError:

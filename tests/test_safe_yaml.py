@@ -16,14 +16,14 @@ import pytest
 import trimesh
 import yaml
 
-from studio.config import Limits, load_gripper, load_planner_config, read_yaml_mapping, yaml_load
+from studio.config import YAML_LIMITS, YamlLimits, load_gripper, load_planner_config, read_yaml_mapping, yaml_load
 from studio.errors import AnnotationError, ConfigError, StudioError
 from tests.loopback import API, api_server, health_polled
 from tests.test_bundles import zip_of
 
 REPO = Path(__file__).resolve().parents[1]
 HSTUDIO = str(Path(sys.executable).parent / "hstudio")
-LIMITS = Limits()
+LIMITS = YAML_LIMITS
 
 
 def laughs(key: str = "name", levels: int = 9) -> str:
@@ -65,14 +65,14 @@ def test_hostile_yaml_is_refused_in_one_line_with_the_callers_error(case):
     assert len(msg) < 500
 
 
-def test_the_limits_are_the_configs_and_real_documents_pass():
+def test_the_limits_can_be_set_and_real_documents_pass():
     doc = {"name": "mug", "parts": [{"name": f"p{k}", "size": [0.01] * 3} for k in range(50)], "axes": {"up": [0, 0, 1]}}
     assert yaml_load(yaml.safe_dump(doc)) == doc
     assert yaml_load("") is None and yaml_load(b"name: caf\xc3\xa9\n") == {"name": "café"}
     with pytest.raises(ConfigError, match="not UTF-8"):
         yaml_load(b"name: \xff\n")
-    tight = Limits(max_yaml_items=3)
-    with pytest.raises(ConfigError, match="at most 3 "):
+    tight = YamlLimits(max_yaml_items=3)
+    with pytest.raises(ConfigError, match="more than 3 entries; at most 3$"):
         yaml_load("[1, 2, 3, 4]", limits=tight)
     assert yaml_load("[1, 2, 3]", limits=tight) == [1, 2, 3]
 
