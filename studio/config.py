@@ -191,6 +191,8 @@ class PlacementConfig(Strict):  # PlannerConfig.placement: the default spot of a
 class RefereeConfig(Strict):  # PlannerConfig.referee: tolerances of the referee's checks (beside motion's)
     velocity_tol: NonNeg = 1e-3  # [1] relative: the velocity limits as TOPP-RA meets them, written to 9 digits
     receiver_site_tol: NonNeg = 0.002  # [m] C counts as on a part within this, as the planner snaps it
+    grasp_tol: NonNeg = 1e-4  # [m, and rad as rotation-matrix entries] a grip's TCP from where the object's pose and the
+    #                          grasp put it (the planner's IK meets its targets within 1e-5), and a grip's closing from the grasp's width
 
 
 class Anthropometry(Strict):

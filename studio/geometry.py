@@ -149,3 +149,38 @@ class Box:
     @property
     def T(self) -> np.ndarray:
         return make_T(self.R, self.center)
+
+
+RIGID_TOL = 1e-6  # [1] |RᵀR − I| entries and the last row's: the IK's own test, so the edge refuses what the core would
+WORKSPACE_LIMIT = 20.0  # [m] |x|, |y|, |z| of any pose or point a request or a document gives (the person's bound)
+
+
+def pose_problems(Ts) -> list[tuple[int, str]]:
+    """[(index, why)] of the poses in ``Ts`` (4, 4) or (N, 4, 4) that are not rigid transforms
+    within the studio's limits: finite, a rotation (orthonormal within ``RIGID_TOL``, det +1), a
+    last row 0 0 0 1, a translation within ±``WORKSPACE_LIMIT`` m. [] when all are."""
+    T = np.asarray(Ts, dtype=float)
+    T = T.reshape(1, 4, 4) if T.shape == (4, 4) else T
+    if T.ndim != 3 or T.shape[1:] != (4, 4):
+        return [(0, "it must be a 4x4 matrix")]
+    out: dict[int, str] = {}
+    with np.errstate(all="ignore"):
+        finite = np.isfinite(T).all(axis=(1, 2))
+        R = np.where(finite[:, None, None], T[:, :3, :3], 0.0)
+        skew = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2))
+        row = np.abs(np.where(finite[:, None], T[:, 3], 0.0) - [0, 0, 0, 1]).max(axis=1)
+        far = np.abs(np.where(finite[:, None], T[:, :3, 3], 0.0)).max(axis=1)
+        det = np.linalg.det(R)
+    for i in np.flatnonzero(~finite | (skew > RIGID_TOL) | (det <= 0) | (row > RIGID_TOL) | (far > WORKSPACE_LIMIT)):
+        out[int(i)] = ("its numbers must be finite" if not finite[i] else
+                       f"its rotation must be orthonormal within {RIGID_TOL:g} (|RᵀR − I| is {skew[i]:.2g})"
+                       if skew[i] > RIGID_TOL else "its rotation must have det +1 (it is a reflection)" if det[i] <= 0
+                       else "its last row must be 0 0 0 1" if row[i] > RIGID_TOL else
+                       f"its translation must be within ±{WORKSPACE_LIMIT:g} m")
+    return sorted(out.items())
+
+
+def pose_problem(T) -> str:
+    """Why ``T`` (4, 4) is not a rigid transform within the studio's limits (``pose_problems``); '' when it is."""
+    bad = pose_problems(T)
+    return bad[0][1] if bad else ""

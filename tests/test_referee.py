@@ -72,7 +72,7 @@ def test_a_good_plan_passes_every_check(fixture, request):
 
 def test_the_plan_names_its_scene_and_base(mug_plan):
     raw = _raw(mug_plan)
-    assert raw["schema_version"] == SCHEMA_VERSION == "1.4"
+    assert raw["schema_version"] == SCHEMA_VERSION == "1.5"
     assert raw["scene"]["name"] == "default" and len(raw["scene"]["sha256"]) == 64
     assert np.allclose(raw["robot"]["T_world_base"], load_scene("default").robot.base)
 
@@ -240,7 +240,7 @@ def test_the_cli_prints_every_check_and_exits_by_the_verdict(tmp_path, mug_plan)
     bad.write_text(json.dumps(raw))
     r = CliRunner().invoke(app, ["validate", str(good)])
     assert r.exit_code == 0, r.output
-    assert "FK replay" in r.output and "collisions" in r.output and "all 17 checks passed" in r.output
+    assert "FK replay" in r.output and "collisions" in r.output and "all 21 checks passed" in r.output
     r = CliRunner().invoke(app, ["validate", str(bad)])
     assert r.exit_code == 1 and "FAIL" in r.output and "FK differs" in r.output
     r = CliRunner().invoke(app, ["validate", str(tmp_path / "missing.json")])

@@ -95,17 +95,13 @@ class PlanRequest(Body):
     @field_validator("T_world_object")
     @classmethod
     def _a_pose(cls, T):
-        """A rigid pose within 20 m of the origin (as the person's), refused at submit, not in the job."""
-        if T is None:
-            return T
-        import numpy as np
+        """A rigid pose within the studio's limits (``geometry.pose_problem``: the tolerance the
+        planner's IK holds a pose to), refused at submit, not in the job."""
+        from ..geometry import pose_problem
 
-        M = np.asarray(T, float)
-        if np.abs(M[:3, 3]).max() > 20:
-            raise ValueError("its translation must be within ±20 m")
-        if not (np.allclose(M[3], [0, 0, 0, 1]) and np.allclose(M[:3, :3] @ M[:3, :3].T, np.eye(3), atol=1e-4)
-                and np.linalg.det(M[:3, :3]) > 0):
-            raise ValueError("it must be a rigid transform: a rotation (orthonormal, det +1) and a last row 0 0 0 1")
+        why = "" if T is None else pose_problem(T)
+        if why:
+            raise ValueError(f"it must be a rigid transform within limits: {why}")
         return T
 
     def job_request(self) -> dict:

@@ -50,7 +50,8 @@ class HandoverPlan:
     ``Failure`` of the mode reported, most informative first; human_grasp_point_object (3,) the
     receiver's site C. What it was made with: scene_name and scene_sha256 (of the scene's file, ''
     for an in-memory scene), T_world_base (4, 4) the robot's base, robot_sha256 (its files'
-    content, ``robots.build.content_sha256``).
+    content, ``robots.build.content_sha256``), object_sha256 (``plan_json.object_sha256``),
+    grippers {arm: {name, sha256}} (``plan_json.gripper_pins``).
     """
 
     status: str
@@ -68,6 +69,8 @@ class HandoverPlan:
     scene_sha256: str = ""
     T_world_base: np.ndarray | None = None
     robot_sha256: str = ""
+    object_sha256: str = ""
+    grippers: dict = field(default_factory=dict)
     grasps: tuple = ()
     human_grasp_point_object: np.ndarray | None = None
     T_world_object_handover: np.ndarray | None = None
@@ -157,7 +160,7 @@ def plan_world(world: World, t_start: float | None = None) -> HandoverPlan:
     t_start = time.perf_counter() if t_start is None else t_start
     sc, name, model, T_obj = world.scene, world.object_name, world.model, world.T_world_object
     mode, seed = world.request.mode, world.request.seed
-    base = {**_identity(sc, name, T_obj, seed), "request": world.request}
+    base = {**_identity(sc, name, T_obj, seed, model), "request": world.request}
     ctx = PlanContext(sc, sc.robot, name, model, T_obj, list(world.zones), world.config, seed)
     ctx.tick("setup", t_start)
     heavy = _too_heavy(sc.robot, model)
@@ -183,17 +186,19 @@ def plan_world(world: World, t_start: float | None = None) -> HandoverPlan:
     return _plan(out, "h2g2", rule, base, ctx, t_start)
 
 
-def _identity(sc: Scene, name: str, T_obj: np.ndarray, seed: int) -> dict:
-    """The plan's inputs: seed, object and its initial pose, robot, its joints and base, the person,
-    the scene (name and its file's sha256)."""
-    from .plan_json import file_sha256
+def _identity(sc: Scene, name: str, T_obj: np.ndarray, seed: int, model: ObjectModel) -> dict:
+    """The plan's inputs: seed, object (its content's sha256) and its initial pose, robot, its
+    joints, base and grippers, the person, the scene (name and its file's sha256)."""
+    from .plan_json import file_sha256, gripper_pins, object_sha256
 
     rb, h = sc.robot, sc.human
     T_world_human = make_T(np.column_stack([h.facing, np.cross([0, 0, 1.0], h.facing), [0, 0, 1.0]]), h.position)
     return dict(seed=seed, object_name=name, T_world_object_initial=T_obj, robot_name=rb.name,
                 arm_joints={a: list(rb.arm_info(a).joints) for a in rb.arms}, T_world_human=T_world_human,
                 hand_position=h.hand, scene_name=sc.name, scene_sha256=file_sha256(sc.source),
-                T_world_base=np.array(rb.base, float), robot_sha256=rb.meta.get("sha256", ""))
+                T_world_base=np.array(rb.base, float), robot_sha256=rb.meta.get("sha256", ""),
+                object_sha256=object_sha256(model),
+                grippers={a: p.model_dump() for a, p in gripper_pins(rb).items()})
 
 
 def _too_heavy(robot: Robot, model: ObjectModel) -> Failure | None:

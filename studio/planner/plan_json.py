@@ -16,19 +16,23 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..errors import ConfigError, format_pydantic_error
-from ..schema import F, Vec3
+from ..schema import F
+from .plan_fields import (Coord, Count, GraspRole, Joint, Kind, Name, Opening, PathPlanner, PlanMode, PlanStatus, Point,
+                          Pose, Poses, RequestMode, Score, Seconds, Seed, SegmentKind, Sha256, Text, ZoneShape)
 
 if TYPE_CHECKING:
     import os
 
     from numpy.typing import ArrayLike
 
+    from ..config import GripperSpec
+    from ..objects.model import ObjectModel
+    from ..robots.model import Robot
     from .handover import HandoverPlan
 
-SCHEMA_VERSION = "1.4"  # 1.4: the request the plan answers; 1.3: the robot's content sha256; 1.2: the scene and
+SCHEMA_VERSION = "1.5"  # 1.5: the object's and the grippers' content sha256; 1.4: the request the plan answers; 1.3: the robot's content sha256; 1.2: the scene and
 #                         the robot base named; 1.1: typed funnel stages and failures
-READABLE = ("1.1", "1.2", "1.3", "1.4")  # as read: a 1.0 document is upgraded to 1.1; 1.1 names no scene and no robot base
-Mat4 = Annotated[list[Annotated[list[F], Field(min_length=4, max_length=4)]], Field(min_length=4, max_length=4)]
+READABLE = ("1.1", "1.2", "1.3", "1.4", "1.5")  # as read: a 1.0 document is upgraded to 1.1; 1.1 names no scene and no robot base
 
 
 class _M(BaseModel):
@@ -38,37 +42,53 @@ class _M(BaseModel):
 
 
 class ObjectDoc(_M):
-    name: str
-    T_world_object_initial: Mat4
+    """The object by name, its content's sha256 (``object_sha256``; '' before 1.5), its pose at rest."""
+
+    name: Name
+    sha256: Sha256 = ""
+    T_world_object_initial: Pose
+
+
+class GripperPin(_M):
+    """An arm's gripper: its name and its content's sha256 (``gripper_sha256``)."""
+
+    name: Name
+    sha256: Sha256
 
 
 class RobotDoc(_M):
-    """The robot, its joints per arm, where it stands: T_world_base (None before 1.2), and its files'
-    content sha256 ('' before 1.3)."""
+    """The robot, its joints per arm, where it stands: T_world_base (None before 1.2), its files'
+    content sha256 ('' before 1.3), each arm's gripper ({} before 1.5)."""
 
-    name: str
-    arms: dict[str, list[str]]
-    T_world_base: Optional[Mat4] = None
-    sha256: str = ""
+    name: Name
+    arms: dict[Name, Annotated[list[Name], Field(min_length=1, max_length=64)]]
+    T_world_base: Optional[Pose] = None
+    sha256: Sha256 = ""
+    grippers: dict[Name, GripperPin] = {}
 
 
 class SceneDoc(_M):
     """The scene the plan was made in: its name and its file's sha256 ('' for an in-memory scene)."""
 
-    name: str
-    sha256: str = ""
+    name: Name
+    sha256: Sha256 = ""
+
+
+_Off = Annotated[float, Field(ge=-10, le=10, allow_inf_nan=False)]  # [m] in the object frame (as ``api.schemas.ZoneIn``)
+_Extent = Annotated[float, Field(ge=1e-4, le=10, allow_inf_nan=False)]  # [m]
+_Angle = Annotated[float, Field(ge=-7, le=7, allow_inf_nan=False)]  # [rad]
 
 
 class ZoneDoc(_M):
     """A human grasp zone of the request (``world.zones.Zone.to_dict``): a box (size, full extents
     [m]) or a sphere (radius [m]), in the object frame."""
 
-    name: str
-    shape: str
-    center: Vec3
-    rpy: Vec3 = (0.0, 0.0, 0.0)
-    size: Optional[Vec3] = None
-    radius: Optional[F] = None
+    name: Name
+    shape: ZoneShape
+    center: tuple[_Off, _Off, _Off]
+    rpy: tuple[_Angle, _Angle, _Angle] = (0.0, 0.0, 0.0)
+    size: Optional[tuple[_Extent, _Extent, _Extent]] = None
+    radius: Optional[_Extent] = None
 
 
 class RequestDoc(_M):
@@ -77,22 +97,38 @@ class RequestDoc(_M):
     x y [m] yaw [deg]), the person (floor x y [m], facing [deg]), the zones (None: the object's
     stored ones), config overrides. The rest of the document pins what these resolved to."""
 
-    object: str
-    robot: Optional[str] = None
-    scene: str = "default"
-    mode: str = "auto"
-    seed: int = 0
-    T_world_object: Optional[Mat4] = None
-    at: Optional[Annotated[list[F], Field(min_length=2, max_length=3)]] = None
-    human_xy: Optional[Annotated[list[F], Field(min_length=2, max_length=2)]] = None
-    human_facing_deg: Optional[F] = None
-    zones: Optional[list[ZoneDoc]] = None
-    config: dict[str, dict[str, Any]] = {}
+    object: Annotated[str, Field(min_length=1, max_length=4096)]  # (as named: a library name or a file)
+    robot: Optional[Annotated[str, Field(min_length=1, max_length=4096)]] = None
+    scene: Annotated[str, Field(min_length=1, max_length=4096)] = "default"
+    mode: RequestMode = "auto"
+    seed: Seed = 0
+    T_world_object: Optional[Pose] = None
+    at: Optional[Annotated[list[Annotated[float, Field(ge=-720, le=720, allow_inf_nan=False)]],
+                           Field(min_length=2, max_length=3)]] = None
+    human_xy: Optional[Annotated[list[Coord], Field(min_length=2, max_length=2)]] = None
+    human_facing_deg: Optional[Annotated[float, Field(ge=-360, le=360, allow_inf_nan=False)]] = None
+    zones: Optional[Annotated[list[ZoneDoc], Field(max_length=64)]] = None
+    config: dict[Name, dict[Name, Any]] = {}
+
+    @model_validator(mode="after")
+    def _overrides(self) -> RequestDoc:
+        """The config overrides are the planner config's sections and keys, with valid values."""
+        if self.config:
+            from ..config import PlannerConfig
+
+            base = PlannerConfig()
+            for section, values in self.config.items():
+                now = getattr(base, section, None)
+                if not isinstance(now, BaseModel):
+                    raise ValueError(f"config: {section!r} is not a section of the planner config; valid: "
+                                     f"{', '.join(k for k, v in base if isinstance(v, BaseModel))}")
+                type(now).model_validate({**now.model_dump(), **values})
+        return self
 
 
 class HumanDoc(_M):
-    T_world_human: Mat4
-    hand_position: Vec3
+    T_world_human: Pose
+    hand_position: Point
 
 
 class Scores(_M):
@@ -105,69 +141,69 @@ class Scores(_M):
 
 
 class GraspDoc(_M):
-    arm: str
-    role: str
-    T_object_tcp: Mat4
-    width: F
-    contacts_object: Annotated[list[Vec3], Field(min_length=2, max_length=2)]
+    arm: Name
+    role: GraspRole
+    T_object_tcp: Pose
+    width: Opening
+    contacts_object: Annotated[list[Point], Field(min_length=2, max_length=2)]
     scores: Scores
 
 
 class HumanGraspDoc(_M):
-    point_object: Optional[Vec3] = None
+    point_object: Optional[Point] = None
 
 
 class CountDoc(_M):
-    id: str
-    label: str
-    n: int
+    id: Text
+    label: Text
+    n: Count
 
 
 class FailureDoc(_M):
     """A typed failure (``planner.failures``): its kind, the step, the arm, what was found, where
     in the plan (context), and the whole message."""
 
-    kind: str
-    stage: str
-    arm: str
-    detail: str
-    context: str = ""
-    message: str
+    kind: Kind
+    stage: Text
+    arm: Annotated[str, Field(max_length=128)]
+    detail: Text
+    context: Text = ""
+    message: Text
 
 
 class StageDoc(_M):
     """A funnel stage: human-readable name and causes (``died``), a stable id, counts in order
     (the first entered, the last survived), the failures met (most informative first), times [s]."""
 
-    id: str
-    name: str
-    unit: str
-    entered: int
-    survived: int
-    died: dict[str, int]
+    id: Text
+    name: Text
+    unit: Name
+    entered: Count
+    survived: Count
+    died: dict[Text, Count]
     counts: list[CountDoc] = []
     failures: list[FailureDoc] = []
-    time: Optional[F] = None
-    pair_search_time: Optional[F] = None
+    time: Optional[Seconds] = None
+    pair_search_time: Optional[Seconds] = None
 
 
 class SegmentDoc(_M):
-    kind: str
-    arm: str
-    planner: str
-    t: list[F]
-    q: list[list[F]]
-    gripper: list[F]
-    T_world_tcp: list[Mat4]
+    kind: SegmentKind
+    arm: Name
+    planner: PathPlanner
+    t: list[Seconds]
+    q: list[Annotated[list[Joint], Field(max_length=64)]]
+    gripper: list[Opening]
+    T_world_tcp: Poses
 
 
 class PlanDoc(_M):
-    schema_version: str = SCHEMA_VERSION
-    status: str
-    reason: str
-    mode: str
-    mode_rule: str
-    seed: int
+    schema_version: Annotated[str, Field(max_length=16)] = SCHEMA_VERSION
+    status: PlanStatus
+    reason: Text
+    mode: PlanMode
+    mode_rule: Text
+    seed: Seed
     object: ObjectDoc
     robot: RobotDoc
     scene: Optional[SceneDoc] = None
@@ -175,13 +211,13 @@ class PlanDoc(_M):
     human: HumanDoc
     grasps: list[GraspDoc]
     human_grasp: HumanGraspDoc
-    T_world_object_handover: Optional[Mat4] = None
-    T_world_object_midair: Optional[Mat4] = None
+    T_world_object_handover: Optional[Pose] = None
+    T_world_object_midair: Optional[Pose] = None
     segments: list[SegmentDoc]
     funnel: list[StageDoc]
     failures: list[FailureDoc] = []
-    timing: dict[str, F]
-    versions: dict[str, str]
+    timing: dict[Name, Seconds]
+    versions: dict[Name, Annotated[str, Field(max_length=128)]]
 
     @model_validator(mode="before")
     @classmethod
@@ -246,10 +282,11 @@ def plan_document(plan: HandoverPlan, include_timing: bool = True) -> PlanDoc:
                        T_world_tcp=_r(s.T_world_tcp)) for s in plan.segments]
     return PlanDoc(
         status=plan.status, reason=plan.reason, mode=plan.mode, mode_rule=plan.mode_rule, seed=int(plan.seed),
-        object=ObjectDoc(name=plan.object_name, T_world_object_initial=_r(plan.T_world_object_initial)),
+        object=ObjectDoc(name=plan.object_name, sha256=plan.object_sha256,
+                         T_world_object_initial=_r(plan.T_world_object_initial)),
         robot=RobotDoc(name=plan.robot_name, arms=plan.arm_joints,
                        T_world_base=None if plan.T_world_base is None else _r(plan.T_world_base),
-                       sha256=plan.robot_sha256),
+                       sha256=plan.robot_sha256, grippers=plan.grippers),
         scene=SceneDoc(name=plan.scene_name, sha256=plan.scene_sha256),
         request=None if plan.request is None else RequestDoc.model_validate(_clean(plan.request.to_dict())),
         human=HumanDoc(T_world_human=_r(plan.T_world_human), hand_position=_r(plan.hand_position)),
@@ -315,3 +352,33 @@ def file_sha256(path: str | os.PathLike | None) -> str:
 
     p = Path(path) if path else None
     return hashlib.sha256(p.read_bytes()).hexdigest() if p is not None and p.is_file() else ""
+
+
+def object_sha256(model: ObjectModel) -> str:
+    """The sha256 (hex) of what a plan depends on in an object, as loaded: its mesh (vertices [m]
+    and faces), mass, axes, etiquette and parts — not its name or where its files are (a plan
+    relabelled to another object, or made with another object of that name, is told apart)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for a in (model.mesh.vertices, model.up, model.front, [model.mass]):
+        h.update(np.ascontiguousarray(np.round(np.asarray(a, float), 9)).tobytes())
+    h.update(np.ascontiguousarray(np.asarray(model.mesh.faces, np.int64)).tobytes())
+    h.update(json.dumps([bool(model.keep_upright), model.face_receiver]).encode())
+    for p in model.parts:
+        h.update(json.dumps([p.name, p.role]).encode())
+        h.update(np.round(np.concatenate([p.center, p.size, np.ravel(p.R)]).astype(float), 9).tobytes())
+    return h.hexdigest()
+
+
+def gripper_sha256(gripper: GripperSpec) -> str:
+    """The sha256 (hex) of a gripper as read (the same bytes ``robots.build.content_sha256`` hashes)."""
+    import hashlib
+
+    return hashlib.sha256(gripper.model_dump_json().encode()).hexdigest()
+
+
+def gripper_pins(robot: Robot) -> dict[str, GripperPin]:
+    """Each arm's gripper pin (``RobotDoc.grippers``)."""
+    return {a: GripperPin(name=robot.arm_info(a).gripper.name, sha256=gripper_sha256(robot.arm_info(a).gripper))
+            for a in robot.arms}

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from . import plan_checks
 from .etiquette import carried_tilts, facing_angles, hazard_toward, held_segments, tilt_deg
 from .plan_json import READABLE, SCHEMA_VERSION, PlanDoc, file_sha256
 from .replay import Replay, recovered_base, replay
@@ -112,7 +113,8 @@ def _schema(r: Replay) -> tuple:
     v = r.doc.schema_version
     older = {"1.1": "it names neither its scene, its robot base nor its robot's content",
              "1.2": "it does not pin its robot's content (sha256)",
-             "1.3": "it does not record the request it answers"}
+             "1.3": "it does not record the request it answers",
+             "1.4": "it does not pin its object's and grippers' content (sha256)"}
     return v in READABLE, v, ("" if v == SCHEMA_VERSION else f"an older document: {older[v]}" if v in READABLE
                               else f"this studio reads {', '.join(READABLE)}")
 
@@ -136,7 +138,10 @@ def _base(r: Replay) -> tuple:
     if r.doc.robot.arms != joints:
         return False, None, f"the plan's arms and joints are not {rb.name}'s: {joints}"
     mine, theirs = rb.meta.get("sha256", ""), r.doc.robot.sha256
-    if theirs and mine != theirs:
+    if not theirs:
+        return False, None, (f"the plan (schema {r.doc.schema_version}) does not pin its robot's content "
+                             f"(robot.sha256 is blank); {rb.name}'s here is {mine[:12]}: export it again with this studio")
+    if mine != theirs:
         return False, None, (f"the plan was made with another robot named {rb.name!r} (content sha256 "
                              f"{theirs[:12]}; this studio's is {mine[:12]}): validate it where that robot is, or "
                              "put that robot in your workspace")
@@ -228,6 +233,8 @@ def _scene(r: Replay) -> tuple:
     hand = float(np.linalg.norm(r.scene.human.hand - np.asarray(r.doc.human.hand_position, float)))
     why = (f"the scene file {r.scene.source} changed since the plan was made (sha256 {now[:12]}…, the plan's "
            f"{d.sha256[:12]}…)" if d.sha256 and now != d.sha256 else
+           f"the plan does not pin scene {d.name!r} (scene.sha256 is blank) although it is a file here (sha256 "
+           f"{now[:12]}…)" if not d.sha256 and now else
            f"the person's hand in the rebuilt scene is {hand:.3f} m from the plan's" if hand > 1e-6 else "")
     return not why, now[:12], why or f"{d.name!r}" + ("" if d.sha256 else ": made in memory, its file not pinned"), \
         f"= {d.sha256[:12]}" if d.sha256 else "not pinned"
@@ -376,6 +383,13 @@ def _human_grasp(r: Replay) -> tuple:
     why = "; ".join(w for w in (d is not None and d > r.config.referee.receiver_site_tol and f"C is {d * 1e3:.1f} mm off the receiver part",
                                 on and f"C is on the hazard {', '.join(on)}") if w)
     return not why, d, why or ("on " + ", ".join(p.name for p in rec) if rec else "no receiver part; not on a hazard")
+
+
+# ---- what the plan was made with, and its grasps (``planner.plan_checks``) -----------------------
+_check("object content [sha256]", "= the plan's", judged="grasps")(plan_checks.object_pin)
+_check("grippers content [sha256, bad]", "0")(plan_checks.gripper_pins)
+_check("grasps on the object's poses [m]", lambda c: f"≤ {c.referee.grasp_tol:g}")(plan_checks.grasp_poses)
+_check("gripper openings [m beyond stroke]", "≤ 0")(plan_checks.openings)
 
 
 def validate_plan(doc: PlanDoc, config: PlannerConfig | None = None, workspace: Workspace | None = None) -> list[str]:

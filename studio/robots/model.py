@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from ..config import GripperSpec, load_planner_config
 from ..errors import ConfigError, UnknownNameError
+from ..geometry import RIGID_TOL
 from .ik import DLSSolver, IKResult
 from .spec import RobotSpec
 
@@ -247,7 +248,7 @@ class Robot:
         if T.shape != (4, 4) or not np.isfinite(T).all():
             raise ConfigError("T_world_tcp must be a finite 4x4 matrix")
         Rm = T[:3, :3]
-        if np.abs(Rm.T @ Rm - _EYE3).max() > 1e-6 or _det3(Rm) < 0:
+        if np.abs(Rm.T @ Rm - _EYE3).max() > RIGID_TOL or _det3(Rm) < 0:  # (the requests' and documents' tolerance)
             raise ConfigError("T_world_tcp's rotation part is not a rotation matrix (orthonormal, det +1)")
         entry = self._solvers.get(arm)  # the hot path takes no lock once built
         if entry is None:

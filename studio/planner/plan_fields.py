@@ -1,0 +1,69 @@
+"""The plan document's field types: what a plan JSON (``planner.plan_json``) may hold, checked where
+it is read (``hstudio validate``, ``POST /plans/import``) as where it is written.
+
+Every enumerated field takes the project's vocabulary (statuses ``failures.STATUSES``, failure kinds,
+modes, grasp roles, segment kinds and path planners); every number is finite and within a bound
+that no plan comes near (a joint beyond ±100 rad, a gripper opening over 1 m, a point beyond the
+workspace limit are not a plan); every pose is rigid within the tolerance the planner's IK holds a
+pose to and within the workspace limit (``geometry.pose_problems``); a content hash is a sha256
+(64 lowercase hex digits) or, where the schema allows it, blank.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import AfterValidator, Field
+
+from ..geometry import WORKSPACE_LIMIT, pose_problems
+from .failures import Kind, PlanStatus
+
+__all__ = ["Kind", "PlanStatus"]
+
+PlanMode = Literal["direct", "h2g2"]  # the mode a plan used (``handover.plan_world``)
+RequestMode = Literal["auto", "direct", "h2g2"]  # what a request may ask (``world.request.MODES``)
+GraspRole = Literal["pick", "present", "pick_and_present"]  # H2G2's hand 1 and hand 2; direct's one hand
+SegmentKind = Literal["move", "approach", "decide_grasp_site", "grip", "lift", "handover", "transfer", "release",
+                      "retreat"]  # ``planner.segments`` and ``planner.h2g2.exchange``
+PathPlanner = Literal["cartesian", "joint", "rrtconnect", "hold"]  # ``motion.Segment.planner``
+ZoneShape = Literal["box", "sphere"]
+
+Name = Annotated[str, Field(min_length=1, max_length=128)]  # an object, robot, scene, arm, joint, id
+Text = Annotated[str, Field(max_length=20_000)]  # a reason, a rule, a message
+Sha256 = Annotated[str, Field(pattern=r"^([0-9a-f]{64})?$", description="64 hex digits (sha256), or '' where the "
+                                                                         "schema version allows it")]
+
+
+def _num(lo: float, hi: float, unit: str = "") -> object:
+    return Annotated[float, Field(ge=lo, le=hi, allow_inf_nan=False, description=unit)]
+
+
+Seconds = _num(0.0, 1e6, "[s]")
+Joint = _num(-100.0, 100.0, "[rad]")
+Opening = _num(0.0, 1.0, "[m] a gripper opening or grasp width")
+Coord = _num(-WORKSPACE_LIMIT, WORKSPACE_LIMIT, "[m]")
+Score = _num(-1e6, 1e6)
+Count = Annotated[int, Field(ge=0, le=10**9)]
+Seed = Annotated[int, Field(ge=0, le=2**64 - 1)]
+Point = Annotated[tuple[Coord, Coord, Coord], Field()]  # a point [m] within the workspace limit
+
+
+def _rigid(T: list) -> list:
+    bad = pose_problems(T)
+    if bad:
+        raise ValueError(f"not a rigid transform within limits: {bad[0][1]}")
+    return T
+
+
+def _all_rigid(Ts: list) -> list:
+    bad = pose_problems(Ts) if Ts else []
+    if bad:
+        i, why = bad[0]
+        raise ValueError(f"pose {i} (of {len(Ts)}; {len(bad)} bad) is not a rigid transform within limits: {why}")
+    return Ts
+
+
+_Row = Annotated[list[Annotated[float, Field(allow_inf_nan=False)]], Field(min_length=4, max_length=4)]
+Mat4 = Annotated[list[_Row], Field(min_length=4, max_length=4)]
+Pose = Annotated[Mat4, AfterValidator(_rigid)]  # 4x4, rigid, within the workspace limit
+Poses = Annotated[list[Mat4], AfterValidator(_all_rigid)]  # (N, 4, 4), each a Pose (checked at once)
