@@ -72,15 +72,25 @@ def _excursion(raw: dict, k: int, i: int, q_via: np.ndarray) -> None:
     _shift_times(raw["segments"][k + 1:], extra)
 
 
+def _tcp(raw: dict, k: int) -> np.ndarray:
+    """Grasp k's TCP point in the object frame (where its fingers close)."""
+    return np.asarray(raw["grasps"][k]["T_object_tcp"], float)[:3, 3]
+
+
 def _regrasped(raw: dict, k: int, axis, angle: float, about) -> None:
-    """Hand k holds the object turned by ``angle`` [rad] about ``axis`` (object frame) through the
-    point ``about`` (object frame): the hand moves as planned, the object sits differently in it."""
+    """Hand k (the mug's one hand) holds the object turned by ``angle`` [rad] about ``axis`` (object
+    frame) through the point ``about`` (object frame): the hand moves as planned, the object sits
+    differently in it — it lay turned so at rest, and is presented turned so (the plan's object poses
+    follow, as the planner would have written them)."""
     R = np.eye(4)
     R[:3, :3] = rotation_about(np.asarray(axis, float) / np.linalg.norm(axis), angle)[0]
     c = np.eye(4)
     c[:3, 3] = about
     M = c @ R @ np.linalg.inv(c)  # object frame -> turned object frame
     raw["grasps"][k]["T_object_tcp"] = (np.linalg.inv(M) @ np.asarray(raw["grasps"][k]["T_object_tcp"])).tolist()
+    for key in ("T_world_object_initial", "T_world_object_handover"):
+        doc = raw["object"] if key == "T_world_object_initial" else raw
+        doc[key] = (np.asarray(doc[key]) @ M).tolist()
 
 
 def _in_table(arm: str) -> np.ndarray:
@@ -117,7 +127,7 @@ def _future_schema(raw):
 
 @_tamper("plan status", "mug", "tampered: not ok")
 def _not_ok(raw):
-    raw["status"], raw["reason"] = "no_path", "tampered: not ok"  # its segments kept
+    raw["status"], raw["reason"] = "collision", "tampered: not ok"  # its segments kept
 
 
 @_tamper("segments well-formed [bad]", "mug", "differ in length")
@@ -131,11 +141,17 @@ def _ragged(raw):
 
 @_tamper("robot and its base [m]", "mug", "scene 'default' puts it elsewhere")
 def _base_moved(raw):
-    """The robot base and every TCP pose 5 cm along x: consistent with itself, not with the scene."""
+    """The robot base and every TCP pose 5 cm along x: consistent with itself, not with the scene. (The
+    grasp and the presentation pose follow the hand, so the object's poses still agree with its grasps.)"""
     raw["robot"]["T_world_base"][0][3] += 0.05
     for s in raw["segments"]:
         for T in s["T_world_tcp"]:
             T[0][3] += 0.05
+    grip, handover = raw["segments"][3], raw["segments"][5]
+    assert grip["kind"] == "grip" and handover["kind"] == "handover"
+    T_obj_tcp = np.linalg.inv(raw["object"]["T_world_object_initial"]) @ np.asarray(grip["T_world_tcp"][0])
+    raw["grasps"][0]["T_object_tcp"] = T_obj_tcp.tolist()
+    raw["T_world_object_handover"] = (np.asarray(handover["T_world_tcp"][-1]) @ np.linalg.inv(T_obj_tcp)).tolist()
 
 
 @_tamper("FK replay [m]", "mug", "FK differs from T_world_tcp")
@@ -207,9 +223,10 @@ def _on_the_handle(raw):
 
 @_tamper("receiver toward the hand [deg]", "mug", "points away from the hand")
 def _handle_away(raw):
-    """The mug held turned half round about its upright axis: upright still, its handle away."""
+    """The mug held turned half round about the upright through the fingers (across its body): upright
+    still, its handle away."""
     mug = load_object("mug")
-    _regrasped(raw, 0, mug.up, np.pi, mug.center_of_mass)
+    _regrasped(raw, 0, mug.up, np.pi, _tcp(raw, 0))
 
 
 @_tamper("hazards away from the hand [deg]", "knife", "point a hazard at the person")
@@ -227,9 +244,9 @@ def _person_behind_the_blade(raw):
 
 @_tamper("upright while held [deg]", "mug", "during")
 def _tilted(raw):
-    """The mug held tilted 30° about its handle's direction (the handle still toward the hand)."""
-    mug = load_object("mug")
-    _regrasped(raw, 0, default_direction(mug), np.radians(30), mug.center_of_mass)
+    """The mug held tilted 30° about the fingers' closing axis (the handle still toward the hand)."""
+    closing = np.asarray(raw["grasps"][0]["T_object_tcp"], float)[:3, 1]  # (the fingers keep their contacts)
+    _regrasped(raw, 0, closing, np.radians(30), _tcp(raw, 0))
 
 
 @_tamper("human grasp C on receiver [m off]", "mug", "off the receiver part")
@@ -237,6 +254,29 @@ def _c_off_the_handle(raw):
     """The person's site C mirrored through the mug's centre of mass: on the far side of the body."""
     com = load_object("mug").center_of_mass
     raw["human_grasp"]["point_object"] = (2 * com - np.asarray(raw["human_grasp"]["point_object"])).tolist()
+
+
+@_tamper("object content [sha256]", "mug", "not the content of object 'mug' here")
+def _other_object(raw):
+    raw["object"]["sha256"] = "0" * 64  # made with another object of that name
+
+
+@_tamper("grippers content [sha256, bad]", "mug", "robot.grippers.left is 'parallel_85' (sha256 000000000000)")
+def _other_gripper(raw):
+    raw["robot"]["grippers"]["left"]["sha256"] = "0" * 64
+
+
+@_tamper("grasps on the object's poses [m]", "knife", "T_world_object_midair")
+def _midair_moved(raw):
+    """The mid-air pose 1 cm from where hand 1 lets go of the knife (and hand 2 takes it)."""
+    raw["T_world_object_midair"][0][3] += 0.01
+
+
+@_tamper("gripper openings [m beyond stroke]", "mug", "outside left's gripper 'parallel_85'")
+def _too_wide(raw):
+    """A grasp wider than the gripper opens, its grip closing to it: nothing else uses the width."""
+    raw["grasps"][0]["width"] = 0.1
+    raw["segments"][3]["gripper"][-1] = 0.1
 
 
 # ---- the tests ----------------------------------------------------------------------------------

@@ -50,8 +50,8 @@ class HandoverPlan:
     ``Failure`` of the mode reported, most informative first; human_grasp_point_object (3,) the
     receiver's site C. What it was made with: scene_name and scene_sha256 (of the scene's file, ''
     for an in-memory scene), T_world_base (4, 4) the robot's base, robot_sha256 (its files'
-    content, ``robots.build.content_sha256``), object_sha256 (``plan_json.object_sha256``),
-    grippers {arm: {name, sha256}} (``plan_json.gripper_pins``).
+    content, ``robots.build.content_sha256``), object_sha256 (``pins.object_sha256``),
+    grippers {arm: {name, sha256}} (``pins.gripper_pins``).
     """
 
     status: str
@@ -189,7 +189,8 @@ def plan_world(world: World, t_start: float | None = None) -> HandoverPlan:
 def _identity(sc: Scene, name: str, T_obj: np.ndarray, seed: int, model: ObjectModel) -> dict:
     """The plan's inputs: seed, object (its content's sha256) and its initial pose, robot, its
     joints, base and grippers, the person, the scene (name and its file's sha256)."""
-    from .plan_json import file_sha256, gripper_pins, object_sha256
+    from .plan_json import file_sha256
+    from .pins import gripper_pins, object_sha256
 
     rb, h = sc.robot, sc.human
     T_world_human = make_T(np.column_stack([h.facing, np.cross([0, 0, 1.0], h.facing), [0, 0, 1.0]]), h.position)

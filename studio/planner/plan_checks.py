@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .plan_json import gripper_sha256, object_sha256
+from .pins import gripper_sha256, object_sha256
 
 if TYPE_CHECKING:
     from .replay import Replay

@@ -45,7 +45,7 @@ Coord = _num(-WORKSPACE_LIMIT, WORKSPACE_LIMIT, "[m]")
 Score = _num(-1e6, 1e6)
 Count = Annotated[int, Field(ge=0, le=10**9)]
 Seed = Annotated[int, Field(ge=0, le=2**64 - 1)]
-Point = Annotated[tuple[Coord, Coord, Coord], Field()]  # a point [m] within the workspace limit
+Point = Annotated[list[Coord], Field(min_length=3, max_length=3)]  # a point [m] within the workspace limit
 
 
 def _rigid(T: list) -> list:

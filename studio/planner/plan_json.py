@@ -25,9 +25,6 @@ if TYPE_CHECKING:
 
     from numpy.typing import ArrayLike
 
-    from ..config import GripperSpec
-    from ..objects.model import ObjectModel
-    from ..robots.model import Robot
     from .handover import HandoverPlan
 
 SCHEMA_VERSION = "1.5"  # 1.5: the object's and the grippers' content sha256; 1.4: the request the plan answers; 1.3: the robot's content sha256; 1.2: the scene and
@@ -36,13 +33,14 @@ READABLE = ("1.1", "1.2", "1.3", "1.4", "1.5")  # as read: a 1.0 document is upg
 
 
 class _M(BaseModel):
-    """Like ``schema.Strict`` but not frozen: a loaded document may be amended before it is stored."""
+    """Like ``schema.Strict`` but not frozen (a loaded document may be amended before it is stored), and
+    with no type coercion."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)  # ("3" is no number, true no width)
 
 
 class ObjectDoc(_M):
-    """The object by name, its content's sha256 (``object_sha256``; '' before 1.5), its pose at rest."""
+    """The object by name, its content's sha256 (``pins.object_sha256``; '' before 1.5), its pose at rest."""
 
     name: Name
     sha256: Sha256 = ""
@@ -50,7 +48,7 @@ class ObjectDoc(_M):
 
 
 class GripperPin(_M):
-    """An arm's gripper: its name and its content's sha256 (``gripper_sha256``)."""
+    """An arm's gripper: its name and its content's sha256 (``pins.gripper_sha256``)."""
 
     name: Name
     sha256: Sha256
@@ -85,9 +83,9 @@ class ZoneDoc(_M):
 
     name: Name
     shape: ZoneShape
-    center: tuple[_Off, _Off, _Off]
-    rpy: tuple[_Angle, _Angle, _Angle] = (0.0, 0.0, 0.0)
-    size: Optional[tuple[_Extent, _Extent, _Extent]] = None
+    center: Annotated[list[_Off], Field(min_length=3, max_length=3)]
+    rpy: Annotated[list[_Angle], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+    size: Optional[Annotated[list[_Extent], Field(min_length=3, max_length=3)]] = None
     radius: Optional[_Extent] = None
 
 
@@ -338,12 +336,38 @@ def load_plan(path_or_text: str | os.PathLike) -> PlanDoc:
             raise ConfigError(f"plan file not found: {p}") from None
     try:
         raw = json.loads(src)
-    except json.JSONDecodeError as e:
+    except (json.JSONDecodeError, RecursionError) as e:
         raise ConfigError(f"{p or 'plan'}: not valid JSON: {e}") from None
+    return parse_plan(raw, str(p or "plan"))
+
+
+REQUIRED_SINCE = (("scene", (1, 2)), ("robot.T_world_base", (1, 2)), ("request", (1, 4)))  # (field, schema version)
+
+
+def parse_plan(raw: Any, source: str = "plan") -> PlanDoc:
+    """A plan document (parsed JSON) as a PlanDoc, or ConfigError naming each bad field and what
+    is valid: the schema's types, vocabularies and bounds (``plan_fields``), and the fields its
+    schema version requires (a 1.5 document without its scene, base or request is not one)."""
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{source}: a plan document is a JSON object, not {type(raw).__name__}")
     try:
-        return PlanDoc.model_validate(raw)
+        doc = PlanDoc.model_validate(raw)
     except ValidationError as e:
-        raise ConfigError(format_pydantic_error(str(p or "plan"), e)) from None
+        raise ConfigError(format_pydantic_error(source, e)) from None
+    except RecursionError:
+        raise ConfigError(f"{source}: nested too deeply to be a plan document") from None
+    try:
+        version = tuple(int(x) for x in doc.schema_version.split("."))
+    except ValueError:
+        return doc  # (the referee's schema check says which versions this studio reads)
+    for name, since in REQUIRED_SINCE:
+        value: Any = doc
+        for key in name.split("."):
+            value = getattr(value, key)
+        if value is None and version >= since:
+            raise ConfigError(f"{source}: {name}: a schema {doc.schema_version} document must have it (schema "
+                              f"{'.'.join(map(str, since))} and later record it); it is missing or null")
+    return doc
 
 
 def file_sha256(path: str | os.PathLike | None) -> str:
@@ -353,32 +377,3 @@ def file_sha256(path: str | os.PathLike | None) -> str:
     p = Path(path) if path else None
     return hashlib.sha256(p.read_bytes()).hexdigest() if p is not None and p.is_file() else ""
 
-
-def object_sha256(model: ObjectModel) -> str:
-    """The sha256 (hex) of what a plan depends on in an object, as loaded: its mesh (vertices [m]
-    and faces), mass, axes, etiquette and parts — not its name or where its files are (a plan
-    relabelled to another object, or made with another object of that name, is told apart)."""
-    import hashlib
-
-    h = hashlib.sha256()
-    for a in (model.mesh.vertices, model.up, model.front, [model.mass]):
-        h.update(np.ascontiguousarray(np.round(np.asarray(a, float), 9)).tobytes())
-    h.update(np.ascontiguousarray(np.asarray(model.mesh.faces, np.int64)).tobytes())
-    h.update(json.dumps([bool(model.keep_upright), model.face_receiver]).encode())
-    for p in model.parts:
-        h.update(json.dumps([p.name, p.role]).encode())
-        h.update(np.round(np.concatenate([p.center, p.size, np.ravel(p.R)]).astype(float), 9).tobytes())
-    return h.hexdigest()
-
-
-def gripper_sha256(gripper: GripperSpec) -> str:
-    """The sha256 (hex) of a gripper as read (the same bytes ``robots.build.content_sha256`` hashes)."""
-    import hashlib
-
-    return hashlib.sha256(gripper.model_dump_json().encode()).hexdigest()
-
-
-def gripper_pins(robot: Robot) -> dict[str, GripperPin]:
-    """Each arm's gripper pin (``RobotDoc.grippers``)."""
-    return {a: GripperPin(name=robot.arm_info(a).gripper.name, sha256=gripper_sha256(robot.arm_info(a).gripper))
-            for a in robot.arms}

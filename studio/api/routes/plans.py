@@ -86,8 +86,19 @@ def import_plan(doc: Annotated[dict[str, Any], Body(description="a plan JSON doc
     """Store a plan JSON made elsewhere so it can be replayed, reported and exported. It is
     validated against the schema (an unknown major version is refused) and judged by the referee
     of ``hstudio validate``: a plan that fails a check is refused (422) with the failed checks; a
-    failed plan is stored with its status."""
-    return job_out(store, store.import_plan(doc))
+    failed plan is stored with its status. Every refusal is a 422 that names the field or the check
+    and what is valid: a robot, scene or object the document names that this studio does not have is
+    the document's problem here, not a missing resource."""
+    from ...errors import UnknownNameError
+
+    from ...planner.plan_json import parse_plan
+
+    parse_plan(doc)  # (each bad field named before the store reads the document)
+    try:
+        rec = store.import_plan(doc)
+    except UnknownNameError as exc:
+        raise ApiError(422, f"the plan names {exc.kind} {exc.name!r}, which this studio does not have: {exc}") from None
+    return job_out(store, rec)
 
 
 @router.get("/schema/plan", responses=responses(500))
