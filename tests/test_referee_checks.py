@@ -19,7 +19,6 @@ from studio.planner.motion import densify
 from studio.planner.plan_json import load_plan, plan_json
 from studio.planner.referee import CHECKS, Verdict, referee
 from studio.robots.collision import CollisionChecker
-from studio.world.human import default_direction
 from studio.world.scene import load_scene
 
 CONFIG = load_planner_config()

@@ -189,8 +189,8 @@ def plan_world(world: World, t_start: float | None = None) -> HandoverPlan:
 def _identity(sc: Scene, name: str, T_obj: np.ndarray, seed: int, model: ObjectModel) -> dict:
     """The plan's inputs: seed, object (its content's sha256) and its initial pose, robot, its
     joints, base and grippers, the person, the scene (name and its file's sha256)."""
-    from .plan_json import file_sha256
     from .pins import gripper_pins, object_sha256
+    from .plan_json import file_sha256
 
     rb, h = sc.robot, sc.human
     T_world_human = make_T(np.column_stack([h.facing, np.cross([0, 0, 1.0], h.facing), [0, 0, 1.0]]), h.position)

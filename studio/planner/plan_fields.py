@@ -34,15 +34,11 @@ Sha256 = Annotated[str, Field(pattern=r"^([0-9a-f]{64})?$", description="64 hex 
                                                                          "schema version allows it")]
 
 
-def _num(lo: float, hi: float, unit: str = "") -> object:
-    return Annotated[float, Field(ge=lo, le=hi, allow_inf_nan=False, description=unit)]
-
-
-Seconds = _num(0.0, 1e6, "[s]")
-Joint = _num(-100.0, 100.0, "[rad]")
-Opening = _num(0.0, 1.0, "[m] a gripper opening or grasp width")
-Coord = _num(-WORKSPACE_LIMIT, WORKSPACE_LIMIT, "[m]")
-Score = _num(-1e6, 1e6)
+Seconds = Annotated[float, Field(ge=0.0, le=1e6, allow_inf_nan=False)]  # [s]
+Joint = Annotated[float, Field(ge=-100.0, le=100.0, allow_inf_nan=False)]  # [rad]
+Opening = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]  # [m] a gripper opening or a grasp width
+Coord = Annotated[float, Field(ge=-WORKSPACE_LIMIT, le=WORKSPACE_LIMIT, allow_inf_nan=False)]  # [m]
+Score = Annotated[float, Field(ge=-1e6, le=1e6, allow_inf_nan=False)]  # a GC5 term or total (weights are ≤ 1000)
 Count = Annotated[int, Field(ge=0, le=10**9)]
 Seed = Annotated[int, Field(ge=0, le=2**64 - 1)]
 Point = Annotated[list[Coord], Field(min_length=3, max_length=3)]  # a point [m] within the workspace limit

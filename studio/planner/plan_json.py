@@ -16,9 +16,29 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..errors import ConfigError, format_pydantic_error
-from ..schema import F
-from .plan_fields import (Coord, Count, GraspRole, Joint, Kind, Name, Opening, PathPlanner, PlanMode, PlanStatus, Point,
-                          Pose, Poses, RequestMode, Score, Seconds, Seed, SegmentKind, Sha256, Text, ZoneShape)
+from .plan_fields import (
+    Coord,
+    Count,
+    GraspRole,
+    Joint,
+    Kind,
+    Name,
+    Opening,
+    PathPlanner,
+    PlanMode,
+    PlanStatus,
+    Point,
+    Pose,
+    Poses,
+    RequestMode,
+    Score,
+    Seconds,
+    Seed,
+    SegmentKind,
+    Sha256,
+    Text,
+    ZoneShape,
+)
 
 if TYPE_CHECKING:
     import os
@@ -27,8 +47,9 @@ if TYPE_CHECKING:
 
     from .handover import HandoverPlan
 
-SCHEMA_VERSION = "1.5"  # 1.5: the object's and the grippers' content sha256; 1.4: the request the plan answers; 1.3: the robot's content sha256; 1.2: the scene and
-#                         the robot base named; 1.1: typed funnel stages and failures
+SCHEMA_VERSION = "1.5"  # 1.5: the object's and the grippers' content sha256; 1.4: the request the plan answers;
+#                         1.3: the robot's content sha256; 1.2: the scene and the robot base named; 1.1: typed funnel
+#                         stages and failures
 READABLE = ("1.1", "1.2", "1.3", "1.4", "1.5")  # as read: a 1.0 document is upgraded to 1.1; 1.1 names no scene and no robot base
 
 
@@ -130,12 +151,12 @@ class HumanDoc(_M):
 
 
 class Scores(_M):
-    shape: F
-    collision: F
-    functionality: F
-    safety: F
-    manners: F
-    total: F
+    shape: Score
+    collision: Score
+    functionality: Score
+    safety: Score
+    manners: Score
+    total: Score
 
 
 class GraspDoc(_M):

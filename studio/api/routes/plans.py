@@ -90,7 +90,6 @@ def import_plan(doc: Annotated[dict[str, Any], Body(description="a plan JSON doc
     and what is valid: a robot, scene or object the document names that this studio does not have is
     the document's problem here, not a missing resource."""
     from ...errors import UnknownNameError
-
     from ...planner.plan_json import parse_plan
 
     parse_plan(doc)  # (each bad field named before the store reads the document)
