@@ -97,7 +97,8 @@ def grasp_poses(r: Replay) -> tuple:
                       "the motion leaves the object {:.3g} from T_world_object_handover"))
     err, where = max(found, key=lambda p: p[0], default=(0.0, ""))
     ok = err <= tol
-    return ok, err, (f"{len(d.grasps)} grasps where the object's poses put them" if ok else where.format(err))
+    return ok, err, (f"{len(d.grasps)} grasps where the object's poses put them" if ok else
+                     where.format(err) + f" (the tolerance: {tol:g} m)")
 
 
 def openings(r: Replay) -> tuple:

@@ -141,7 +141,10 @@ class RequestDoc(_M):
                 if not isinstance(now, BaseModel):
                     raise ValueError(f"config: {section!r} is not a section of the planner config; valid: "
                                      f"{', '.join(k for k, v in base if isinstance(v, BaseModel))}")
-                type(now).model_validate({**now.model_dump(), **values})
+                try:
+                    type(now).model_validate({**now.model_dump(), **values})
+                except ValidationError as e:
+                    raise ValueError(format_pydantic_error(f"config.{section}", e, max_lines=3)) from None
         return self
 
 
@@ -371,6 +374,9 @@ def parse_plan(raw: Any, source: str = "plan") -> PlanDoc:
     schema version requires (a 1.5 document without its scene, base or request is not one)."""
     if not isinstance(raw, dict):
         raise ConfigError(f"{source}: a plan document is a JSON object, not {type(raw).__name__}")
+    if not isinstance(raw.get("schema_version"), str):
+        raise ConfigError(f"{source}: schema_version: a plan document names its schema version (a string); this "
+                          f"studio reads {', '.join(READABLE)}")
     try:
         doc = PlanDoc.model_validate(raw)
     except ValidationError as e:
