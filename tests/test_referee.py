@@ -60,7 +60,7 @@ def test_a_good_plan_passes_every_check(fixture, request):
     assert p.ok, p.reason
     v = _judge(_raw(p))
     assert v.ok and not v.failed, [c.message for c in v.failed]
-    assert len(v.checks) == 17
+    assert len(v.checks) == 21
     for name in ("robot and its base", "FK replay", "continuity", "joint velocity", "collisions", "fingers"):
         c = _check(v, name)
         assert isinstance(c.figure, float | int) and c.limit, c  # each measured, against its limit

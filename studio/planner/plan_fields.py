@@ -11,9 +11,9 @@ pose to and within the workspace limit (``geometry.pose_problems``); a content h
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, Field
+from pydantic import AfterValidator, BaseModel, Field, ValidationError
 
 from ..geometry import WORKSPACE_LIMIT, pose_problems
 from .failures import Kind, PlanStatus
@@ -63,3 +63,21 @@ _Row = Annotated[list[Annotated[float, Field(allow_inf_nan=False)]], Field(min_l
 Mat4 = Annotated[list[_Row], Field(min_length=4, max_length=4)]
 Pose = Annotated[Mat4, AfterValidator(_rigid)]  # 4x4, rigid, within the workspace limit
 Poses = Annotated[list[Mat4], AfterValidator(_all_rigid)]  # (N, 4, 4), each a Pose (checked at once)
+
+
+def check_overrides(config: dict[str, dict[str, Any]]) -> None:
+    """ValueError unless ``config`` (a request's overrides: section -> key -> value) names sections
+    and keys of the planner config with valid values."""
+    from ..config import PlannerConfig
+    from ..errors import format_pydantic_error
+
+    base = PlannerConfig()
+    for section, values in config.items():
+        now = getattr(base, section, None)
+        if not isinstance(now, BaseModel):
+            raise ValueError(f"config: {section!r} is not a section of the planner config; valid: "
+                             f"{', '.join(k for k, v in base if isinstance(v, BaseModel))}")
+        try:
+            type(now).model_validate({**now.model_dump(), **values})
+        except ValidationError as e:
+            raise ValueError(format_pydantic_error(f"config.{section}", e, max_lines=3)) from None

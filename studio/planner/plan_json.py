@@ -38,6 +38,7 @@ from .plan_fields import (
     Sha256,
     Text,
     ZoneShape,
+    check_overrides,
 )
 
 if TYPE_CHECKING:
@@ -131,20 +132,7 @@ class RequestDoc(_M):
 
     @model_validator(mode="after")
     def _overrides(self) -> RequestDoc:
-        """The config overrides are the planner config's sections and keys, with valid values."""
-        if self.config:
-            from ..config import PlannerConfig
-
-            base = PlannerConfig()
-            for section, values in self.config.items():
-                now = getattr(base, section, None)
-                if not isinstance(now, BaseModel):
-                    raise ValueError(f"config: {section!r} is not a section of the planner config; valid: "
-                                     f"{', '.join(k for k, v in base if isinstance(v, BaseModel))}")
-                try:
-                    type(now).model_validate({**now.model_dump(), **values})
-                except ValidationError as e:
-                    raise ValueError(format_pydantic_error(f"config.{section}", e, max_lines=3)) from None
+        check_overrides(self.config)
         return self
 
 
