@@ -11,8 +11,9 @@ is a case name with both hashes, to be explained.
 
 Plans are written without wall-clock times (the same bytes for the same inputs and seed); a grasp
 document carries its timing, so compare them with ``--strip-grasps timing``.
-``--strip KEY[,KEY]`` leaves top-level keys out of the plan documents before hashing, for a change
-that adds a key on purpose (say which in the note).
+``--strip KEY[,KEY]`` leaves keys out of the plan documents before hashing, for a change that adds a
+key on purpose (say which in the note): top-level keys, or dotted ones (``object.sha256``).
+``--strip-checks NAME[,NAME]`` leaves the rows of referee checks added on purpose out of the verdicts.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ MODES = ("auto", "direct", "h2g2")
 GRIPPERS = ("parallel_85", "parallel_panda")
 STRIP: tuple[str, ...] = ()
 GRASP_STRIP: tuple[str, ...] = ()
+STRIP_CHECKS: tuple[str, ...] = ()
 
 
 def _sha(text: str) -> str:
@@ -45,9 +47,19 @@ def _plan_sha(plan) -> str:
     from studio.planner.plan_json import plan_json
 
     doc = json.loads(plan_json(plan, include_timing=False))
+    return _sha(json.dumps(_stripped(doc), sort_keys=True))
+
+
+def _stripped(doc: dict) -> dict:
+    """``doc`` without the ``STRIP`` keys (``a.b``: key b of a)."""
     for k in STRIP:
-        doc.pop(k, None)
-    return _sha(json.dumps(doc, sort_keys=True))
+        *outer, last = k.split(".")
+        box = doc
+        for o in outer:
+            box = box.get(o) if isinstance(box, dict) else None
+        if isinstance(box, dict):
+            box.pop(last, None)
+    return doc
 
 
 def _verdict_sha(plan, model) -> str:
@@ -58,7 +70,8 @@ def _verdict_sha(plan, model) -> str:
     v = referee(doc, None, {model.name: model, plan.object_name: model}.get)
     # (the schema check names the document's version: compared by its verdict alone)
     return _sha(json.dumps([[c.name, c.ok] if c.name == "schema version" and STRIP else
-                            [c.name, c.ok, c.figure, c.limit, c.detail] for c in v.checks], default=str))
+                            [c.name, c.ok, c.figure, c.limit, c.detail] for c in v.checks if c.name not in STRIP_CHECKS],
+                           default=str))
 
 
 def objects() -> dict[str, str]:
@@ -153,9 +166,7 @@ def run_entry_points() -> dict[str, str]:
             args = ["plan", obj, "--at", *at.split(), "-o", str(out_file)] + (["--robot", robot] if robot else [])
             r = CliRunner().invoke(app, join_at(args))
             if out_file.is_file():
-                doc = json.loads(out_file.read_text())
-                for k in STRIP:
-                    doc.pop(k, None)
+                doc = _stripped(json.loads(out_file.read_text()))
                 out[key] = _sha(json.dumps(doc, sort_keys=True))
             else:
                 out[key] = "error: exit " + str(r.exit_code)
@@ -172,15 +183,13 @@ def run_entry_points() -> dict[str, str]:
             run_task(t, o)
             plan = o.plans / f"{t.id}.json"
             text = plan.read_text() if plan.is_file() else "none"
-            doc = json.loads(text) if plan.is_file() else {}
-            for k in STRIP:
-                doc.pop(k, None)
+            doc = _stripped(json.loads(text) if plan.is_file() else {})
             out[f"batch/{Path(t.object).parent.name or t.object}/{t.mode}"] = _sha(json.dumps(doc, sort_keys=True))
     return out
 
 
 def main(argv: list[str] | None = None) -> None:
-    global STRIP, GRASP_STRIP
+    global STRIP, GRASP_STRIP, STRIP_CHECKS
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, help="write the hashes here (JSON)")
     ap.add_argument("--compare", type=Path, help="compare with hashes written before")
@@ -188,11 +197,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--only", default="", help="keep cases whose name contains this")
     ap.add_argument("--robots", default=",".join(ROBOTS))
     ap.add_argument("--modes", default=",".join(MODES))
-    ap.add_argument("--strip", default="", help="top-level plan keys left out before hashing")
+    ap.add_argument("--strip", default="", help="plan keys left out before hashing (top-level, or dotted: object.sha256)")
+    ap.add_argument("--strip-checks", default="", help="referee checks (by name) whose rows are left out of the verdicts")
     ap.add_argument("--strip-grasps", default="", help="grasp document keys (top-level and per row) left out")
     a = ap.parse_args(argv)
     STRIP = tuple(k for k in a.strip.split(",") if k)
     GRASP_STRIP = tuple(k for k in a.strip_grasps.split(",") if k)
+    STRIP_CHECKS = tuple(k for k in a.strip_checks.split(",") if k)
     robots, modes = tuple(a.robots.split(",")), tuple(a.modes.split(","))
     objs = objects()
     if a.only:
@@ -200,7 +211,7 @@ def main(argv: list[str] | None = None) -> None:
     hashes: dict[str, str] = {}
     from rich.progress import Progress
 
-    with ProcessPoolExecutor(a.jobs, initializer=_init_strip, initargs=(STRIP, GRASP_STRIP)) as ex, Progress() as bar:
+    with ProcessPoolExecutor(a.jobs, initializer=_init_strip, initargs=(STRIP, GRASP_STRIP, STRIP_CHECKS)) as ex, Progress() as bar:
         task = bar.add_task("golden cases", total=len(objs) + 1)
         futs = [ex.submit(run_object, k, v, robots, modes) for k, v in objs.items()]
         if not a.only:
@@ -230,9 +241,9 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(1 if diff else 0)
 
 
-def _init_strip(strip: tuple[str, ...], grasp_strip: tuple[str, ...]) -> None:
-    global STRIP, GRASP_STRIP
-    STRIP, GRASP_STRIP = strip, grasp_strip
+def _init_strip(strip: tuple[str, ...], grasp_strip: tuple[str, ...], strip_checks: tuple[str, ...] = ()) -> None:
+    global STRIP, GRASP_STRIP, STRIP_CHECKS
+    STRIP, GRASP_STRIP, STRIP_CHECKS = strip, grasp_strip, strip_checks
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from typing import Annotated, Any, Literal, Optional, Union
 
 from pydantic import ConfigDict, Field, field_validator
 
+from ..geometry import WORKSPACE_LIMIT
 from ..planner.plan_json import PlanDoc
 from ..schema import F, Strict
 from ..serving.jobs import JobState, JobStatus
@@ -76,7 +77,7 @@ class GraspRequest(Body):
 
 
 class HumanPose(Body):
-    xy: Optional[Annotated[list[Annotated[float, Field(ge=-20, le=20, allow_inf_nan=False)]],
+    xy: Optional[Annotated[list[Annotated[float, Field(ge=-WORKSPACE_LIMIT, le=WORKSPACE_LIMIT, allow_inf_nan=False)]],
                            Field(min_length=2, max_length=2)]] = None
     facing_deg: Optional[Annotated[float, Field(ge=-360, le=360, allow_inf_nan=False)]] = None
 
