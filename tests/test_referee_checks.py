@@ -260,7 +260,7 @@ def _other_object(raw):
     raw["object"]["sha256"] = "0" * 64  # made with another object of that name
 
 
-@_tamper("grippers content [sha256, bad]", "mug", "robot.grippers.left is 'parallel_85' (sha256 000000000000)")
+@_tamper("grippers content [bad pins]", "mug", "robot.grippers.left is 'parallel_85' (sha256 000000000000)")
 def _other_gripper(raw):
     raw["robot"]["grippers"]["left"]["sha256"] = "0" * 64
 

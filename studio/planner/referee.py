@@ -387,7 +387,7 @@ def _human_grasp(r: Replay) -> tuple:
 
 # ---- what the plan was made with, and its grasps (``planner.plan_checks``) -----------------------
 _check("object content [sha256]", "= the plan's", judged="grasps")(plan_checks.object_pin)
-_check("grippers content [sha256, bad]", "0")(plan_checks.gripper_pins)
+_check("grippers content [bad pins]", "0")(plan_checks.gripper_pins)
 _check("grasps on the object's poses [m]", lambda c: f"≤ {c.referee.grasp_tol:g}")(plan_checks.grasp_poses)
 _check("gripper openings [m beyond stroke]", "≤ 0")(plan_checks.openings)
 
