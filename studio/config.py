@@ -15,7 +15,7 @@ import yaml
 from pydantic import Field, ValidationError, model_validator
 
 from .errors import ConfigError, UnknownNameError, format_pydantic_error
-from .schema import F, NonNeg, Pos, Strict
+from .schema import Extent, F, Length, NonNeg, Pos, Rate, Size3, Strict
 from .workspace import Workspace, configs_dir, named
 
 PosInt = Annotated[int, Field(ge=1)]
@@ -23,7 +23,7 @@ Share = Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)]  # a fraction i
 
 
 class BoxSpec(Strict):
-    size: tuple[Pos, Pos, Pos]  # [m] x, y, z in the TCP frame
+    size: Size3  # [m] x, y, z in the TCP frame
 
 
 class GripperSpec(Strict):
@@ -35,13 +35,13 @@ class GripperSpec(Strict):
 
     name: str
     description: str = ""
-    max_opening: Pos  # [m]
-    min_opening: NonNeg = 0.0  # [m]
+    max_opening: Extent  # [m] (the ranges are ``studio.schema``'s: what the planner accepts)
+    min_opening: Length = 0.0  # [m]
     finger: BoxSpec  # size: pad width (x), thickness (y), length (z) [m]
-    pad_length: Pos = 0.02  # [m] contact region at the fingertip, along z
+    pad_length: Extent = 0.02  # [m] contact region at the fingertip, along z
     palm: BoxSpec  # [m]
-    clearance: NonNeg = 0.004  # [m] extra opening per side while approaching / checking collision
-    payload: Pos = 1.0  # [kg]
+    clearance: Length = 0.004  # [m] extra opening per side while approaching / checking collision
+    payload: Rate = 1.0  # [kg]
 
     @model_validator(mode="after")
     def _check(self):

@@ -15,7 +15,7 @@ from typing import Annotated, Any, Literal, Optional, Union
 from pydantic import ConfigDict, Field, field_validator
 
 from ..planner.plan_json import PlanDoc
-from ..schema import F, Strict
+from ..schema import MAX_WORLD, Angle, Coord, Degrees, Extent, F, Strict, WorldCoord
 from ..serving.jobs import JobState, JobStatus
 from ..world.zones import Zone
 
@@ -23,9 +23,7 @@ Vec3 = Annotated[list[F], Field(min_length=3, max_length=3)]
 Mat3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
 Mat4 = Annotated[list[Annotated[list[F], Field(min_length=4, max_length=4)]], Field(min_length=4, max_length=4)]
 Label = Annotated[str, Field(min_length=1, max_length=64)]  # a name in a request (checked where it is used)
-Extent = Annotated[float, Field(ge=1e-4, le=10, allow_inf_nan=False)]  # [m]
-Coord = Annotated[float, Field(ge=-10, le=10, allow_inf_nan=False)]  # [m] in an object's frame
-Angle = Annotated[float, Field(ge=-7, le=7, allow_inf_nan=False)]  # [rad]
+# Extent, Coord, Angle, WorldCoord, Degrees: studio.schema's ranges, the ones every stored file is held to
 Weight = Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)]
 
 
@@ -76,9 +74,8 @@ class GraspRequest(Body):
 
 
 class HumanPose(Body):
-    xy: Optional[Annotated[list[Annotated[float, Field(ge=-20, le=20, allow_inf_nan=False)]],
-                           Field(min_length=2, max_length=2)]] = None
-    facing_deg: Optional[Annotated[float, Field(ge=-360, le=360, allow_inf_nan=False)]] = None
+    xy: Optional[Annotated[list[WorldCoord], Field(min_length=2, max_length=2)]] = None
+    facing_deg: Optional[Degrees] = None
 
 
 class PlanRequest(Body):
@@ -95,14 +92,14 @@ class PlanRequest(Body):
     @field_validator("T_world_object")
     @classmethod
     def _a_pose(cls, T):
-        """A rigid pose within 20 m of the origin (as the person's), refused at submit, not in the job."""
+        """A rigid pose within MAX_WORLD of the origin (as the person's), refused at submit, not in the job."""
         if T is None:
             return T
         import numpy as np
 
         M = np.asarray(T, float)
-        if np.abs(M[:3, 3]).max() > 20:
-            raise ValueError("its translation must be within ±20 m")
+        if np.abs(M[:3, 3]).max() > MAX_WORLD:
+            raise ValueError(f"its translation must be within ±{MAX_WORLD:g} m")
         if not (np.allclose(M[3], [0, 0, 0, 1]) and np.allclose(M[:3, :3] @ M[:3, :3].T, np.eye(3), atol=1e-4)
                 and np.linalg.det(M[:3, :3]) > 0):
             raise ValueError("it must be a rigid transform: a rotation (orthonormal, det +1) and a last row 0 0 0 1")

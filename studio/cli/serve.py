@@ -44,19 +44,25 @@ def api(ctx: typer.Context, host: Optional[str] = typer.Option(None, help="inter
         workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)"),
         job_timeout: Optional[float] = typer.Option(None, help=JOB_TIMEOUT_HELP)) -> None:
     """Serve the REST API alone (uvicorn). Settings also come from HSTUDIO_* variables (docs/api.md)."""
-    import uvicorn
-
     from ..api import create_app
+    from ..serving.launch import api_server
+    from ..serving.stopping import Stopper
 
     settings = server_settings(host=host, port=port, data_dir=data_dir, workers=workers, job_timeout=job_timeout)
     services = server_services(ctx, settings)
     console.print(f"Handover Studio API on [bold]http://{settings.host}:{settings.port}/api/v1[/] "
                   f"(docs: http://{settings.host}:{settings.port}/docs; data: {settings.data_dir.resolve()}; "
                   f"workspace: {services.workspace.user})")
-    from ..api.http import ProblemH11Protocol
+    server = None
 
-    uvicorn.run(create_app(settings, services), host=settings.host, port=settings.port, log_level="warning",
-                http=ProblemH11Protocol)
+    def on_stop() -> None:
+        if server is not None:
+            server.should_exit = True
+
+    # SIGTERM / Ctrl+C: stopped within 2 s whatever is in flight; a second signal exits at once
+    server = api_server(create_app(settings, services), settings.host, settings.port,
+                        Stopper(on_stop, services.jobs.kill))
+    server.run()
 
 
 def serve(ctx: typer.Context, host: Optional[str] = typer.Option(None, help="interface for both servers (default 127.0.0.1)"),
@@ -66,10 +72,10 @@ def serve(ctx: typer.Context, host: Optional[str] = typer.Option(None, help="int
           workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)"),
           job_timeout: Optional[float] = typer.Option(None, help=JOB_TIMEOUT_HELP)) -> None:
     """Start the 3D studio and the REST API in one process (default robot, scene and objects)."""
-    import signal
-    import time
+    import threading
 
     from ..serving.launch import launch
+    from ..serving.stopping import Stopper
 
     settings = server_settings(host=host, port=api_port, data_dir=data_dir, workers=workers, job_timeout=job_timeout)
     services = server_services(ctx, settings)
@@ -82,15 +88,13 @@ def serve(ctx: typer.Context, host: Optional[str] = typer.Option(None, help="int
                   f"  web pages:  {api_url}/\n  REST API:   {api_url}/api/v1  (docs: {api_url}/docs)\n"
                   f"  data:       {settings.data_dir.resolve()}\n  workspace:  {services.workspace.user}\n"
                   "Ctrl+C stops.")
-    def _stop(signum, frame):  # SIGTERM (systemd, docker, kill) stops as Ctrl+C does: workers included
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, _stop)
-    try:
-        while True:
-            time.sleep(1)
-    except KeyboardInterrupt:
-        running.stop()
+    # SIGTERM (systemd, docker, kill) or Ctrl+C: both servers and every worker stopped within 2 s whatever
+    # is in flight (serving.stopping); a second signal exits at once
+    stop = threading.Event()
+    Stopper(stop.set, services.jobs.kill).install()
+    while not stop.wait(0.5):  # (a timed wait: the signal handler runs between the waits)
+        pass
+    running.stop()
 
 
 def version() -> None:

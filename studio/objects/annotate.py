@@ -84,11 +84,11 @@ def save_to_workspace(obj: ObjectModel, workspace: Path | None = None) -> Path:
     if ws is None:
         raise ConfigError("no workspace to save the object in: start the studio with --workspace DIR")
     folder = Path(ws) / "objects" / obj.name
-    folder.mkdir(parents=True, exist_ok=True)
     data = obj.annotation_dict()
+    validate_model(Annotation, data, f"{obj.name}: object.yaml", error=AnnotationError)  # (before anything is written)
+    folder.mkdir(parents=True, exist_ok=True)
     if obj.folder is not None and obj.mesh_file and Path(obj.folder).resolve() != folder.resolve():
         shutil.copyfile(Path(obj.folder) / obj.mesh_file, folder / obj.mesh_file)
-    validate_model(Annotation, data, f"{obj.name}: object.yaml", error=AnnotationError)
     path = folder / "object.yaml"
     atomic_write_text(path, "# annotated in the studio (docs/objects.md)\n" + yaml.safe_dump(data, sort_keys=False))
     return path

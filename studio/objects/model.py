@@ -23,29 +23,22 @@ from ..config import PlannerConfig, load_planner_config, read_yaml_mapping, vali
 from ..errors import AnnotationError, MeshError, StudioError, UnknownNameError
 from ..fileio import atomic_write_text
 from ..geometry import points_in_obb, rpy_to_matrix, unit
-from ..schema import Pos, Strict, Vec3
+from ..schema import MAX_LIST, Angle, Coord, Size3, Strict, Vec3
 from ..workspace import Workspace, inside, named
 from .meshio import MESH_SUFFIXES, read_mesh_file
 
 ROLES = ("receiver", "hazard", "functional", "robot")
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
-MAX_PART = 10.0  # [m] a part's centre coordinates and sizes, at most (an object is at most 2 m)
-
-
 class PartSpec(Strict):
+    """An oriented box in the mesh frame [m]: centre within ±MAX_OBJECT, sizes MIN_EXTENT..MAX_EXTENT
+    (``studio.schema``: the zones' ranges, so a part a zone became is one too)."""
+
     name: str = Field(min_length=1)
     role: Literal["receiver", "hazard", "functional", "robot"]
-    center: Vec3
-    size: tuple[Pos, Pos, Pos]
-    rpy: Vec3 = (0.0, 0.0, 0.0)
-
-    @field_validator("center", "size")
-    @classmethod
-    def _in_range(cls, v):
-        if max(abs(float(c)) for c in v) > MAX_PART:
-            raise ValueError(f"must be within ±{MAX_PART:g} m (the object frame is in metres)")
-        return v
+    center: tuple[Coord, Coord, Coord]
+    size: Size3
+    rpy: tuple[Angle, Angle, Angle] = (0.0, 0.0, 0.0)
 
 
 class AxesSpec(Strict):
@@ -77,7 +70,7 @@ class Annotation(Strict):
     mass: Annotated[float, Field(gt=0, le=1000, strict=True, allow_inf_nan=False)] | None = None
     axes: AxesSpec = AxesSpec()
     etiquette: EtiquetteSpec = EtiquetteSpec()
-    parts: list[PartSpec] = []
+    parts: list[PartSpec] = Field([], max_length=MAX_LIST)
 
 
 @dataclass(frozen=True, eq=False)
@@ -331,6 +324,6 @@ def save_annotation(obj: ObjectModel, extra_parts: list[Part] | tuple[Part, ...]
             raise AnnotationError(f"a part named {part.name!r} exists already; zone names must be unique")
         names.add(part.name)
         data["parts"].append(part.to_spec())
-    Annotation.model_validate(data)  # never write a file we could not read back
+    validate_model(Annotation, data, path, error=AnnotationError)  # never write a file we could not read back
     atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
     return path

@@ -354,6 +354,10 @@ def write_draft(d: Draft, folder: Path, overwrite: bool = False) -> Path:
     target = folder / "robot.yaml"
     if target.exists() and not overwrite:
         raise ConfigError(f"{target} exists; pass --force to replace it")
+    from ..config import validate_model
+    from .spec import RobotSpec
+
+    validate_model(RobotSpec, d.yaml, target)  # every number within what a robot.yaml may hold, before anything is written
     folder.mkdir(parents=True, exist_ok=True)
     for rel, src in d.copies.items():
         dst = folder / rel

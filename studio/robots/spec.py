@@ -2,7 +2,8 @@
 
 Two kinds: ``dh`` (arms given by DH tables on a fixed torso; nothing beyond the default install) and
 ``urdf`` (a URDF from a package folder, with per-arm base and tip links). Angles in radians,
-lengths in metres, poses as ``{xyz, rpy}`` with rpy extrinsic x-y-z (as in URDF).
+lengths in metres, poses as ``{xyz, rpy}`` with rpy extrinsic x-y-z (as in URDF). Every number is
+bounded by ``studio.schema``'s ranges (what the planner accepts): a robot.yaml that loads can be planned with.
 """
 
 from __future__ import annotations
@@ -13,16 +14,16 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from ..config import read_yaml_mapping, validate_model
-from ..schema import F, NonNeg, Pos, PoseSpec, Strict
+from ..schema import MAX_LIST, Angle, Extent, JointValue, Length, PoseSpec, Rate, Size3, Strict, WorldCoord
 
 
 class ShapeSpec(Strict):
     """A collision primitive in a link's (DH: a joint's) frame."""
 
     shape: Literal["box", "capsule", "sphere", "cylinder"]
-    size: tuple[Pos, Pos, Pos] | None = None  # box full extents
-    radius: Pos | None = None  # capsule, sphere, cylinder
-    length: Pos | None = None  # capsule / cylinder along its local z (between the cap centres)
+    size: Size3 | None = None  # box full extents
+    radius: Extent | None = None  # capsule, sphere, cylinder
+    length: Extent | None = None  # capsule / cylinder along its local z (between the cap centres)
     pose: PoseSpec = PoseSpec()
 
     @model_validator(mode="after")
@@ -39,15 +40,15 @@ class DHRow(Strict):
     """One revolute joint. Standard DH: T = Rz(q + theta) Tz(d) Tx(a) Rx(alpha).
     Modified (Craig): T = Rx(alpha) Tx(a) Rz(q + theta) Tz(d)."""
 
-    a: F = 0.0
-    alpha: F = 0.0
-    d: F = 0.0
-    theta: F = 0.0  # offset added to q
-    lower: F
-    upper: F
-    velocity: Pos = 2.0  # rad/s
-    acceleration: Pos = 8.0  # rad/s^2
-    radius: NonNeg = 0.0  # capsule over the link (0: none)
+    a: WorldCoord = 0.0  # [m]
+    alpha: Angle = 0.0  # [rad]
+    d: WorldCoord = 0.0  # [m]
+    theta: Angle = 0.0  # offset added to q
+    lower: JointValue
+    upper: JointValue
+    velocity: Rate = 2.0  # rad/s
+    acceleration: Rate = 8.0  # rad/s^2
+    radius: Length = 0.0  # capsule over the link (0: none)
 
     @model_validator(mode="after")
     def _limits(self):
@@ -64,27 +65,27 @@ class URDFGripperSpec(Strict):
     joint: str
     fingers: tuple[str, str]
     palm: str | None = None
-    pad_length: Pos = 0.018  # [m] contact region at the fingertip (at most the finger's length)
-    clearance: NonNeg = 0.004  # [m] extra opening per side while approaching
-    payload: Pos = 1.0  # [kg]
+    pad_length: Extent = 0.018  # [m] contact region at the fingertip (at most the finger's length)
+    clearance: Length = 0.004  # [m] extra opening per side while approaching
+    payload: Rate = 1.0  # [kg]
 
 
 class ArmSpec(Strict):
     gripper: str | URDFGripperSpec = "parallel_85"  # a gripper name, a YAML path, or the URDF's fingers
     tcp: PoseSpec | None = None  # tool frame relative to the DH flange / the URDF tip link (default:
     # identity; with the URDF's fingers, measured between their pads)
-    home: list[F] | None = None  # joint values; default: mid-limits
+    home: list[JointValue] | None = Field(None, max_length=MAX_LIST)  # joint values; default: mid-limits
     # dh
     mount: PoseSpec | None = None  # first joint's frame in the torso frame
     convention: Literal["standard", "modified"] = "standard"
-    dh: list[DHRow] | None = None
+    dh: list[DHRow] | None = Field(None, max_length=MAX_LIST)
     flange: PoseSpec = PoseSpec()  # after the last DH row (modified DH's closing row)
-    hand: list[ShapeSpec] = []  # extra collision shapes on the last joint (wrist, gripper body)
+    hand: list[ShapeSpec] = Field([], max_length=MAX_LIST)  # extra collision shapes on the last joint (wrist, gripper body)
     # urdf
     base: str | None = None  # URDF link the chain starts from
     tip: str | None = None  # URDF link the chain ends at (the TCP is tcp relative to it)
-    acceleration: Pos = 8.0  # rad/s^2, URDF has none
-    collision_links: list[str] | None = None  # default: the links of the chain below the base
+    acceleration: Rate = 8.0  # rad/s^2, URDF has none
+    collision_links: list[str] | None = Field(None, max_length=4 * MAX_LIST)  # default: the links of the chain below the base
 
 
 class URDFSource(Strict):
@@ -102,15 +103,15 @@ class RobotSpec(Strict):
     description: str = ""
     kind: Literal["dh", "urdf"]
     base: PoseSpec = PoseSpec()  # default pose of the robot's root in the world (scenes override)
-    arms: dict[str, ArmSpec] = Field(min_length=1)
+    arms: dict[str, ArmSpec] = Field(min_length=1, max_length=8)
     # dh: fixed body parts (torso, head, base) in the root frame
-    body: dict[str, list[ShapeSpec]] = {}
+    body: dict[str, list[ShapeSpec]] = Field({}, max_length=MAX_LIST)
     # urdf
     urdf: URDFSource | None = None
-    lock: dict[str, F] = {}  # joints outside the arms, held at these values (default 0, clipped)
-    body_links: list[str] = []  # fixed links that collide with the arms (torso, pedestal, head)
-    shapes: dict[str, list[ShapeSpec]] = {}  # replace a link's URDF collision by these shapes
-    allow_contact: list[tuple[str, str]] = []  # link/part pairs never checked against each other
+    lock: dict[str, JointValue] = Field({}, max_length=4 * MAX_LIST)  # joints outside the arms, held at these values (default 0, clipped)
+    body_links: list[str] = Field([], max_length=4 * MAX_LIST)  # fixed links that collide with the arms (torso, pedestal, head)
+    shapes: dict[str, list[ShapeSpec]] = Field({}, max_length=4 * MAX_LIST)  # replace a link's URDF collision by these shapes
+    allow_contact: list[tuple[str, str]] = Field([], max_length=16 * MAX_LIST)  # link/part pairs never checked against each other
 
     @model_validator(mode="after")
     def _kind(self):

@@ -137,9 +137,10 @@ class PlanJobs:
     """
 
     def __init__(self, store: DataStore, workers: int = 2, queue_size: int = 16, start_method: str | None = None,
-                 resume: bool = True, timeout: float | None = 120.0):
+                 resume: bool = True, timeout: float | None = 120.0, task=None):
         self.store, self.workers, self.queue_size = store, max(1, int(workers)), max(0, int(queue_size))
         self.timeout = float(timeout) if timeout else None  # [s] wall-clock limit per job (None: none)
+        self.task = task or run_plan_job  # what a worker runs for a job: run_plan_job's signature (a test's stand-in)
         method = start_method or ("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
         self._ctx = mp.get_context(method)
         self._lock = threading.Lock()
@@ -172,6 +173,10 @@ class PlanJobs:
         return max(1, math.ceil(mean * max(1, pending - self.limit + 1) / self.workers))
 
     def submit(self, request: dict) -> str:
+        with self.store.names_lock:  # (no delete of the object between its check and the record)
+            return self._submit(request)
+
+    def _submit(self, request: dict) -> str:
         self.store.object_ref(request["object"])  # unknown names fail now, not in a worker
         job_id = uuid.uuid4().hex
         with self._lock:
@@ -193,7 +198,7 @@ class PlanJobs:
         def on_done(f: Future) -> None:
             self._done(job_id, request, f, t0)
 
-        fut = self._pool.submit(run_plan_job, str(self.store.root), job_id, request, self.store.workspace,
+        fut = self._pool.submit(self.task, str(self.store.root), job_id, request, self.store.workspace,
                                 timeout=self.timeout, on_stage=on_stage)
         self._active[job_id] = fut
         fut.add_done_callback(on_done)
@@ -217,6 +222,10 @@ class PlanJobs:
                     self._active.pop(job_id, None)
                 return
             out = {"error": "the worker process died while planning (out of memory or killed)"}
+        except MemoryError:  # (raised in the worker, which lives on: its task's memory is freed)
+            out = {"error": "out of memory while planning (MemoryError in the worker): the object or the request "
+                            "needs more memory than the worker has; try a simpler mesh (fewer faces) or a server "
+                            "with more memory"}
         except Exception as exc:  # noqa: BLE001 - a bug in the planner: the job records it, the server lives
             out = {"error": f"internal error while planning: {type(exc).__name__}"}
         try:
@@ -264,6 +273,13 @@ class PlanJobs:
                     return self.get(job_id)
             time.sleep(0.02)
         raise TimeoutError(f"plan job {job_id} not finished after {timeout} s")
+
+    def kill(self) -> None:
+        """Kill the workers now (a forced exit: ``serving.stopping``); their jobs stay unfinished in their
+        records and the next server runs them again."""
+        with self._lock:
+            self._closed = True
+        self._pool.kill()
 
     def shutdown(self, wait: bool = False) -> None:
         """Stop the pool. Without ``wait`` the workers are terminated (a job they were running stays

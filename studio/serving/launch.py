@@ -15,6 +15,7 @@ from ..api.app import services_for
 from ..api.http import ProblemH11Protocol
 from ..viewer.server import Studio
 from .services import Services
+from .stopping import HTTP_GRACE, Stopper
 
 if TYPE_CHECKING:
     import uvicorn
@@ -55,11 +56,26 @@ def launch(settings: Settings, *, studio_port: int = 8080, default_object: str =
     return Launched(studio, app, api_url, api, thread)
 
 
-def _start_api(app, host: str, port: int, timeout: float = 30.0):
-    """uvicorn serving ``app`` in a daemon thread, once it listens: (server, thread, its URL)."""
+def api_server(app, host: str, port: int, stopper: Stopper | None = None) -> uvicorn.Server:
+    """The uvicorn server of ``app``: open requests are cancelled ``stopping.HTTP_GRACE`` s after
+    a stop begins; run in the main thread, its SIGTERM and SIGINT go to ``stopper`` (a second one,
+    or the deadline, forces the exit)."""
     import uvicorn
 
-    server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="warning", http=ProblemH11Protocol))
+    class Server(uvicorn.Server):
+        def handle_exit(self, sig, frame) -> None:  # (uvicorn's: only a second Ctrl+C forced an exit)
+            if stopper is None:
+                super().handle_exit(sig, frame)
+            else:
+                stopper.handle(sig, frame)
+
+    return Server(uvicorn.Config(app, host=host, port=port, log_level="warning", http=ProblemH11Protocol,
+                                 timeout_graceful_shutdown=HTTP_GRACE))
+
+
+def _start_api(app, host: str, port: int, timeout: float = 30.0):
+    """uvicorn serving ``app`` in a daemon thread, once it listens: (server, thread, its URL)."""
+    server = api_server(app, host, port)
     thread = threading.Thread(target=server.run, daemon=True, name="api")
     thread.start()
     t_end = time.monotonic() + timeout

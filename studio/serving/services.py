@@ -34,6 +34,12 @@ class JobPool:
         """The pool if it runs, without starting it."""
         return self._jobs
 
+    def kill(self) -> None:
+        """Kill the pool's workers at once, without joining (``serving.stopping``: a forced exit)."""
+        jobs = self._jobs
+        if jobs is not None:
+            jobs.kill()
+
     def shutdown(self) -> None:
         with self._lock:
             if self._jobs is not None:

@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import json
 import re
+import threading
 import time
 import uuid
 from pathlib import Path
 
 import yaml
 
-from ..config import PlannerConfig, load_planner_config, yaml_load
+from ..config import PlannerConfig, load_planner_config, read_yaml_mapping, yaml_load
 from ..errors import AnnotationError, ConfigError, MeshError, StudioError, UnknownNameError
 from ..fileio import atomic_write_text
 from ..objects.model import ObjectModel, list_objects, load_object
@@ -52,6 +53,10 @@ class DataStore:
         self.root = Path(root).resolve()
         self.config = config or load_planner_config()
         self.workspace = current(workspace)  # where library and workspace names are looked up
+        # held while a job is accepted (its names checked, its record written) and while a name is
+        # deleted or renamed (checked against the unfinished jobs' records): no job is accepted for an
+        # object, robot or scene that goes in between
+        self.names_lock = threading.RLock()
         for sub in ("objects", "zones", "plans", "jobs"):
             (self.root / sub).mkdir(parents=True, exist_ok=True)
 
@@ -62,7 +67,10 @@ class DataStore:
         return list(dict.fromkeys(list_objects(workspace=self.workspace) + self.uploaded_names()))
 
     def uploaded_names(self) -> list[str]:
-        return sorted(p.parent.name for p in (self.root / "objects").glob("*/object.yaml"))
+        """The uploads: folders of objects/ with an object.yaml whose name is a valid one — never an
+        upload's temporary (``.<name>.<ns>.tmp``, which a killed upload leaves until a restart)."""
+        return sorted(p.parent.name for p in (self.root / "objects").glob("*/object.yaml")
+                      if NAME_RE.fullmatch(p.parent.name))
 
     def is_uploaded(self, name: str) -> bool:
         return NAME_RE.fullmatch(name or "") is not None and (self.root / "objects" / name / "object.yaml").is_file()
@@ -164,9 +172,11 @@ class DataStore:
             load_object(check, config=self.config, cache=False)
         finally:
             check.unlink(missing_ok=True)
-        if new != name:
-            folder = self._rename(name, new)
-        atomic_write_text(folder / "object.yaml", yaml.safe_dump(data, sort_keys=False))
+        with self.names_lock:
+            if new != name:
+                self.refuse_if_needed("objects", name, "renamed")
+                folder = self._rename(name, new)
+            atomic_write_text(folder / "object.yaml", yaml.safe_dump(data, sort_keys=False))
         return load_object(folder / "object.yaml", config=self.config)
 
     def _check_free(self, new: str) -> None:
@@ -187,15 +197,70 @@ class DataStore:
         return folder
 
     def delete_object(self, name: str) -> None:
-        if not self.is_uploaded(name):
-            if name in list_objects(workspace=self.workspace):
-                raise ConflictError(f"{name!r} is a library object; only uploads can be deleted")
-            raise UnknownNameError("uploaded object", str(name)[:80], self.uploaded_names())
-        folder = self.root / "objects" / name
-        for f in folder.glob("*"):
-            f.unlink()
-        folder.rmdir()
-        (self.root / "zones" / f"{name}.json").unlink(missing_ok=True)
+        """Delete an upload (its folder and zones). ConflictError naming the jobs when a queued or
+        running plan job needs it (``refuse_if_needed``)."""
+        with self.names_lock:
+            if not self.is_uploaded(name):
+                if name in list_objects(workspace=self.workspace):
+                    raise ConflictError(f"{name!r} is a library object; only uploads can be deleted")
+                raise UnknownNameError("uploaded object", str(name)[:80], self.uploaded_names())
+            self.refuse_if_needed("objects", name, "deleted")
+            folder = self.root / "objects" / name
+            for f in folder.glob("*"):
+                f.unlink()
+            folder.rmdir()
+            (self.root / "zones" / f"{name}.json").unlink(missing_ok=True)
+
+    def delete_bundle(self, kind: str, name: str) -> None:
+        """Delete a workspace robot or scene (``bundles.delete``), refused (ConflictError naming the
+        jobs) while a queued or running plan job needs it."""
+        from .bundles import delete
+
+        with self.names_lock:
+            if kind in ("robots", "scenes") and name in self.workspace.named(kind, only="workspace"):
+                self.refuse_if_needed(kind, name, "deleted")
+            delete(kind, name, self.workspace)
+
+    def jobs_needing(self, kind: str, name: str) -> list[str]:
+        """The ids of the unfinished (queued or running) plan jobs whose request needs object, robot or
+        scene ``name`` (``kind``: 'objects', 'robots', 'scenes'); a job without a robot needs its
+        scene's. A record a stopped server left unfinished counts: the next server runs it again."""
+        scene_robot: dict[str, str | None] = {}
+
+        def robot_of(scene: str) -> str | None:
+            if scene not in scene_robot:
+                entry = self.workspace.named("scenes").get(scene)
+                try:
+                    robot = read_yaml_mapping(entry[1], "scene").get("robot") if entry else None
+                    scene_robot[scene] = robot.get("name", "humanoid") if isinstance(robot, dict) else "humanoid"
+                except (StudioError, OSError):
+                    scene_robot[scene] = None
+            return scene_robot[scene]
+
+        out = []
+        for p in (self.root / "jobs").glob("*.json"):
+            try:
+                rec = json.loads(p.read_text())
+            except (OSError, ValueError):
+                continue
+            req = rec.get("request") or {}
+            if rec.get("state") not in ("queued", "running") or not isinstance(req, dict):
+                continue
+            scene = str(req.get("scene") or "default")
+            needs = {"objects": req.get("object") == name, "scenes": scene == name,
+                     "robots": (req.get("robot") or robot_of(scene)) == name}[kind]
+            if needs:
+                out.append(str(rec.get("id") or p.stem))
+        return sorted(out)
+
+    def refuse_if_needed(self, kind: str, name: str, what: str = "deleted") -> None:
+        """ConflictError naming the unfinished jobs that need ``name`` (``jobs_needing``)."""
+        ids = self.jobs_needing(kind, name)
+        if ids:
+            shown = ", ".join(ids[:5]) + (f" and {len(ids) - 5} more" if len(ids) > 5 else "")
+            raise ConflictError(f"{kind[:-1]} {name!r} cannot be {what} while {len(ids)} plan job(s) that need it "
+                                f"are queued or running: {shown}; wait for them to finish (GET /api/v1/plans/<id>) "
+                                "and try again")
 
     # ---- zones ------------------------------------------------------------------------------
     def zones(self, name: str) -> list[Zone]:
@@ -207,6 +272,7 @@ class DataStore:
 
     def set_zones(self, name: str, zones: list[Zone]) -> list[Zone]:
         self.object_ref(name)
+        zones = [Zone.from_dict(z.to_dict()) for z in zones]  # every number within a zone's ranges, before it is kept
         names = [z.name for z in zones]
         if len(set(names)) != len(names):
             raise StudioError("zone names must be unique; repeated: "

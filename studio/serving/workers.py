@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import queue
 import threading
 import time
@@ -47,11 +48,36 @@ class _Task:
     renew: Optional[str] = None
 
 
-def _worker_main(conn, initializer, initargs) -> None:
+def _watch_parent(server_pid: int, interval: float = 0.2) -> None:
+    """In a worker: a daemon thread that ends the process once the server process ``server_pid`` is
+    gone (or this worker's parent, the forkserver, is), even in the middle of a task — no worker
+    outlives its server, whether it stopped, was killed (SIGKILL) or forced its exit."""
+    parent = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(interval)  # (a poll: there is no portable event for another process's end)
+            try:
+                os.kill(server_pid, 0)
+                gone = os.getppid() != parent
+            except ProcessLookupError:
+                gone = True
+            except OSError:
+                gone = False
+            if gone:
+                os._exit(0)
+
+    threading.Thread(target=watch, name="hstudio-watch-server", daemon=True).start()
+
+
+def _worker_main(conn, initializer, initargs, server_pid: int | None = None) -> None:
     """A worker: warm up, say ready, then run (fn, args) messages until the pipe closes, sending
-    ('stage', name) as the task announces them and ('ok', result) or ('raise', exception)."""
+    ('stage', name) as the task announces them and ('ok', result) or ('raise', exception). It ends
+    by itself when ``server_pid`` ends (``_watch_parent``)."""
     from . import progress
 
+    if server_pid is not None:
+        _watch_parent(server_pid)
     if initializer is not None:
         initializer(*initargs)
     try:
@@ -108,7 +134,8 @@ class _Slot(threading.Thread):
 
     def _spawn(self) -> None:
         parent, child = self.pool.ctx.Pipe()
-        p = self.pool.ctx.Process(target=_worker_main, args=(child, self.pool.initializer, self.pool.initargs),
+        p = self.pool.ctx.Process(target=_worker_main, args=(child, self.pool.initializer, self.pool.initargs,
+                                                             os.getpid()),
                                   name=f"hstudio-worker-{self.index}", daemon=True)
         p.start()
         child.close()
@@ -211,6 +238,17 @@ class WorkerPool:
     def processes(self) -> list:
         """The worker processes alive now."""
         return [s.proc for s in self._slots if s.proc is not None and s.proc.is_alive()]
+
+    def kill(self) -> None:
+        """Kill every worker process now (SIGKILL, no joins, no waiting): a forced exit of the server."""
+        self.closed = True
+        for s in self._slots:
+            p = s.proc
+            if p is not None and p.pid is not None:
+                try:
+                    os.kill(p.pid, 9)
+                except OSError:
+                    pass
 
     def shutdown(self, wait: bool = False) -> None:
         """Stop taking tasks. ``wait``: finish the queued ones first; else cancel them and stop the

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..config import read_yaml_mapping
+from ..config import read_yaml_mapping, validate_model
 from ..errors import ConfigError, StudioError
 from ..fileio import atomic_write_text
 from ..geometry import make_T, matrix_to_rpy
@@ -27,7 +27,13 @@ def spec_of(scene: Scene) -> tuple[SceneSpec, Path]:
     if scene.source is None:
         raise StudioError(f"scene {scene.name!r} has no file to edit")
     path = Path(scene.source)
-    return SceneSpec.model_validate(read_yaml_mapping(path, "scene")), path.parent
+    return _spec(read_yaml_mapping(path, "scene"), path), path.parent
+
+
+def _spec(data: dict, source="the edited scene") -> SceneSpec:
+    """``data`` as a scene spec, or ConfigError naming each field that is out of its range (what a
+    scene file may hold: ``studio.schema``'s ranges) — an edit is refused before it is applied or saved."""
+    return validate_model(SceneSpec, data, source, f"valid keys: {', '.join(SceneSpec.model_fields)}")
 
 
 def _pose(T: np.ndarray) -> dict:
@@ -51,25 +57,25 @@ def with_object(spec: SceneSpec, names: list[str], instance: str, ref: str | Non
         objects[k] = {"name": instance, "object": ref or objects[k]["object"], "pose": pose}
     else:
         objects.append({"name": instance, "object": ref or instance, "pose": pose})
-    return SceneSpec.model_validate({**spec.model_dump(exclude_none=True), "objects": objects})
+    return _spec({**spec.model_dump(exclude_none=True), "objects": objects})
 
 
 def without_object(spec: SceneSpec, names: list[str], instance: str) -> SceneSpec:
     if instance not in names:
         raise StudioError(f"the scene has no object {instance!r}")
     objects = [o.model_dump(exclude_none=True) for o, n in zip(spec.objects, names) if n != instance]
-    return SceneSpec.model_validate({**spec.model_dump(exclude_none=True), "objects": objects})
+    return _spec({**spec.model_dump(exclude_none=True), "objects": objects})
 
 
 def with_person(spec: SceneSpec, xy, facing_deg: float) -> SceneSpec:
     human = {**spec.human.model_dump(), "position": [float(xy[0]), float(xy[1])], "facing": float(facing_deg)}
-    return SceneSpec.model_validate({**spec.model_dump(exclude_none=True), "human": human})
+    return _spec({**spec.model_dump(exclude_none=True), "human": human})
 
 
 def with_robot(spec: SceneSpec, robot) -> SceneSpec:
     """The robot (a loaded ``Robot``) where it stands now (its base pose)."""
-    return SceneSpec.model_validate({**spec.model_dump(exclude_none=True),
-                                     "robot": {"name": robot.name, "base": _pose(np.asarray(robot.base, float))}})
+    return _spec({**spec.model_dump(exclude_none=True),
+                  "robot": {"name": robot.name, "base": _pose(np.asarray(robot.base, float))}})
 
 
 def free_spot(scene: Scene, model, step: float = 0.04) -> np.ndarray:
@@ -123,6 +129,7 @@ def save_scene(spec: SceneSpec, folder: Path, name: str, overwrite: bool = False
         raise StudioError(f"the workspace has a scene {name!r} already; choose another name or overwrite it")
     data = spec.model_dump(exclude_none=True)
     data["name"] = name
+    _spec(data, f"scene {name!r}")  # every number within the ranges a scene file may hold, before anything is written
     target.mkdir(parents=True, exist_ok=True)
     for ob in data.get("obstacles", []):
         if ob.get("mesh"):

@@ -11,6 +11,7 @@ import numpy as np
 
 from ..errors import StudioError
 from ..objects.model import Part
+from ..schema import MAX_ANGLE, MAX_EXTENT, MAX_OBJECT, MIN_EXTENT
 
 ZONE_SHAPES = ("box", "sphere")
 
@@ -50,10 +51,16 @@ class Zone:
         vals = [*d["center"], *d.get("size", (0, 0, 0)), d.get("radius", 0.0), *d.get("rpy", (0, 0, 0))]
         if not np.all(np.isfinite(np.asarray(vals, float))):
             raise StudioError(f"zone {d.get('name')!r}: every number must be finite")
-        if shape == "sphere" and not d.get("radius", 0) > 0:
-            raise StudioError(f"zone {d.get('name')!r}: a sphere needs a radius > 0 [m]")
-        if shape == "box" and not (len(d.get("size", ())) == 3 and min(d["size"]) > 0):
-            raise StudioError(f"zone {d.get('name')!r}: a box needs size [x, y, z] > 0 [m]")
+        if shape == "sphere" and not MIN_EXTENT <= d.get("radius", 0) <= MAX_EXTENT:
+            raise StudioError(f"zone {d.get('name')!r}: radius: a sphere needs a radius of {MIN_EXTENT:g}..{MAX_EXTENT:g} m")
+        if shape == "box" and not (len(d.get("size", ())) == 3
+                                   and MIN_EXTENT <= min(d["size"]) and max(d["size"]) <= MAX_EXTENT):
+            raise StudioError(f"zone {d.get('name')!r}: size: a box needs size [x, y, z], each {MIN_EXTENT:g}.."
+                              f"{MAX_EXTENT:g} m")
+        if len(d["center"]) != 3 or np.abs(np.asarray(d["center"], float)).max() > MAX_OBJECT:
+            raise StudioError(f"zone {d.get('name')!r}: center: three coordinates within ±{MAX_OBJECT:g} m (the object frame)")
+        if len(d.get("rpy", (0, 0, 0))) != 3 or np.abs(np.asarray(d.get("rpy", (0, 0, 0)), float)).max() > MAX_ANGLE:
+            raise StudioError(f"zone {d.get('name')!r}: rpy: three angles within ±{MAX_ANGLE:g} rad")
         return Zone(str(d["name"]), shape, tuple(map(float, d["center"])), tuple(map(float, d.get("size", (0, 0, 0)))),
                     float(d.get("radius", 0.0)), tuple(map(float, d.get("rpy", (0, 0, 0)))))
 

@@ -79,13 +79,15 @@ def upload_scene(store: StoreDep,
 
 @router.delete("/robots/{name}", tags=["robots"], status_code=204, responses=responses(404, 409, 500))
 def delete_robot(name: str, store: StoreDep) -> Response:
-    """Remove a robot from the workspace (built-in robots cannot be removed)."""
-    bundles.delete("robots", name, store.workspace)
+    """Remove a robot from the workspace (built-in robots cannot be removed; 409 naming the plan jobs
+    while queued or running ones need it)."""
+    store.delete_bundle("robots", name)
     return Response(status_code=204)
 
 
 @router.delete("/scenes/{name}", tags=["scenes"], status_code=204, responses=responses(404, 409, 500))
 def delete_scene(name: str, store: StoreDep) -> Response:
-    """Remove a scene from the workspace (built-in scenes cannot be removed)."""
-    bundles.delete("scenes", name, store.workspace)
+    """Remove a scene from the workspace (built-in scenes cannot be removed; 409 naming the plan jobs
+    while queued or running ones need it)."""
+    store.delete_bundle("scenes", name)
     return Response(status_code=204)

@@ -85,6 +85,7 @@ def upload_object(store: StoreDep,
 
 @router.delete("/objects/{name}", status_code=204, responses=responses(404, 409, 500))
 def delete_object(name: str, store: StoreDep) -> Response:
-    """Delete an uploaded object (library objects cannot be deleted)."""
+    """Delete an uploaded object (library objects cannot be deleted; 409 naming the plan jobs while
+    queued or running ones need it)."""
     store.delete_object(name)
     return Response(status_code=204)
