@@ -140,12 +140,9 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
-@pytest.mark.parametrize("command", ["serve", "api"])
-def test_sigterm_stops_the_server_and_every_worker(tmp_path, command):
-    """``hstudio serve`` / ``api`` with its plan workers busy: SIGTERM ends the server and no worker
-    process is left (before, 3-4 stayed alive, one on its job)."""
-    import os
-    import signal
+def _start_busy(tmp_path, command: str):
+    """``hstudio serve`` / ``api`` on a fresh data folder with 2 workers, each planning an H2G2 job
+    (running, in flight): (the process, its worker pids, the API url)."""
     import subprocess
     import sys
 
@@ -155,18 +152,102 @@ def test_sigterm_stops_the_server_and_every_worker(tmp_path, command):
             else ["api", "--port", str(api_port)])
     proc = subprocess.Popen([hstudio, *args, "--data-dir", str(tmp_path / "data"), "--workers", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=tmp_path)
+    url = f"http://127.0.0.1:{api_port}/api/v1"
+    wait_until(lambda: httpx.get(f"{url}/health", timeout=2).status_code == 200, timeout=120, interval=0.2,
+               ignore=(httpx.HTTPError,), what=f"hstudio {command} to answer /health")
+    for obj in ("mug", "hammer", "tv_remote"):
+        assert httpx.post(f"{url}/plans", json={"object": obj, "mode": "h2g2"}).status_code == 202
+    wait_until(lambda: any(j["state"] == "running" and j.get("stage") for j in httpx.get(f"{url}/plans").json()),
+               timeout=120, interval=0.1, what="a plan job running in a worker (in flight)")
+    workers = wait_until(lambda: w if len(w := _descendants(proc.pid)) >= 3 else None, interval=0.1,
+                         what="the forkserver and 2 workers")
+    return proc, workers, url
+
+
+STOP_BUDGET = 2.0  # [s] the promise: SIGTERM stops the server and every worker within this, whatever is in flight
+
+
+def _slow_upload(url: str):
+    """A request in flight that does not end by itself: an upload whose body is never finished."""
+    import socket as so
+
+    host, port = url.removeprefix("http://").split("/")[0].split(":")
+    s = so.create_connection((host, int(port)), timeout=30)
+    s.sendall(f"POST /api/v1/objects HTTP/1.1\r\nHost: {host}\r\nContent-Type: multipart/form-data; boundary=b\r\n"
+              f"Content-Length: 900000\r\n\r\n--b\r\n".encode())
+    return s
+
+
+def _listening(url: str) -> bool:
     try:
-        url = f"http://127.0.0.1:{api_port}/api/v1"
-        wait_until(lambda: httpx.get(f"{url}/health", timeout=2).status_code == 200, timeout=120, interval=0.2,
-                   ignore=(httpx.HTTPError,), what=f"hstudio {command} to answer /health")
-        for obj in ("mug", "hammer", "tv_remote"):
-            assert httpx.post(f"{url}/plans", json={"object": obj, "mode": "h2g2"}).status_code == 202
-        workers = wait_until(lambda: w if len(w := _descendants(proc.pid)) >= 3 else None, interval=0.1,
-                             what="the forkserver and 2 workers")
-        proc.send_signal(signal.SIGTERM)
+        httpx.get(f"{url}/health", timeout=1)
+    except httpx.ConnectError:
+        return False
+    except httpx.HTTPError:
+        return True
+    return True
+
+
+@pytest.mark.parametrize("command", ["serve", "api"])
+def test_sigterm_stops_the_server_and_every_worker(tmp_path, command):
+    """``hstudio serve`` / ``api`` with its plan workers busy on jobs in flight and an upload that never
+    ends: SIGTERM ends the server and every worker process within STOP_BUDGET (before: 40 s to more
+    than 5 min, and 3-4 workers stayed alive, one on its job); the jobs stay unfinished in their
+    records, for the next server."""
+    import json
+    import os
+    import signal
+
+    proc, workers, url = _start_busy(tmp_path, command)
+    try:
+        with _slow_upload(url):
+            t0 = time.monotonic()
+            proc.send_signal(signal.SIGTERM)
+            proc.wait(timeout=60)
+            wait_until(lambda: not [p for p in workers if _alive(p)], timeout=60, interval=0.02,
+                       what="every worker process to end with the server")
+            took = time.monotonic() - t0
+        assert took <= STOP_BUDGET, f"stopped in {took:.2f} s, over the promised {STOP_BUDGET} s"
+        jobs = [json.loads(p.read_text()) for p in (tmp_path / "data" / "jobs").glob("*.json")]
+        assert len(jobs) == 3 and not [j for j in jobs if j["state"] == "error"]  # none failed by the stop
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+
+
+@pytest.mark.parametrize("command", ["serve", "api"])
+def test_a_second_sigterm_exits_at_once(tmp_path, command):
+    """While the first SIGTERM's stop waits for an upload in flight, a second SIGTERM forces the exit
+    at once (status 128 + 15; before, it was ignored), workers included."""
+    import os
+    import signal
+
+    proc, workers, url = _start_busy(tmp_path, command)
+    try:
+        with _slow_upload(url):
+            proc.send_signal(signal.SIGTERM)
+            wait_until(lambda: not _listening(url), timeout=30, interval=0.02, what="the server to stop listening")
+            proc.send_signal(signal.SIGTERM)
+            proc.wait(timeout=60)
+            wait_until(lambda: not [p for p in workers if _alive(p)], timeout=60, interval=0.02,
+                       what="every worker process to end with the server")
+        assert proc.returncode == 128 + signal.SIGTERM, proc.returncode  # forced, not the graceful stop's 0
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+
+
+def test_workers_end_when_their_server_is_killed(tmp_path):
+    """SIGKILL of the server (no handler runs): its workers notice and end by themselves, jobs in flight."""
+    import os
+    import signal
+
+    proc, workers, _ = _start_busy(tmp_path, "api")
+    try:
+        os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=60)
-        wait_until(lambda: not [p for p in workers if _alive(p)], timeout=60, interval=0.1,
-                   what="every worker process to end with the server")
+        wait_until(lambda: not [p for p in workers if _alive(p)], timeout=30, interval=0.05,
+                   what="every worker process to end after its server was killed")
     finally:
         if proc.poll() is None:
             os.kill(proc.pid, signal.SIGKILL)

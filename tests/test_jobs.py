@@ -105,10 +105,12 @@ def test_shutdown_stops_a_hung_worker_at_once(pool):
     procs = pool.processes()
     assert procs
     stopper = threading.Thread(target=pool.shutdown, daemon=True)
+    t0 = time.monotonic()
     stopper.start()
     stopper.join(timeout=120)  # (shutdown waiting on the task would take its 600 s)
     assert not stopper.is_alive(), "shutdown waited for the hung task"
     assert not any(p.is_alive() for p in procs)
+    assert time.monotonic() - t0 <= 2.0  # the servers' promise (serving.stopping): stopped within 2 s
     with pytest.raises(WorkerDied):
         fut.result(timeout=10)
 

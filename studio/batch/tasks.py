@@ -132,20 +132,70 @@ def tasks_from(source: str | Path, robots=("humanoid",), scenes=("default",), mo
                           f"({', '.join(MANIFEST_SUFFIXES)}) or library names (mug,book)")
     else:
         rows = [{"object": n.strip()} for n in str(source).split(",") if n.strip()]
-    for r in rows:
+    seeds = tuple(seed_value(s, "--seeds") for s in seeds)
+    for k, r in enumerate(rows):
+        where = f"{src.name}: task {k + 1}" if src.is_file() else "the task"
         cls = str(r.get("class") or object_class(object_label(r["object"])))
-        given = r.get("placement")
-        T = None if given in (None, "") else tuple(tuple(float(x) for x in row)
-                                                   for row in (json.loads(given) if isinstance(given, str) else given))
+        T = placement_value(r.get("placement"), f"{where}: placement")
+        if r.get("mode") and r["mode"] not in MODES:
+            raise StudioError(f"{where}: mode: {str(r['mode'])[:40]!r} is not a mode; valid: {', '.join(MODES)}")
+        row_seed = None if str(r.get("seed", "")) == "" else seed_value(r["seed"], f"{where}: seed")
         for robot in ([r["robot"]] if r.get("robot") else robots):
             for scene in ([r["scene"]] if r.get("scene") else scenes):
                 for mode in ([r["mode"]] if r.get("mode") else modes):
-                    for seed in ([int(r["seed"])] if str(r.get("seed", "")) != "" else seeds):
+                    for seed in ([row_seed] if row_seed is not None else seeds):
                         out.append(Task(r["object"], robot, scene, mode, int(seed), T, cls))
     unique: dict[str, Task] = {}
     for t in out:
         unique.setdefault(t.id, t)  # (a task listed twice is planned once)
     return list(unique.values())
+
+
+MAX_SEED = 2**31 - 1  # the plan request's seed range (the API's PlanRequest: 0..2^31-1)
+
+
+def seed_value(value, where: str) -> int:
+    """A manifest's (or --seeds') seed as an int in 0..MAX_SEED, else StudioError naming ``where``
+    and what is valid (1e309 is infinity in YAML: no seed)."""
+    try:
+        f = float(value) if not isinstance(value, (int, bool)) else value
+        ok = not isinstance(value, bool) and f == f and abs(f) != float("inf") and float(f).is_integer()
+        seed = int(f) if ok else -1
+    except (TypeError, ValueError, OverflowError):
+        seed = -1
+    if not 0 <= seed <= MAX_SEED:
+        raise StudioError(f"{where}: {str(value)[:40]!r} is not a seed; valid: a whole number 0..{MAX_SEED}")
+    return seed
+
+
+def placement_value(given, where: str) -> tuple | None:
+    """A manifest's placement (a 4x4 T_world_object, as lists or as a JSON string) as a tuple of rows,
+    or None; StudioError naming ``where`` unless every number is finite and its translation within
+    ±MAX_WORLD m (the plan request's range)."""
+    from ..schema import MAX_WORLD
+
+    if given in (None, ""):
+        return None
+    try:
+        rows = json.loads(given) if isinstance(given, str) else given
+        T = tuple(tuple(float(x) for x in row) for row in rows)
+        ok = len(T) == 4 and all(len(row) == 4 for row in T)
+        finite = ok and all(abs(x) < float("inf") for row in T for x in row)
+    except (TypeError, ValueError, OverflowError):
+        ok = finite = False
+    if not (ok and finite and max(abs(T[i][3]) for i in range(3)) <= MAX_WORLD):
+        raise StudioError(f"{where}: not a pose; valid: a 4x4 matrix (rows of 4 finite numbers) whose translation "
+                          f"is within ±{MAX_WORLD:g} m")
+    return T
+
+
+def csv_cell(value):
+    """A value as a CSV cell that a spreadsheet shows as text: a string that begins with = + - @, a
+    tab or a carriage return is prefixed with a single quote (OWASP, CSV injection), so a manifest's
+    ``=HYPERLINK(...)`` is never a formula. Numbers are kept as they are."""
+    if isinstance(value, str) and value[:1] in ("=", "+", "-", "@", "\t", "\r"):
+        return "'" + value
+    return value
 
 
 def by_object(tasks: list[Task]) -> list[list[Task]]:
@@ -194,7 +244,7 @@ class Output:
         w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore")
         w.writeheader()
         for r in rows:
-            w.writerow({**r, "reason": str(r.get("reason", ""))[:300]})
+            w.writerow({k: csv_cell(v) for k, v in {**r, "reason": str(r.get("reason", ""))[:300]}.items()})
         atomic_write_text(self.root / "index.csv", buf.getvalue())
         return rows
 

@@ -48,7 +48,7 @@ def batch(ctx: typer.Context, source: str = typer.Argument(..., help="a folder o
     from ..batch.tasks import tasks_from
 
     try:
-        tasks = tasks_from(source, _list(robots), _list(scenes), _list(modes), tuple(int(s) for s in _list(seeds)))
+        tasks = tasks_from(source, _list(robots), _list(scenes), _list(modes), tuple(_list(seeds)))
     except (StudioError, OSError, ValueError) as exc:
         fail(StudioError(str(exc)))
     import re

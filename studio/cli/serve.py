@@ -60,9 +60,11 @@ def api(ctx: typer.Context, host: Optional[str] = typer.Option(None, help="inter
             server.should_exit = True
 
     # SIGTERM / Ctrl+C: stopped within 2 s whatever is in flight; a second signal exits at once
-    server = api_server(create_app(settings, services), settings.host, settings.port,
-                        Stopper(on_stop, services.jobs.kill))
+    stopper = Stopper(on_stop, services.jobs.kill)
+    server = api_server(create_app(settings, services), settings.host, settings.port, stopper)
     server.run()
+    if stopper.stopping:
+        stopper.stopped()
 
 
 def serve(ctx: typer.Context, host: Optional[str] = typer.Option(None, help="interface for both servers (default 127.0.0.1)"),
@@ -91,10 +93,11 @@ def serve(ctx: typer.Context, host: Optional[str] = typer.Option(None, help="int
     # SIGTERM (systemd, docker, kill) or Ctrl+C: both servers and every worker stopped within 2 s whatever
     # is in flight (serving.stopping); a second signal exits at once
     stop = threading.Event()
-    Stopper(stop.set, services.jobs.kill).install()
+    stopper = Stopper(stop.set, services.jobs.kill).install()
     while not stop.wait(0.5):  # (a timed wait: the signal handler runs between the waits)
         pass
     running.stop()
+    stopper.stopped()
 
 
 def version() -> None:

@@ -55,9 +55,21 @@ class Stopper:
             self.kill()
         except Exception:  # noqa: BLE001 - exiting regardless
             log.exception("killing the workers failed")
-        for stream in (sys.stdout, sys.stderr):
-            try:
-                stream.flush()
-            except Exception:  # noqa: BLE001
-                pass
-        os._exit(128 + int(signum))
+        exit_now(128 + int(signum))
+
+    def stopped(self) -> None:
+        """The graceful stop is done (servers closed, workers joined): exit now, with status 0. The
+        interpreter's own finalisation — collecting the planner's caches — took 0.5-1.5 s more here,
+        past the promise; nothing is left for it to do."""
+        exit_now(0)
+
+
+def exit_now(code: int) -> None:
+    """Flush the logs and the standard streams, then end the process at once (``os._exit``)."""
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # noqa: BLE001
+            pass
+    os._exit(code)
