@@ -190,3 +190,45 @@ def test_the_web_pages_serve_a_batch_report_from_the_data_folder(tmp_path):
         assert "1 tasks, 1 objects" in r.text and "<svg" in r.text
         for bad in ("nope", "..%2Fdata", "Lab-Set"):
             assert c.get(f"/batches/{bad}").status_code == 404
+
+
+@pytest.mark.slow
+def test_index_csv_cells_that_a_spreadsheet_would_run_are_text(tmp_path):
+    """A manifest's object, class or robot that begins with = + - @, a tab or a CR is written to index.csv
+    with a leading quote (OWASP CSV injection): a spreadsheet shows it, never runs it; index.jsonl keeps it as given."""
+    import csv
+
+    formulas = ['=HYPERLINK("http://evil.example","open")', "+1+2", "-3+4", "@SUM(A1:A2)", "\t=1", "\r=2"]
+    tasks = [Task("book", mode="direct", cls=formulas[0]), Task(formulas[1], cls=formulas[2]),
+             Task("book", robot=formulas[3]), Task("book", scene=formulas[4], cls=formulas[5])]
+    run_batch(tasks, tmp_path / "out", executor="serial")
+    with open(tmp_path / "out/index.csv", newline="") as fh:
+        cells = [c for row in list(csv.reader(fh))[1:] for c in row]
+    assert not [c for c in cells if c[:1] in ("=", "+", "-", "@", "\t", "\r")], cells
+    for f in formulas:
+        assert "'" + f in cells, (f, cells)
+    kept = [json.loads(line) for line in (tmp_path / "out/index.jsonl").read_text().splitlines()]
+    assert kept[0]["class"] == formulas[0]  # the data itself is not changed
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("row, words", [("{object: mug, seed: 1e309}", "task 1: seed: '1e309' is not a seed"),
+                                         ("{object: mug, seed: 1.0e+309}", "task 1: seed: 'inf'"),
+                                         ("{object: mug, seed: -1}", "task 1: seed: '-1'"),
+                                         ("{object: mug, seed: 99999999999999999999999}", "task 1: seed:"),
+                                         ("{object: mug, placement: [[1e309, 0, 0, 0]]}", "task 1: placement: not a pose"),
+                                         ("{object: mug, mode: fast}", "task 1: mode: 'fast' is not a mode")])
+def test_an_out_of_range_manifest_number_is_one_clean_line(tmp_path, row, words):
+    """hstudio batch on a manifest whose seed is 1e309 (infinity in YAML), negative or huge, or whose
+    placement holds infinity: one line naming the task, the field and what is valid; no traceback, nothing run."""
+    import subprocess
+
+    manifest = tmp_path / "set.yaml"
+    manifest.write_text(f"- {row}\n")
+    r = subprocess.run([sys.executable, "-m", "studio.cli", "batch", str(manifest), "--out", str(tmp_path / "out")],
+                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    out = r.stdout + r.stderr
+    assert r.returncode != 0 and "Traceback" not in out, out
+    lines = [line for line in out.splitlines() if line.strip()]
+    assert len(lines) == 1 and words in lines[0] and "valid" in lines[0], out
+    assert not (tmp_path / "out" / "rows").exists() or not list((tmp_path / "out" / "rows").iterdir())
