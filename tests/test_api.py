@@ -421,7 +421,8 @@ def test_numbers_out_of_range_get_a_422_never_a_500(client):
     for k, (yaml_text, words) in enumerate([
             (b"mass: " + b"9" * 5000, "cannot be read"),
             (b"mass: true", "mass"),
-            (b"parts: [{name: a, role: receiver, center: [1e308, 0, 0], size: [0.01, 0.01, 0.01]}]", "parts.0.center.0: Input should be less than or equal to 10"),
+            (b"parts: [{name: a, role: receiver, center: [1e308, 0, 0], size: [0.01, 0.01, 0.01]}]",
+             "parts.0.center.0: Input should be less than or equal to 10"),
             (b"axes: {up: [1e308, 1e308, 0]}", "axes.up")]):
         ann = b"name: odd%d\nmesh: m.stl\n" % k + yaml_text + b"\n"
         r = client.post(f"{API}/objects", files={"mesh": (f"m{k}.stl", box, "application/octet-stream"),

@@ -63,7 +63,8 @@ def test_bare_mesh_gets_defaults_and_units_convert_once(tmp_path, box_mesh):
     ({"colour": "red"}, "colour: unknown key"),
     ({"parts": [{"name": "h", "role": "handle", "center": [0, 0, 0], "size": [0.01] * 3}]}, "receiver"),
     ({"units": "inch"}, "'m', 'cm' or 'mm'"),
-    ({"parts": [{"name": "h", "role": "hazard", "center": [0, 0, 0], "size": [0.01, 0, 0.01]}]}, "parts.0.size.1: Input should be greater than or equal to 0.0001"),
+    ({"parts": [{"name": "h", "role": "hazard", "center": [0, 0, 0], "size": [0.01, 0, 0.01]}]},
+     "parts.0.size.1: Input should be greater than or equal to 0.0001"),
     ({"axes": {"up": [0, 0, 0]}}, "non-zero"),
     ({"mass": float("nan")}, "mass"),
 ])
