@@ -14,9 +14,8 @@ from typing import Annotated, Any, Literal, Optional, Union
 
 from pydantic import ConfigDict, Field, field_validator
 
-from ..geometry import WORKSPACE_LIMIT
 from ..planner.plan_json import PlanDoc
-from ..schema import F, Strict
+from ..schema import Angle, Coord, Degrees, Extent, F, Strict, WorldCoord
 from ..serving.jobs import JobState, JobStatus
 from ..world.zones import Zone
 
@@ -24,9 +23,7 @@ Vec3 = Annotated[list[F], Field(min_length=3, max_length=3)]
 Mat3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
 Mat4 = Annotated[list[Annotated[list[F], Field(min_length=4, max_length=4)]], Field(min_length=4, max_length=4)]
 Label = Annotated[str, Field(min_length=1, max_length=64)]  # a name in a request (checked where it is used)
-Extent = Annotated[float, Field(ge=1e-4, le=10, allow_inf_nan=False)]  # [m]
-Coord = Annotated[float, Field(ge=-10, le=10, allow_inf_nan=False)]  # [m] in an object's frame
-Angle = Annotated[float, Field(ge=-7, le=7, allow_inf_nan=False)]  # [rad]
+# Extent, Coord, Angle, WorldCoord, Degrees: studio.schema's ranges, the ones every stored file is held to
 Weight = Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)]
 
 
@@ -77,9 +74,8 @@ class GraspRequest(Body):
 
 
 class HumanPose(Body):
-    xy: Optional[Annotated[list[Annotated[float, Field(ge=-WORKSPACE_LIMIT, le=WORKSPACE_LIMIT, allow_inf_nan=False)]],
-                           Field(min_length=2, max_length=2)]] = None
-    facing_deg: Optional[Annotated[float, Field(ge=-360, le=360, allow_inf_nan=False)]] = None
+    xy: Optional[Annotated[list[WorldCoord], Field(min_length=2, max_length=2)]] = None
+    facing_deg: Optional[Degrees] = None
 
 
 class PlanRequest(Body):

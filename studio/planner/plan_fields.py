@@ -5,7 +5,7 @@ Every enumerated field takes the project's vocabulary (statuses ``failures.STATU
 modes, grasp roles, segment kinds and path planners); every number is finite and within a bound
 that no plan comes near (a joint beyond ±100 rad, a gripper opening over 1 m, a point beyond the
 workspace limit are not a plan); every pose is rigid within the tolerance the planner's IK holds a
-pose to and within the workspace limit (``geometry.pose_problems``); a content hash is a sha256
+pose to and within the document limit (``geometry.pose_problems``, ``DOCUMENT_LIMIT``); a content hash is a sha256
 (64 lowercase hex digits) or, where the schema allows it, blank.
 """
 
@@ -15,7 +15,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, Field, ValidationError
 
-from ..geometry import WORKSPACE_LIMIT, pose_problems
+from ..geometry import DOCUMENT_LIMIT, pose_problems
 from .failures import Kind, PlanStatus
 
 __all__ = ["Kind", "PlanStatus"]
@@ -37,7 +37,7 @@ Sha256 = Annotated[str, Field(pattern=r"^([0-9a-f]{64})?$", description="64 hex 
 Seconds = Annotated[float, Field(ge=0.0, le=1e6, allow_inf_nan=False)]  # [s]
 Joint = Annotated[float, Field(ge=-100.0, le=100.0, allow_inf_nan=False)]  # [rad]
 Opening = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]  # [m] a gripper opening or a grasp width
-Coord = Annotated[float, Field(ge=-WORKSPACE_LIMIT, le=WORKSPACE_LIMIT, allow_inf_nan=False)]  # [m]
+Coord = Annotated[float, Field(ge=-DOCUMENT_LIMIT, le=DOCUMENT_LIMIT, allow_inf_nan=False)]  # [m]
 Score = Annotated[float, Field(ge=-1e6, le=1e6, allow_inf_nan=False)]  # a GC5 term or total (weights are ≤ 1000)
 Count = Annotated[int, Field(ge=0, le=10**9)]
 Seed = Annotated[int, Field(ge=0, le=2**64 - 1)]
@@ -45,14 +45,14 @@ Point = Annotated[list[Coord], Field(min_length=3, max_length=3)]  # a point [m]
 
 
 def _rigid(T: list) -> list:
-    bad = pose_problems(T)
+    bad = pose_problems(T, DOCUMENT_LIMIT)
     if bad:
         raise ValueError(f"not a rigid transform within limits: {bad[0][1]}")
     return T
 
 
 def _all_rigid(Ts: list) -> list:
-    bad = pose_problems(Ts) if Ts else []
+    bad = pose_problems(Ts, DOCUMENT_LIMIT) if Ts else []
     if bad:
         i, why = bad[0]
         raise ValueError(f"pose {i} (of {len(Ts)}; {len(bad)} bad) is not a rigid transform within limits: {why}")
