@@ -93,6 +93,18 @@ class GraspConfig(Strict):
     max_sites: int = Field(200, ge=1)
     max_candidates: int = Field(4000, ge=1)
     exact_collision_check: bool = True  # confirm survivors with an exact BVH check
+    # what one search may spend (studio.budget): the API answers 503 past the time, 422 past a count
+    time_limit: Pos = 60.0  # [s] wall clock of one grasp search, and of one resting-pose search
+    max_facet_pairs: int = Field(1_000_000, ge=1)  # [pairs] facet pairs near each other with opposite normals,
+    #   counted before they are listed (~100 bytes each, and an overlap test)
+    max_raw_sites: int = Field(500_000, ge=1)  # [sites] facet-grid and ray sites before merging (~0.5 kB each
+    #   while merged)
+    all_pairs_facets: int = Field(2048, ge=2)  # [facets] up to this many, every pair of wide facets is tested
+    #   and counted by cause; past it, a spatial search lists the pairs near each other (the funnel then counts
+    #   the others as "too far apart")
+    coplanar_merge_deg: Pos = 1.0  # [deg] facets this parallel…
+    coplanar_merge_distance: Pos = 1.0e-4  # […] within this of one plane [m] whose outlines overlap are one facet
+    #   (duplicated or overlapping geometry)
 
 
 class Weights(Strict):

@@ -13,6 +13,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from ..budget import Budget
 from ..config import GripperSpec, PlannerConfig, load_gripper, load_planner_config
 from ..geometry import make_T
 from ..objects.model import ObjectModel, load_object
@@ -76,50 +77,74 @@ def support_plane_at_rest(obj: ObjectModel, T_world_object: np.ndarray | None = 
     return n, float(table_z - T[2, 3])
 
 
-def site_clears_support(s: dict, g: GripperSpec, plane, cfg) -> np.ndarray:
+SUPPORT_CHUNK = 8192  # [sites] tested at a time against the support (~70 MB of rotations and corners)
+
+
+def site_clears_support(s: dict, g: GripperSpec, plane, cfg, budget: Budget | None = None) -> np.ndarray:
     """Per raw site (bool (S,)): does any hand rotation (with back-off) clear the support plane?
 
     The analytic support test of the rotation stage, run before the site cap so that the cap
     keeps sites the hand can reach on a table (on a flat tool, the ones closing across its width).
+    SUPPORT_CHUNK sites at a time (each site's answer is its own).
     """
-    if plane is None or len(s["w"]) == 0:
-        return np.ones(len(s["w"]), bool)
-    probe = SimpleNamespace(axes=s["y"], centres=s["c"], widths=s["w"])
-    R, _ = hand_rotations(probe, cfg.rotation_step_deg, -np.asarray(plane[0], float))
-    centres, half = box_geometry(g, openings(probe, g))
-    ok, _ = support_check(R, probe, centres, half, plane, cfg)
-    return ok.any(axis=1)
+    S = len(s["w"])
+    if plane is None or S == 0:
+        return np.ones(S, bool)
+    out = np.zeros(S, bool)
+    for a in range(0, S, SUPPORT_CHUNK):
+        sl = slice(a, a + SUPPORT_CHUNK)
+        probe = SimpleNamespace(axes=s["y"][sl], centres=s["c"][sl], widths=s["w"][sl])
+        R, _ = hand_rotations(probe, cfg.rotation_step_deg, -np.asarray(plane[0], float))
+        centres, half = box_geometry(g, openings(probe, g))
+        ok, _ = support_check(R, probe, centres, half, plane, cfg)
+        out[sl] = ok.any(axis=1)
+        if budget is not None:
+            budget.check("site support")
+    return out
 
 
 def compute_grasps(obj, gripper: GripperSpec | str | None = None, *, config: PlannerConfig | None = None,
-                   support: tuple[np.ndarray, float] | str | None = "rest", seed: int = 0) -> GraspCandidates:
+                   support: tuple[np.ndarray, float] | str | None = "rest", seed: int = 0,
+                   budget: Budget | None = None) -> GraspCandidates:
     """Grasp candidates of ``obj`` (name, path or ObjectModel) for a parallel gripper.
 
     ``support``: "rest" (the table under the object as modelled), None (mid-air, no table) or an
-    explicit plane (normal, offset) in the object frame.
+    explicit plane (normal, offset) in the object frame. ``budget``: the time it may take and the
+    stop signal it watches (default ``Budget.of(config.grasps)``); past it ``OutOfTime`` or
+    ``Stopping``, and ``TooCostly`` for a mesh whose pairs or sites are over their limits. One search
+    runs on an object at a time (its lock, waited for within the budget).
     """
     t_start = time.perf_counter()
     config = config or load_planner_config()
     obj = load_object(obj, config=config)
     g = load_gripper(gripper or config.default_gripper) if not isinstance(gripper, GripperSpec) else gripper
+    budget = budget or Budget.of(config.grasps)
+    with budget.holding(obj.lock, f"the grasp search running on {obj.name!r}"):
+        return _compute(obj, g, config, support, seed, budget, t_start)
+
+
+def _compute(obj: ObjectModel, g: GripperSpec, config: PlannerConfig, support, seed: int, budget: Budget,
+             t_start: float) -> GraspCandidates:
     cfg = config.grasps
     plane = support_plane_at_rest(obj) if support == "rest" else support
     timing = {}
     funnel = Funnel()
     t = time.perf_counter()
-    raw_f, funnel, face_facet, paired = facet_pair_sites(obj, g, cfg, funnel)
-    raw_r, funnel = ray_pair_sites(obj, g, cfg, funnel, face_facet, paired, plane)
+    raw_f, funnel, face_facet, paired = facet_pair_sites(obj, g, cfg, funnel, budget)
+    raw_r, funnel = ray_pair_sites(obj, g, cfg, funnel, face_facet, paired, plane, budget,
+                                   sum(len(r["w"]) for r in raw_f))
     timing["sites"] = time.perf_counter() - t
     t = time.perf_counter()
     merged, n_raw = merge_sites(raw_f + raw_r, cfg)
     n_merged = len(merged["w"])
     funnel = funnel.add("site merge", "sites", n_raw, n_merged, near_duplicates=n_raw - n_merged)
-    clear = site_clears_support(merged, g, plane, cfg)
+    budget.check("site merge")
+    clear = site_clears_support(merged, g, plane, cfg, budget)
     merged = select_sites(merged, clear, cfg.max_sites, seed, site_regions(obj, merged))
     funnel = funnel.add("site support", "sites", n_merged, len(merged["w"]),
                         no_rotation_clears_the_support=int((~clear).sum()),
                         over_max_sites=int(clear.sum()) - len(merged["w"]))
-    sites, funnel = measure_pads(obj, g, cfg, merged, funnel)
+    sites, funnel = measure_pads(obj, g, cfg, merged, funnel, budget)
     timing["pads"] = time.perf_counter() - t
     t = time.perf_counter()
     R, angles = hand_rotations(sites, cfg.rotation_step_deg, None if plane is None else -np.asarray(plane[0], float))
@@ -128,6 +153,7 @@ def compute_grasps(obj, gripper: GripperSpec | str | None = None, *, config: Pla
     centres, half = box_geometry(g, opening)
     sup_ok, backoff = support_check(R, sites, centres, half, plane, cfg)
     hit, near = object_check(obj, R, sites, opening, g, backoff, sup_ok, cfg)
+    budget.check("hand rotations")
     tcp = sites.centres[:, None, :] - backoff[..., None] * R[..., :, 2]
     free = sup_ok & ~hit
     timing["hand"] = time.perf_counter() - t
@@ -147,7 +173,7 @@ def compute_grasps(obj, gripper: GripperSpec | str | None = None, *, config: Pla
         ai, ak = np.nonzero(amb)
         if len(ai):
             Ts_amb = make_T(R[ai, ak], tcp[ai, ak])
-            exact_hit[ai, ak] = exact_check(obj, Ts_amb, opening[ai], g)
+            exact_hit[ai, ak] = exact_check(obj, Ts_amb, opening[ai], g, budget)
     final = chosen & ~exact_hit
     timing["exact"] = time.perf_counter() - t
     funnel = funnel.add("hand rotations", "poses", S * K, int(free.sum() - (exact_hit.sum())),

@@ -12,6 +12,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..budget import Budget
 from ..config import GraspConfig, GripperSpec
 from ..geometry import any_perpendicular, frames_from_axis, rotation_about
 from ..objects.model import ObjectModel
@@ -192,8 +193,10 @@ class _Raster:
         return out
 
 
-def exact_check(obj: ObjectModel, Ts: np.ndarray, openings_: np.ndarray, gripper: GripperSpec) -> np.ndarray:
-    """Exact gripper-vs-mesh collision (python-fcl) for poses Ts (N, 4, 4); returns colliding (N,)."""
+def exact_check(obj: ObjectModel, Ts: np.ndarray, openings_: np.ndarray, gripper: GripperSpec,
+                budget: Budget | None = None) -> np.ndarray:
+    """Exact gripper-vs-mesh collision (python-fcl) for poses Ts (N, 4, 4); returns colliding (N,).
+    ``budget`` is checked every 64 poses."""
     import fcl
 
     target = fcl_object(obj)
@@ -201,6 +204,8 @@ def exact_check(obj: ObjectModel, Ts: np.ndarray, openings_: np.ndarray, gripper
     req = fcl.CollisionRequest()
     cache: dict[float, list] = {}
     for n, (T, o) in enumerate(zip(Ts, openings_)):
+        if budget is not None and n % 64 == 0:
+            budget.check("exact collision check")
         boxes = cache.get(float(o))
         if boxes is None:
             c, size = gripper.boxes(float(o))

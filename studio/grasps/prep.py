@@ -1,7 +1,7 @@
 """Per-object structures for grasp planning, built once and cached on the ``ObjectModel``.
 
 Smoothed normals, planar facets, surface samples (with a KD-tree), the ray caster and the exact
-collision BVH. Each is built lazily on first use and kept in ``obj.cache``.
+collision BVH. Each is built lazily on first use and kept in ``obj.cache`` (``cached``: under the object's lock).
 """
 
 from __future__ import annotations
@@ -41,10 +41,16 @@ class Samples:
     spacing: float
 
 
-def _cached(obj: ObjectModel, key, build):
-    if key not in obj.cache:
-        obj.cache[key] = build()
-    return obj.cache[key]
+def cached(obj: ObjectModel, key, build):
+    """``obj.cache[key]``, built by ``build()`` on first use while holding the object's lock (two
+    threads never build one object's structures at once; other objects' are not held up)."""
+    hit = obj.cache.get(key)
+    if hit is not None:
+        return hit
+    with obj.lock:
+        if key not in obj.cache:
+            obj.cache[key] = build()
+        return obj.cache[key]
 
 
 def _smooth_angle(max_angle_deg: float | None) -> float:
@@ -66,7 +72,7 @@ def face_adjacency_matrix(obj: ObjectModel, max_angle_deg: float | None = None) 
         rows = np.concatenate([adj[:, 0], adj[:, 1]])
         cols = np.concatenate([adj[:, 1], adj[:, 0]])
         return sp.csr_matrix((data, (rows, cols)), shape=(n, n))
-    return _cached(obj, ("adjacency", angle), build)
+    return cached(obj, ("adjacency", angle), build)
 
 
 def smoothed_normals(obj: ObjectModel, rings: int, max_angle_deg: float | None = None) -> np.ndarray:
@@ -84,7 +90,7 @@ def smoothed_normals(obj: ObjectModel, rings: int, max_angle_deg: float | None =
         bad = np.linalg.norm(out, axis=1) < 0.5
         out[bad] = m.face_normals[bad]
         return out
-    return _cached(obj, ("normals", rings, angle), build)
+    return cached(obj, ("normals", rings, angle), build)
 
 
 def planar_facets(obj: ObjectModel, angle_tol_deg: float, rings: int, min_area: float,
@@ -132,7 +138,7 @@ def planar_facets(obj: ObjectModel, angle_tol_deg: float, rings: int, min_area: 
         dist = np.linalg.norm(m.triangles[sel].reshape(-1, 3) - cents[fl], axis=1)
         np.maximum.at(radii, fl, dist)
         return Facets(labels, unit(normals), cents, areas, radii)
-    return _cached(obj, ("facets", angle_tol_deg, rings, min_area, angle), build)
+    return cached(obj, ("facets", angle_tol_deg, rings, min_area, angle), build)
 
 
 def surface_samples(obj: ObjectModel, spacing: float, rings: int, seed: int = 0,
@@ -154,12 +160,12 @@ def surface_samples(obj: ObjectModel, spacing: float, rings: int, seed: int = 0,
         pts = (1 - s1)[:, None] * tri[:, 0] + (s1 * (1 - r2))[:, None] * tri[:, 1] + (s1 * r2)[:, None] * tri[:, 2]
         nrm = smoothed_normals(obj, rings, angle)[faces]
         return Samples(pts, nrm, faces, cKDTree(pts), spacing)
-    return _cached(obj, ("samples", spacing, rings, seed, angle), build)
+    return cached(obj, ("samples", spacing, rings, seed, angle), build)
 
 
 def ray_caster(obj: ObjectModel):
     """trimesh's ray intersector (Embree when available), built once."""
-    return _cached(obj, "rays", lambda: obj.mesh.ray)
+    return cached(obj, "rays", lambda: obj.mesh.ray)
 
 
 def fcl_object(obj: ObjectModel):
@@ -172,7 +178,7 @@ def fcl_object(obj: ObjectModel):
         bvh.addSubModel(np.asarray(obj.mesh.vertices, float), np.asarray(obj.mesh.faces, np.int32))
         bvh.endModel()
         return fcl.CollisionObject(bvh, fcl.Transform())
-    return _cached(obj, "fcl", build)
+    return cached(obj, "fcl", build)
 
 
 def ray_hits(obj: ObjectModel, origins: np.ndarray, directions: np.ndarray, face_normals: np.ndarray):

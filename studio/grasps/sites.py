@@ -9,14 +9,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import shapely
-import shapely.affinity
 
+from ..budget import Budget
 from ..config import GraspConfig, GripperSpec
 from ..geometry import any_perpendicular, point_obb_distance, unit
 from ..objects.model import ObjectModel
+from .facets import _raw, facet_pair_sites, pad_radius
 from .funnel import Funnel
-from .prep import Facets, planar_facets, ray_hits, smoothed_normals, surface_samples
+from .prep import ray_hits, smoothed_normals, surface_samples
+
+__all__ = ["Sites", "facet_pair_sites", "pad_radius", "ray_pair_sites", "merge_sites", "select_sites",
+           "site_regions", "measure_pads"]
 
 
 @dataclass(frozen=True)
@@ -39,120 +42,9 @@ class Sites:
         return len(self.centres)
 
 
-def _raw(c, y, w, fid, src):
-    return {"c": np.asarray(c, float).reshape(-1, 3), "y": np.asarray(y, float).reshape(-1, 3),
-            "w": np.asarray(w, float).ravel(), "f": np.asarray(fid, int).reshape(-1, 2),
-            "s": np.full(len(np.asarray(w).ravel()), src, int)}
-
-
-def facet_pair_sites(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, funnel: Funnel):
-    """The paper's method on planar facets, with a grid of sites over large overlaps."""
-    fac = planar_facets(obj, cfg.facet_angle_tol_deg, cfg.normal_smoothing_rings, cfg.min_facet_area,
-                        cfg.smooth_max_angle_deg)
-    r_pad = pad_radius(gripper)
-    # a facet narrower than half a pad is a strip of a curved surface: the ray pairs cover those
-    wide = fac.areas / np.maximum(2 * fac.radii, 1e-9) >= 0.5 * r_pad
-    idx = np.flatnonzero(wide)
-    funnel = funnel.add("facets", "facets", len(fac.areas), len(idx), narrower_than_half_a_pad=len(fac.areas) - len(idx))
-    i, j = (idx[k] for k in np.triu_indices(len(idx), k=1))
-    n_pairs = len(i)
-    opp = np.einsum("ij,ij->i", fac.normals[i], fac.normals[j]) < -np.cos(np.radians(cfg.antipodal_tol_deg))
-    i, j = i[opp], j[opp]
-    y = unit(fac.normals[j] - fac.normals[i])
-    d = np.einsum("ij,ij->i", fac.centroids[j] - fac.centroids[i], y)
-    within = (d >= gripper.min_opening) & (d <= gripper.max_opening)
-    i, j, y, d = i[within], j[within], y[within], d[within]
-    # projected discs must meet before the polygons can overlap
-    sep = fac.centroids[j] - fac.centroids[i]
-    sep -= np.einsum("ij,ij->i", sep, y)[:, None] * y
-    meet = np.linalg.norm(sep, axis=1) <= fac.radii[i] + fac.radii[j]
-    i, j, y, d = i[meet], j[meet], y[meet], d[meet]
-    sites, n_overlap = [], 0
-    used = []
-    for a, b, ya, da in zip(i, j, y, d):
-        out = _pair_overlap(obj, fac, a, b, ya, cfg, r_pad)
-        if out is not None:
-            used += [a, b]
-            n_overlap += 1
-            sites.append(_raw(out, np.tile(ya, (len(out), 1)), np.full(len(out), da),
-                              np.tile([a, b], (len(out), 1)), 0))
-    funnel = funnel.add("facet pairs", "pairs", n_pairs, n_overlap,
-                        normals_not_opposite=n_pairs - int(opp.sum()),
-                        width_outside_opening=int(opp.sum()) - int(within.sum()),
-                        overlap_too_small=int(within.sum()) - n_overlap)
-    return sites, funnel, fac.labels, np.unique(np.array(used, int))
-
-
-def pad_radius(gripper: GripperSpec) -> float:
-    return 0.5 * min(gripper.finger.size[0], gripper.pad_length)
-
-
-def _facet_polygon(obj: ObjectModel, fac: Facets, k: int, U: np.ndarray):
-    """Facet k's outline projected onto the plane with basis U (3, 2) (along the pair's axis).
-
-    The outline is built once per facet in its own plane (cached on the object); each pair maps it
-    with the affine map between the two planes, which is exact for a planar facet.
-    """
-    polys = obj.cache.setdefault(("facet_polygons", id(fac)), {})
-    if k not in polys:
-        Uk = np.stack([any_perpendicular(fac.normals[k][None])[0], np.zeros(3)], axis=1)
-        Uk[:, 1] = np.cross(fac.normals[k], Uk[:, 0])
-        polys[k] = (_outline(obj.mesh.triangles[fac.labels == k] @ Uk, fac.areas[k]), Uk)
-    poly, Uk = polys[k]
-    # p = uv_k Uk^T + (c·n) n on the facet's plane, so p U = uv_k (Uk^T U) + (c·n)(n U)
-    M = Uk.T @ U
-    off = float(fac.centroids[k] @ fac.normals[k]) * (fac.normals[k] @ U)
-    return shapely.affinity.affine_transform(poly, [M[0, 0], M[1, 0], M[0, 1], M[1, 1], off[0], off[1]])
-
-
-def _outline(tri: np.ndarray, area: float):
-    """A polygon covering triangles tri (T, 3, 2) in their plane."""
-    pts = shapely.MultiPoint(tri.reshape(-1, 2))
-    hull = pts.convex_hull
-    if hull.area > 0 and area / hull.area >= 0.85:  # convex (scan noise adds ~10 % area)
-        return hull
-    if len(tri) > 64:  # large non-convex facet: a concave hull of its vertices
-        return shapely.concave_hull(pts, ratio=0.03).buffer(0)
-    polys = shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1))
-    return shapely.union_all(shapely.buffer(polys, 1e-5)).buffer(0)
-
-
-def _pair_overlap(obj, fac, a, b, y, cfg: GraspConfig, r_pad: float):
-    """Site centres (n, 3) on the overlap of facets a and b projected along y, or None."""
-    u = any_perpendicular(y[None])[0]
-    U = np.stack([u, np.cross(y, u)], axis=1)  # (3, 2) plane basis
-    pa, pb = _facet_polygon(obj, fac, a, U), _facet_polygon(obj, fac, b, U)
-    ov = pa.intersection(pb)
-    if ov.is_empty or ov.area < cfg.min_overlap_area:
-        return None
-    mid = 0.5 * (fac.centroids[a] + fac.centroids[b]) @ y
-    pts = [np.array(ov.centroid.coords[0]) if ov.contains(ov.centroid) else
-           np.array(ov.representative_point().coords[0])]
-    # grid aligned with the overlap's minimum rotated rectangle; erode by the pad radius, or by
-    # less for narrow overlaps so that a long strip still gets a row of sites
-    rect = np.array(ov.minimum_rotated_rectangle.exterior.coords)[:4]
-    e1, e2 = rect[1] - rect[0], rect[2] - rect[1]
-    short = min(np.linalg.norm(e1), np.linalg.norm(e2))
-    inner = ov.buffer(-min(r_pad, 0.45 * short))
-    if not inner.is_empty and inner.area > 0:
-        a1, a2 = unit(e1), unit(e2)
-        c0 = pts[0]
-        ext = np.abs((np.array(inner.exterior.coords if inner.geom_type == "Polygon" else
-                               shapely.get_coordinates(inner)) - c0) @ np.stack([a1, a2], 1)).max(0)
-        g = cfg.site_grid_spacing
-        k1 = np.arange(-np.floor(ext[0] / g), np.floor(ext[0] / g) + 1)
-        k2 = np.arange(-np.floor(ext[1] / g), np.floor(ext[1] / g) + 1)
-        K1, K2 = np.meshgrid(k1, k2)
-        grid = c0 + g * (K1.ravel()[:, None] * a1 + K2.ravel()[:, None] * a2)
-        grid = grid[shapely.contains_xy(inner, grid[:, 0], grid[:, 1])]
-        grid = grid[np.linalg.norm(grid - c0, axis=1) > 1e-9]
-        pts.extend(grid)
-    uv = np.array(pts)
-    return uv @ U.T + mid * y
-
-
 def ray_pair_sites(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, funnel: Funnel,
-                   face_facet: np.ndarray, paired_facets: np.ndarray, plane=None):
+                   face_facet: np.ndarray, paired_facets: np.ndarray, plane=None, budget: Budget | None = None,
+                   n_before: int = 0):
     """Curved parts: surface samples cast along the inward normal; exits with opposite normals.
 
     With ``rays_on_paired_facets`` off, samples on facets that already formed a facet-pair site are
@@ -177,10 +69,15 @@ def ray_pair_sites(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, fun
     pts, nn = pts[~covered], nn[~covered]
     origins = pts + 1e-4 * nn
     dirs = -nn
+    budget = budget or Budget.of(cfg)
+    budget.check("surface samples")
     ray, t, facing, _ = ray_hits(obj, origins, dirs, nrm)
+    budget.check("ray-cast sites")
     exit_ok = facing > np.cos(np.radians(cfg.antipodal_tol_deg))
     reach = (t >= max(gripper.min_opening, 1e-4)) & (t <= gripper.max_opening)
     keep = exit_ok & reach
+    budget.allow("raw grasp sites", n_before + int(keep.sum()), cfg.max_raw_sites, "grasps.max_raw_sites",
+                 "the mesh's layers give too many ray exits within the opening")
     ray, t = ray[keep], t[keep] - 1e-4
     p = pts[ray]
     y = dirs[ray]
@@ -320,7 +217,7 @@ def _cast_pads(obj, gripper, cfg, nrm, disc, c, y, w):
 
 
 def measure_pads(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, s: dict,
-                 funnel: Funnel) -> tuple[Sites, Funnel]:
+                 funnel: Funnel, budget: Budget | None = None) -> tuple[Sites, Funnel]:
     """Re-measure each site's contacts by casting along the closing axis over the pad's disc.
 
     Rejects sites over holes, edges and stray fragments; measures the supported pad area, the true
@@ -334,6 +231,8 @@ def measure_pads(obj: ObjectModel, gripper: GripperSpec, cfg: GraspConfig, s: di
     disc = _pad_disc(r)
     y = s["y"]
     m = _cast_pads(obj, gripper, cfg, nrm, disc, s["c"], y, s["w"])
+    if budget is not None:
+        budget.check("pad contact")
     frac = m["support"].mean(axis=1)
     # second placement: centred on the supported part of the disc, axis along the mean of the two
     # contact normals (a ray site's axis is one noisy sample normal)

@@ -207,10 +207,26 @@ def validate_arrays(vertices: np.ndarray, faces: np.ndarray, *, max_faces: int =
                         f"found {int(f.min())}..{int(f.max())}")
     mesh = trimesh.Trimesh(v, f, process=True, validate=False)
     mesh.update_faces(mesh.nondegenerate_faces())
+    _drop_repeated_faces(mesh)
     mesh.remove_unreferenced_vertices()
     if len(mesh.faces) == 0:
         raise MeshError(f"{source}: every face is degenerate (zero area); no usable triangle")
     return mesh
+
+
+def _drop_repeated_faces(mesh: trimesh.Trimesh) -> None:
+    """Keep one of each face repeated with the same vertices in the same turn (a file that lists its
+    faces many times, instances stacked in one place once their vertices are merged): copies add
+    nothing but cost (every ray through them hits each copy). A face and its reverse both stay (the
+    two sides of a sheet)."""
+    f = np.asarray(mesh.faces)
+    k = f.argmin(axis=1)[:, None]
+    turned = np.take_along_axis(f, (k + np.arange(3)) % 3, axis=1)  # the same cycle, lowest index first
+    _, first = np.unique(turned, axis=0, return_index=True)
+    if len(first) < len(f):
+        keep = np.zeros(len(f), bool)
+        keep[first] = True
+        mesh.update_faces(keep)
 
 
 def read_mesh_file(path: Path, root: Path, *, max_faces: int, max_bytes: int) -> tuple[trimesh.Trimesh, list[str]]:

@@ -118,7 +118,8 @@ class ObjectModel:
     """An object ready for planning. The mesh is in metres in the object (mesh) frame.
 
     ``up`` (3,) and ``front`` (3,) are unit vectors in the object frame. ``cache`` holds per-object
-    structures (BVHs, samples) built once on first use.
+    structures (BVHs, samples) built once on first use; ``lock`` is held while they are built and
+    while a grasp search runs on the object (two searches on other objects run at once).
     """
 
     name: str
@@ -135,6 +136,7 @@ class ObjectModel:
     units: str = "m"
     warnings: tuple[str, ...] = ()
     cache: dict = field(default_factory=dict, repr=False)
+    lock: threading.RLock = field(default_factory=threading.RLock, repr=False, compare=False)
 
     def parts_with_role(self, *roles: str) -> tuple[Part, ...]:
         return tuple(p for p in self.parts if p.role in roles)
