@@ -31,6 +31,7 @@ DESCRIPTION = ("Grasp sites with GC5 scores, and direct or H2G2 robot-to-human h
 async def lifespan(app: FastAPI):
     app.state.services.jobs()  # unfinished jobs of an earlier run start again now, not on the first request
     yield
+    app.state.stopping.set()  # (grasp searches still running end now)
     app.state.services.jobs.shutdown()
 
 
@@ -40,7 +41,7 @@ def services_for(settings: Settings, workspace: Workspace | None = None, *, data
     return build_services(settings.data_dir, workspace=workspace, max_faces=settings.max_faces,
                           max_file_bytes=settings.max_body_bytes, workers=settings.workers,
                           queue_size=settings.queue_size, job_timeout=settings.job_timeout,
-                          data_is_workspace=data_is_workspace)
+                          data_is_workspace=data_is_workspace, grasp_time_limit=settings.grasp_time_limit)
 
 
 def create_app(settings: Settings | None = None, services: Services | None = None) -> FastAPI:
@@ -58,7 +59,9 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
     app.state.settings, app.state.services = settings, services
     app.state.store, app.state.jobs_factory = services.store, services.jobs  # (the routes' dependencies)
     app.state.mask = FolderMask.of(**services.folders)  # the server's folders no answer shows
-    app.state.grasp_lock = threading.Lock()  # object caches (BVHs, samples) are built by one thread at a time
+    # set when the server stops: a grasp search in flight ends (503) instead of holding the server up
+    # (http.StoppingServer sets it as soon as it is told to stop; the lifespan's end at the latest)
+    app.state.stopping = threading.Event()
     for module in API_ROUTERS:
         app.include_router(module.router, prefix=PREFIX)
     pages.mount_static(app)

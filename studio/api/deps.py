@@ -1,6 +1,6 @@
 """The routes' dependencies, as ``Annotated`` aliases over ``app.state`` (set by ``create_app`` from
 the process's ``Services``): the settings, the data store, the planner config, the plan worker pool,
-the grasp lock, and the media-type checks of request bodies."""
+the server's stop event, and the media-type checks of request bodies."""
 
 from __future__ import annotations
 
@@ -36,8 +36,8 @@ async def _running_jobs(request: Request) -> Optional[PlanJobs]:
     return request.app.state.jobs_factory.started()
 
 
-async def _grasp_lock(request: Request) -> threading.Lock:
-    return request.app.state.grasp_lock
+async def _stopping(request: Request) -> threading.Event:
+    return request.app.state.stopping
 
 
 SettingsDep = Annotated[Settings, Depends(_settings)]
@@ -45,7 +45,7 @@ StoreDep = Annotated[DataStore, Depends(_store)]
 ConfigDep = Annotated[PlannerConfig, Depends(_config)]
 JobsDep = Annotated[PlanJobs, Depends(_jobs)]
 RunningJobsDep = Annotated[Optional[PlanJobs], Depends(_running_jobs)]
-GraspLockDep = Annotated[threading.Lock, Depends(_grasp_lock)]
+StoppingDep = Annotated[threading.Event, Depends(_stopping)]
 
 
 def _media_type(request: Request) -> str:

@@ -23,5 +23,8 @@ class Settings(BaseSettings):
     queue_size: int = Field(16, ge=0, description="plan jobs waiting beyond the running ones; then 429")
     job_timeout: float = Field(120.0, gt=0, le=86_400, description="[s] wall-clock limit of one plan job: past it "
                                "the worker is killed and the job ends with status 'timeout' and its stage")
+    grasp_time_limit: float = Field(60.0, gt=0, le=3600, description="[s] wall-clock limit of one grasp search (POST "
+                                    "/grasps; and of a plan's resting-pose search): past it the answer is 503 with "
+                                    "Retry-After, naming the limit (the planner config's grasps.time_limit)")
     cors_origins: list[str] = Field(default_factory=list, description="origins allowed by CORS (none by default)")
     max_grasp_rows: int = Field(2000, ge=1, description="most grasp candidates returned by POST /grasps")

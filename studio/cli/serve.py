@@ -44,8 +44,6 @@ def api(ctx: typer.Context, host: Optional[str] = typer.Option(None, help="inter
         workers: Optional[int] = typer.Option(None, help="planner worker processes (default 2)"),
         job_timeout: Optional[float] = typer.Option(None, help=JOB_TIMEOUT_HELP)) -> None:
     """Serve the REST API alone (uvicorn). Settings also come from HSTUDIO_* variables (docs/api.md)."""
-    import uvicorn
-
     from ..api import create_app
 
     settings = server_settings(host=host, port=port, data_dir=data_dir, workers=workers, job_timeout=job_timeout)
@@ -53,10 +51,10 @@ def api(ctx: typer.Context, host: Optional[str] = typer.Option(None, help="inter
     console.print(f"Handover Studio API on [bold]http://{settings.host}:{settings.port}/api/v1[/] "
                   f"(docs: http://{settings.host}:{settings.port}/docs; data: {settings.data_dir.resolve()}; "
                   f"workspace: {services.workspace.user})")
-    from ..api.http import ProblemH11Protocol
+    from ..api.http import StoppingServer
 
-    uvicorn.run(create_app(settings, services), host=settings.host, port=settings.port, log_level="warning",
-                http=ProblemH11Protocol)
+    # (a SIGTERM ends the grasp searches in flight and stops within ~1 s: http.StoppingServer)
+    StoppingServer(create_app(settings, services), settings.host, settings.port).run()
 
 
 def serve(ctx: typer.Context, host: Optional[str] = typer.Option(None, help="interface for both servers (default 127.0.0.1)"),

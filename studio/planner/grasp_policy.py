@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from collections.abc import Iterable
     from typing import Any
 
+    from ..budget import Budget
     from ..config import GripperSpec
     from ..objects.model import ObjectModel
     from ..robots.model import Robot
@@ -52,16 +53,16 @@ def table_plane(scene: Scene, obj: ObjectModel, T_world_object: np.ndarray) -> t
 
 
 def cached_grasps(obj: ObjectModel, gripper: GripperSpec, plane: tuple[np.ndarray, float] | None, config: PlannerConfig,
-                  seed: int, timing: dict | None = None) -> GraspCandidates:
+                  seed: int, timing: dict | None = None, budget: Budget | None = None) -> GraspCandidates:
     """Candidates of ``obj`` for ``gripper`` on the support ``plane`` (None: mid-air), computed once
     per object, gripper, plane, config and seed (``obj.cache``); the time spent goes to
-    ``timing['grasps']``."""
+    ``timing['grasps']``. ``budget``: see ``compute_grasps`` (its own by default)."""
     key_plane = None if plane is None else (tuple(np.round(plane[0], 9)), round(float(plane[1]), 9))
     key = ("plan_grasps", gripper, key_plane, config, seed)
     if key not in obj.cache:
         progress.stage(f"grasp candidates ({getattr(gripper, 'name', gripper)})")
         t0 = time.perf_counter()
-        obj.cache[key] = compute_grasps(obj, gripper, config=config, support=plane, seed=seed)
+        obj.cache[key] = compute_grasps(obj, gripper, config=config, support=plane, seed=seed, budget=budget)
         if timing is not None:
             timing["grasps"] = timing.get("grasps", 0.0) + time.perf_counter() - t0
     return obj.cache[key]

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 from ..api import Settings, create_app
 from ..api.app import services_for
-from ..api.http import ProblemH11Protocol
+from ..api.http import StoppingServer
 from ..viewer.server import Studio
 from .services import Services
 
@@ -57,9 +57,7 @@ def launch(settings: Settings, *, studio_port: int = 8080, default_object: str =
 
 def _start_api(app, host: str, port: int, timeout: float = 30.0):
     """uvicorn serving ``app`` in a daemon thread, once it listens: (server, thread, its URL)."""
-    import uvicorn
-
-    server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="warning", http=ProblemH11Protocol))
+    server = StoppingServer(app, host, port)
     thread = threading.Thread(target=server.run, daemon=True, name="api")
     thread.start()
     t_end = time.monotonic() + timeout

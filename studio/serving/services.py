@@ -56,11 +56,12 @@ class Services:
 
 def build_services(data_dir: Path, *, workspace: Workspace | None = None, max_faces: int | None = None,
                    max_file_bytes: int | None = None, workers: int = 2, queue_size: int = 16,
-                   job_timeout: float | None = 120.0, data_is_workspace: bool = False) -> Services:
+                   job_timeout: float | None = 120.0, data_is_workspace: bool = False,
+                   grasp_time_limit: float | None = None) -> Services:
     """The services of a server on ``data_dir``. ``workspace``: the user's (``--workspace``, else
     ``HSTUDIO_WORKSPACE``); without one and with ``data_is_workspace`` (``hstudio api`` and
     ``serve``), the data folder is the workspace (uploads live in its ``objects/``; robots/, scenes/
-    and grippers/ put there are seen too)."""
+    and grippers/ put there are seen too). ``grasp_time_limit`` [s]: the config's grasps.time_limit."""
     ws = current(workspace)
     data = Path(data_dir)
     if ws.user is None and data_is_workspace:
@@ -70,6 +71,8 @@ def build_services(data_dir: Path, *, workspace: Workspace | None = None, max_fa
     limits = {k: v for k, v in (("max_faces", max_faces), ("max_file_bytes", max_file_bytes)) if v is not None}
     if limits:
         config = config.model_copy(update={"limits": config.limits.model_copy(update=limits)})
+    if grasp_time_limit is not None:  # (one grasp search's budget: POST /grasps, a plan's resting-pose search)
+        config = config.model_copy(update={"grasps": config.grasps.model_copy(update={"time_limit": grasp_time_limit})})
     store = DataStore(data, config, ws)
     return Services(ws, config, store, JobPool(store, workers, queue_size, job_timeout),
                     {"data": data, "workspace": ws.user} if ws.user is not None else {"data": data})

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import trimesh
 
+from ..budget import Budget
 from ..config import PlacementConfig, PlannerConfig, load_planner_config
 from ..errors import StudioError
 from ..geometry import make_T, rotation_about
@@ -29,13 +30,16 @@ if TYPE_CHECKING:
 _PC = PlacementConfig()
 
 
-def default_pose(scene: Scene, obj: ObjectModel, config: PlannerConfig | None = None, seed: int = 0) -> np.ndarray:
+def default_pose(scene: Scene, obj: ObjectModel, config: PlannerConfig | None = None, seed: int = 0,
+                 budget: Budget | None = None) -> np.ndarray:
     """T_world_object (4, 4) at the scene's default spot for its robot: resting on the table top,
     upright (as modelled) when keep_upright, else in its most stable resting pose; on the table's
     near half, centred, as it lies, unless the arms reach clearly more of its grasps elsewhere or
     turned a quarter about the vertical (``reachable``; a long tool pointing away from the robot):
-    then at the nearest spot, least turned, where they reach nearly the most."""
+    then at the nearest spot, least turned, where they reach nearly the most. ``budget``: the
+    search's time (default ``grasps.time_limit``, "the resting-pose search"), grasp searches included."""
     config = config or load_planner_config()
+    budget = budget or Budget.of(config.grasps, what="the resting-pose search")
     pc = config.placement
     t = _table(scene)
     top, rest = _table_top(t), _rest_R(obj, pc.max_hull_faces)
@@ -44,7 +48,7 @@ def default_pose(scene: Scene, obj: ObjectModel, config: PlannerConfig | None = 
     for yaw in pc.yaws_deg:
         R = rotation_about(np.array([0, 0, 1.0]), np.radians(yaw))[0] @ rest
         spots = np.vstack([base[None], _spots_on_table(t, obj, R, pc.grid_step)])
-        options.append((R, spots, reachable(scene, obj, R, spots, config, seed)))
+        options.append((R, spots, reachable(scene, obj, R, spots, config, seed, budget)))
     best = max(int(n.max()) for _, _, n in options)
     if best == 0 or options[0][2][0] >= pc.keep_base * best:
         return _resting_at(obj, rest, base, top)
@@ -56,7 +60,7 @@ def default_pose(scene: Scene, obj: ObjectModel, config: PlannerConfig | None = 
 
 
 def reachable(scene: Scene, obj: ObjectModel, R: np.ndarray, spots: np.ndarray, config: PlannerConfig,
-              seed: int = 0) -> np.ndarray:
+              seed: int = 0, budget: Budget | None = None) -> np.ndarray:
     """(S,) for the object resting with rotation R at each spot (S, 2): how many of its grasp
     candidates at rest the worst arm passes the planner's reach pre-test for (within
     ``reach_margin`` of its reach sphere, approached from its side). The candidates are the
@@ -70,7 +74,7 @@ def reachable(scene: Scene, obj: ObjectModel, R: np.ndarray, spots: np.ndarray, 
     plane = table_plane(scene, obj, T0)
     worst = np.full(len(spots), np.iinfo(np.int64).max)
     for arm in robot.arms:
-        c = cached_grasps(obj, robot.arm_info(arm).gripper, plane, config, seed)
+        c = cached_grasps(obj, robot.arm_info(arm).gripper, plane, config, seed, budget=budget)
         P = c.Ts_object_tcp[:, :3, 3] @ R.T + T0[:3, 3]  # (N, 3) at spots[0]
         Z = c.Ts_object_tcp[:, :3, 2] @ R.T  # approach axes, the same at every spot
         n = np.zeros(len(spots), np.int64)
@@ -78,6 +82,8 @@ def reachable(scene: Scene, obj: ObjectModel, R: np.ndarray, spots: np.ndarray, 
             shift = np.zeros((len(spots[k:k + 256]), 1, 3))
             shift[:, 0, :2] = spots[k:k + 256] - spots[0]
             n[k:k + 256] = reach_pretest(robot, hc, arm, P[None] + shift, Z[None]).sum(axis=1)
+            if budget is not None:
+                budget.check("spots on the table")
         worst = np.minimum(worst, n)
     return worst
 
@@ -157,16 +163,32 @@ def coarse_hull(hull: trimesh.Trimesh, max_faces: int = _PC.max_hull_faces) -> t
 
 def resting_rotation(obj: ObjectModel, max_hull_faces: int = _PC.max_hull_faces) -> np.ndarray:
     """(3, 3) the object's most stable resting rotation (trimesh's topple graph over its convex hull,
-    ~0.2 s, bounded by ``coarse_hull``: computed once per object), or the identity when there is none."""
+    ~0.2 s, bounded by ``coarse_hull``: computed once per object), or the identity when there is none.
+
+    trimesh draws the centre of mass until it lies strictly inside the hull, for ever when it never
+    does (sigma 0): a mesh whose faces turn inconsistently or that is open has a "centre of mass"
+    outside its hull (half of the 4096 ways to turn a box's 12 faces). Such a centre is replaced by
+    the hull's own, which is always inside; a hull with no inside (flat) keeps the modelled pose."""
     if "stable_R" not in obj.cache:
         try:
-            if len(obj.mesh.convex_hull.faces) <= max_hull_faces:
-                poses, probs = obj.mesh.compute_stable_poses(n_samples=1, threshold=0.0)
-            else:  # a finely tessellated round thing: the topple graph costs ~0.07 ms a hull face
-                poses, probs = trimesh.poses.compute_stable_poses(coarse_hull(obj.mesh.convex_hull, max_hull_faces),
-                                                                  center_mass=obj.mesh.center_mass,
-                                                                  n_samples=1, threshold=0.0)
+            # (the mesh itself while its hull is small, as trimesh's method does; else a coarser hull)
+            target = obj.mesh if len(obj.mesh.convex_hull.faces) <= max_hull_faces else \
+                coarse_hull(obj.mesh.convex_hull, max_hull_faces)
+            cvh = target.convex_hull
+            com = _inside(cvh, obj.mesh.center_mass)
+            com = com if com is not None else _inside(cvh, cvh.center_mass)
+            poses, probs = (trimesh.poses.compute_stable_poses(target, center_mass=com, n_samples=1, threshold=0.0)
+                            if com is not None else ((), ()))
             obj.cache["stable_R"] = poses[int(np.argmax(probs))][:3, :3] if len(poses) else np.eye(3)
         except Exception:  # noqa: BLE001 - keep the modelled pose
             obj.cache["stable_R"] = np.eye(3)
     return obj.cache["stable_R"]
+
+
+def _inside(hull: trimesh.Trimesh, point) -> np.ndarray | None:
+    """``point`` (3,) when it is finite and strictly inside ``hull`` (trimesh's own test), else None."""
+    p = np.asarray(point, float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        return None
+    ok = np.all(np.einsum("ij,ij->i", p - hull.triangles_center, hull.face_normals) < 0)
+    return p if ok else None
