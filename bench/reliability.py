@@ -10,8 +10,14 @@ nothing.
 - **Job limit**: the 327k-face egg (~8.5 s to plan) on a fresh `hstudio api --job-timeout 3`: when
   it is reported as timeout (from submit), in which stage, and that the next job plans.
 - **SIGTERM**: `hstudio api` with a job running: seconds until the server and all its workers are gone.
+- **Degenerate meshes** (issue 26; ``studio.objects.meshgen.degenerate_meshes``): each family's grasp
+  search (at rest) and resting-pose search in a fresh process under a memory cap (RLIMIT_AS,
+  ``--cap-gb``) and a wall-clock cap (``--cap-s``): seconds, peak RSS, outcome. ``--before TREE`` runs
+  the same worker on an earlier checkout of the project (``git archive <rev> | tar -x -C TREE``) for
+  the before -> after figures; capped, so an old quadratic or endless search is a row, not an OOM.
 
     .venv/bin/python bench/reliability.py [--uploads 8] [--faces 5120,20480,81920,327680]
+    .venv/bin/python bench/reliability.py --only degenerate [--before /tmp/base] [--cap-gb 6] [--cap-s 300]
 """
 
 from __future__ import annotations
@@ -197,14 +203,90 @@ def sigterm() -> dict:
     return {"processes": len(procs), "gone": gone}
 
 
+DEGENERATE_ONE = """
+import json, resource, sys, time
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+from studio.objects.model import load_object
+obj = load_object(Path(sys.argv[3]))
+out = {"faces": len(obj.mesh.faces)}
+t = time.perf_counter()
+try:
+    if sys.argv[2] == "grasps":
+        from studio.grasps import compute_grasps
+        out["outcome"] = f"{len(compute_grasps(obj))} candidates"
+    else:
+        from studio.world.placement import resting_rotation
+        resting_rotation(obj)
+        out["outcome"] = "resting pose found"
+except Exception as exc:  # a named limit is an outcome
+    out["outcome"] = f"{type(exc).__name__}: {str(exc)[:90]}"
+out["s"] = time.perf_counter() - t
+out["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+print(json.dumps(out))
+"""
+
+
+def degenerate(tree: Path, cap_gb: float, cap_s: float) -> list[dict]:
+    """Each degenerate family's grasp and resting-pose search with the code in ``tree``, in a fresh
+    process capped at ``cap_gb`` GB of address space and ``cap_s`` s."""
+    import resource
+
+    from studio.objects.meshgen import degenerate_meshes
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_AS, (int(cap_gb * 2**30),) * 2)
+
+    rows = []
+    folder = Path(tempfile.mkdtemp(prefix="hstudio-degenerate-"))
+    for name, (fn, data) in track(list(degenerate_meshes().items()), description=f"degenerate meshes ({tree.name})"):
+        (folder / fn).write_bytes(data)
+        for what in ("grasps", "rest"):
+            arg = str(folder / fn)
+            t0 = time.perf_counter()
+            try:
+                p = subprocess.run([sys.executable, "-c", DEGENERATE_ONE, str(tree), what, arg], capture_output=True,
+                                   text=True, cwd=tree, timeout=cap_s, preexec_fn=cap,
+                                   env={**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(tree)})
+                lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
+                row = json.loads(lines[-1]) if lines else {
+                    "outcome": "crashed: " + ((p.stderr.strip().splitlines() or ["no output"])[-1])[:90],
+                    "s": time.perf_counter() - t0, "peak_mb": float("nan")}
+            except subprocess.TimeoutExpired:
+                row = {"outcome": f"did not end in {cap_s:g} s (stopped)", "s": cap_s, "peak_mb": float("nan")}
+            rows.append({"family": name, "bytes": len(data), "search": what, **row})
+    return rows
+
+
+def _degenerate_table(console: Console, rows: list[dict], title: str) -> None:
+    t = Table(title=title)
+    for c in ("family", "file [KB]", "search", "time [s]", "peak RSS [MB]", "outcome"):
+        t.add_column(c, justify="left" if c in ("family", "outcome", "search") else "right")
+    for r in rows:
+        t.add_row(r["family"], f"{r['bytes'] / 1024:.1f}", r["search"], f"{r['s']:.2f}", f"{r['peak_mb']:.0f}",
+                  r["outcome"])
+    console.print(t)
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--uploads", type=int, default=8)
     ap.add_argument("--faces", default="5120,20480,81920,327680")
+    ap.add_argument("--only", choices=("all", "degenerate"), default="all")
+    ap.add_argument("--before", type=Path, help="an earlier checkout: the degenerate meshes' figures before")
+    ap.add_argument("--cap-gb", type=float, default=6.0, help="address-space cap of each degenerate-mesh worker [GB]")
+    ap.add_argument("--cap-s", type=float, default=300.0, help="wall-clock cap of each degenerate-mesh worker [s]")
     args = ap.parse_args(argv)
-    console = Console(width=120)
+    console = Console(width=160)
     console.print(f"{platform.node()}: {os.cpu_count()} cores, Python {platform.python_version()}; machine speed "
                   f"{machine_speed():.3f} s for 3M Python additions (lower is faster)")
+    if args.before is not None:
+        _degenerate_table(console, degenerate(args.before.resolve(), args.cap_gb, args.cap_s),
+                          f"degenerate meshes, before ({args.before}; caps {args.cap_gb:g} GB, {args.cap_s:g} s)")
+    _degenerate_table(console, degenerate(ROOT, args.cap_gb, args.cap_s),
+                      f"degenerate meshes (caps {args.cap_gb:g} GB, {args.cap_s:g} s; grasps.time_limit applies)")
+    if args.only == "degenerate":
+        return
     tmp = Path(tempfile.mkdtemp(prefix="hstudio-rel-"))
     t = Table(title="planning cost by face count (direct, default scene, fresh process)")
     for c in ("faces", "status", "total [s]", "setup [s]"):

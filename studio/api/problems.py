@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 import logging
 from dataclasses import dataclass
@@ -200,6 +201,12 @@ class CatchAll:
 
         try:
             await self.app(scope, receive, _send)
+        except asyncio.CancelledError:  # the server stops (its grace period over): a 503, not uvicorn's text 500
+            if not started:
+                await problem(503, "the server is stopping: the request was ended; retry on the next server",
+                              headers={"Retry-After": "5"}, instance=scope.get("path", "")[:200],
+                              mask=mask_of(scope))(scope, receive, send)
+            raise
         except Exception:
             if started:  # half a response is out: nothing valid can follow on this connection
                 raise

@@ -93,6 +93,7 @@ def merge_coplanar(fac: Facets, triangles: np.ndarray, cfg: GraspConfig, budget:
     if K < 2:
         return fac, 0
     group = _plane_groups(fac, cfg)
+    budget.check("merging coplanar facets")
     shared = np.flatnonzero(np.bincount(group)[group] > 1)
     if not len(shared):
         return fac, 0

@@ -138,8 +138,13 @@ def _near_pairs(fac, idx, gripper, cfg, budget) -> Pairs:
     dc = c[jj] - c[ii]
     near = np.einsum("ij,ij->i", dc, dc) <= w ** 2 + (r[ii] + r[jj]) ** 2
     opp, within, meet, (i, j, y, d) = _test(fac, idx[ii[near]], idx[jj[near]], gripper, cos_tol)
+    budget.check("facet pairs (counting)")
     n_pairs = K * (K - 1) // 2
-    n_opp = int(cKDTree(n).count_neighbors(cKDTree(-n), eta)) // 2  # ordered pairs (i, j), i != j: twice
+    # ordered pairs (i, j), i != j, counted twice; copies of one normal weigh as many (a tree of copies
+    # cannot split them: its leaves would compare every pair)
+    un, mult = np.unique(n, axis=0, return_counts=True)
+    w8 = mult.astype(float)
+    n_opp = int(round(cKDTree(un).count_neighbors(cKDTree(-un), eta, weights=(w8, w8)))) // 2
     n_opp = max(n_opp, int(opp.sum()))
     return Pairs(i, j, y, d, n_pairs, int(within.sum()),
                  {"normals_not_opposite": n_pairs - n_opp, "too_far_apart": n_opp - int(opp.sum()),
