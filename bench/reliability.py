@@ -244,18 +244,33 @@ def degenerate(tree: Path, cap_gb: float, cap_s: float) -> list[dict]:
         for what in ("grasps", "rest"):
             arg = str(folder / fn)
             t0 = time.perf_counter()
+            p = subprocess.Popen([sys.executable, "-c", DEGENERATE_ONE, str(tree), what, arg], stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True, cwd=tree, preexec_fn=cap,
+                                 env={**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(tree)})
             try:
-                p = subprocess.run([sys.executable, "-c", DEGENERATE_ONE, str(tree), what, arg], capture_output=True,
-                                   text=True, cwd=tree, timeout=cap_s, preexec_fn=cap,
-                                   env={**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(tree)})
-                lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
+                stdout, stderr = p.communicate(timeout=cap_s)
+                lines = [ln for ln in stdout.splitlines() if ln.startswith("{")]
                 row = json.loads(lines[-1]) if lines else {
-                    "outcome": "crashed: " + ((p.stderr.strip().splitlines() or ["no output"])[-1])[:90],
+                    "outcome": "crashed: " + ((stderr.strip().splitlines() or ["no output"])[-1])[:90],
                     "s": time.perf_counter() - t0, "peak_mb": float("nan")}
             except subprocess.TimeoutExpired:
-                row = {"outcome": f"did not end in {cap_s:g} s (stopped)", "s": cap_s, "peak_mb": float("nan")}
+                peak = _peak_mb(p.pid)  # (read before it is stopped)
+                p.kill()
+                p.communicate()
+                row = {"outcome": f"did not end in {cap_s:g} s (stopped)", "s": cap_s, "peak_mb": peak}
             rows.append({"family": name, "bytes": len(data), "search": what, **row})
     return rows
+
+
+def _peak_mb(pid: int) -> float:
+    """[MB] a live process's peak resident memory (VmHWM), NaN when it is gone."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return float("nan")
 
 
 def _degenerate_table(console: Console, rows: list[dict], title: str) -> None:
