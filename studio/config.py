@@ -97,7 +97,7 @@ class GraspConfig(Strict):
     time_limit: Pos = 60.0  # [s] wall clock of one grasp search, and of one resting-pose search
     max_facet_pairs: int = Field(1_000_000, ge=1)  # [pairs] facet pairs near each other with opposite normals,
     #   counted before they are listed (~100 bytes each, and an overlap test)
-    max_raw_sites: int = Field(500_000, ge=1)  # [sites] facet-grid and ray sites before merging (~0.5 kB each
+    max_raw_sites: int = Field(2_000_000, ge=1)  # [sites] facet-grid and ray sites before merging (~0.3 kB each
     #   while merged)
     all_pairs_facets: int = Field(2048, ge=2)  # [facets] up to this many, every pair of wide facets is tested
     #   and counted by cause; past it, a spatial search lists the pairs near each other (the funnel then counts
