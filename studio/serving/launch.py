@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 from ..api import Settings, create_app
 from ..api.app import services_for
-from ..api.http import ProblemH11Protocol
+from ..api.http import StoppingServer
 from ..viewer.server import Studio
 from .services import Services
 from .stopping import HTTP_GRACE, Stopper
@@ -56,21 +56,21 @@ def launch(settings: Settings, *, studio_port: int = 8080, default_object: str =
     return Launched(studio, app, api_url, api, thread)
 
 
-def api_server(app, host: str, port: int, stopper: Stopper | None = None) -> uvicorn.Server:
-    """The uvicorn server of ``app``: open requests are cancelled ``stopping.HTTP_GRACE`` s after
-    a stop begins; run in the main thread, its SIGTERM and SIGINT go to ``stopper`` (a second one,
-    or the deadline, forces the exit)."""
-    import uvicorn
+def api_server(app, host: str, port: int, stopper: Stopper | None = None) -> StoppingServer:
+    """The uvicorn server of ``app`` (``http.StoppingServer``: the grasp searches in flight end the
+    moment it stops; open requests are cancelled ``stopping.HTTP_GRACE`` s after a stop begins); run
+    in the main thread, its SIGTERM and SIGINT go to ``stopper`` (a second one, or the deadline,
+    forces the exit)."""
 
-    class Server(uvicorn.Server):
+    class Server(StoppingServer):
         def handle_exit(self, sig, frame) -> None:  # (uvicorn's: only a second Ctrl+C forced an exit)
             if stopper is None:
                 super().handle_exit(sig, frame)
             else:
+                self.stopping.set()  # the searches in flight end now, not when uvicorn gets to its shutdown
                 stopper.handle(sig, frame)
 
-    return Server(uvicorn.Config(app, host=host, port=port, log_level="warning", http=ProblemH11Protocol,
-                                 timeout_graceful_shutdown=HTTP_GRACE))
+    return Server(app, host, port, timeout_graceful_shutdown=HTTP_GRACE)
 
 
 def _start_api(app, host: str, port: int, timeout: float = 30.0):
