@@ -16,8 +16,11 @@ from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
 from .. import __version__
+from ..errors import StudioError
+from ..serving.access import Access, is_loopback
 from ..serving.services import Services, build_services
 from ..workspace import Workspace
+from .guard import Guard
 from .problems import PROBLEM, BodyLimit, CatchAll, FolderMask, install
 from .routes import PREFIX, catalog, grasps, health, objects, pages, plans, zones
 from .settings import Settings
@@ -43,10 +46,21 @@ def services_for(settings: Settings, workspace: Workspace | None = None, *, data
                           data_is_workspace=data_is_workspace)
 
 
+def access_of(settings: Settings, peers: tuple[int, ...] = ()) -> Access:
+    """Who may use a server with these settings (``serving.access``); a server bound to a
+    non-loopback address without a token is refused here, before it can listen."""
+    if not is_loopback(settings.host) and not settings.token:
+        raise StudioError(f"binding {settings.host!r} makes the server reachable from the network: it needs an "
+                          "access token (hstudio generates and prints one; or --token / HSTUDIO_TOKEN)")
+    return Access(bind=settings.host, token=settings.token, hosts=tuple(settings.allowed_hosts),
+                  origins=tuple(settings.cors_origins), peers=peers)
+
+
 def create_app(settings: Settings | None = None, services: Services | None = None) -> FastAPI:
     """The API app over ``services`` (built once where the process starts; default: from
     ``settings``, the workspace from the environment). The job pool starts with the app's lifespan."""
     settings = settings or Settings()
+    access = access_of(settings)
     services = services or services_for(settings)
     app = FastAPI(title="Handover Studio API", version=__version__, lifespan=lifespan, docs_url=None,
                   description=DESCRIPTION)
@@ -55,7 +69,8 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"], allow_headers=["*"])
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
-    app.state.settings, app.state.services = settings, services
+    app.add_middleware(Guard)  # (outermost: Host, token, Origin before anything is read)
+    app.state.settings, app.state.services, app.state.access = settings, services, access
     app.state.store, app.state.jobs_factory = services.store, services.jobs  # (the routes' dependencies)
     app.state.mask = FolderMask.of(**services.folders)  # the server's folders no answer shows
     app.state.grasp_lock = threading.Lock()  # object caches (BVHs, samples) are built by one thread at a time
@@ -66,4 +81,4 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
     return app
 
 
-__all__ = ["create_app", "services_for", "Settings", "PROBLEM"]
+__all__ = ["create_app", "access_of", "services_for", "Settings", "PROBLEM"]

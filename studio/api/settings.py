@@ -23,5 +23,10 @@ class Settings(BaseSettings):
     queue_size: int = Field(16, ge=0, description="plan jobs waiting beyond the running ones; then 429")
     job_timeout: float = Field(120.0, gt=0, le=86_400, description="[s] wall-clock limit of one plan job: past it "
                                "the worker is killed and the job ends with status 'timeout' and its stage")
-    cors_origins: list[str] = Field(default_factory=list, description="origins allowed by CORS (none by default)")
+    cors_origins: list[str] = Field(default_factory=list, description="origins trusted besides the server's own: "
+                                    "CORS, state-changing requests and the studio's WebSocket (none by default)")
+    allowed_hosts: list[str] = Field(default_factory=list, description="names a request's Host may give besides "
+                                     "127.0.0.1, localhost, [::1] and the bound address ('name' or 'name:port')")
+    token: str | None = Field(None, min_length=16, description="access token every request must carry; needed "
+                              "(generated and printed by hstudio when not given) when host is not loopback")
     max_grasp_rows: int = Field(2000, ge=1, description="most grasp candidates returned by POST /grasps")

@@ -1,7 +1,8 @@
 """The composition root: the REST API (uvicorn, in a thread) and the 3D studio (viser) in one
 process, sharing one data folder and one plan-job pool. The two shells know only the core; this
 module alone knows both. ``hstudio serve``, the browser tests and docs/screenshot.py start here.
-Both servers bind ``settings.host`` (127.0.0.1 unless told otherwise)."""
+Both servers bind ``settings.host`` (127.0.0.1 unless told otherwise) and keep the same door
+(``serving.access``: Host, token, Origin); the API also trusts the studio's origin."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from ..api import Settings, create_app
-from ..api.app import services_for
+from ..api.app import access_of, services_for
 from ..api.http import ProblemH11Protocol
 from ..viewer.server import Studio
 from .services import Services
@@ -44,8 +45,10 @@ def launch(settings: Settings, *, studio_port: int = 8080, default_object: str =
     over ``services`` (built once here when not given: ``api.app.services_for``)."""
     services = services or services_for(settings)
     app = create_app(settings, services)
-    studio = Studio(services, host=settings.host, port=studio_port, default_object=default_object)
-    app.state.studio_url = studio.url  # the API's /studio link…
+    studio = Studio(services, host=settings.host, port=studio_port, default_object=default_object,
+                    access=access_of(settings))
+    app.state.access = access_of(settings, peers=(studio.port,))  # (the studio's pages are the API's peers)
+    app.state.studio_port = studio.port  # the API's /studio link…
     app.state.studio_open = studio.open_next  # …and what it opens (?object=, ?plan=)
     try:
         api, thread, api_url = _start_api(app, settings.host, settings.port)

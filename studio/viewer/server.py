@@ -11,6 +11,7 @@ import time
 import viser
 
 from ..serving.services import Services
+from . import guard
 from .session import Session
 
 log = logging.getLogger(__name__)
@@ -21,7 +22,8 @@ class Studio:
     workspace, and ``jobs()`` the plan-job pool (started on first use by whoever owns it); ``host``
     and ``port`` are the studio's own (port 0: any free one)."""
 
-    def __init__(self, services: Services, *, host: str = "127.0.0.1", port: int = 8080, default_object: str = "mug"):
+    def __init__(self, services: Services, *, host: str = "127.0.0.1", port: int = 8080, default_object: str = "mug",
+                 access: guard.Access | None = None):
         self.store, self.jobs, self.workspace = services.store, services.jobs, services.workspace
         self.host = host
         self.default_object = default_object
@@ -30,7 +32,8 @@ class Studio:
         self._cache_lock = threading.Lock()
         self.sessions: dict[int, Session] = {}
         self._gone: set[int] = set()
-        self.server = viser.ViserServer(host=host, port=port, label="Handover Studio", verbose=False)
+        with guard.guarding(access or guard.Access(bind=host)):  # Host, token and Origin checked (viewer/guard.py)
+            self.server = viser.ViserServer(host=host, port=port, label="Handover Studio", verbose=False)
         self.port = self.server.get_port()
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)

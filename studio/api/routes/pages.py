@@ -72,10 +72,18 @@ def batch_report(name: str, store: StoreDep):
 
 @router.get("/studio")
 def studio_link(request: Request, store: StoreDep, object: str | None = None, plan: str | None = None):
-    """To the 3D studio; ``?object=NAME`` or ``?plan=ID``: the tab it opens shows that object or plan."""
-    url = getattr(request.app.state, "studio_url", None)
-    if not url:
+    """To the 3D studio, by the name the browser used for the API (its Host); ``?object=NAME`` or
+    ``?plan=ID``: the tab it opens shows that object or plan — unless the link was on another
+    site's page (``Sec-Fetch-Site``), which may send you to the studio but not choose what it opens."""
+    port = getattr(request.app.state, "studio_port", None)
+    if not port:
         raise ApiError(404, "the 3D studio is not running in this process: start it with `hstudio serve`")
+    from ...serving.access import CROSS, split_host
+
+    name = split_host(request.headers.get("host") or request.url.netloc)[0]
+    url = f"http://{f'[{name}]' if ':' in name else name}:{port}"
+    if request.headers.get("sec-fetch-site", "").lower() in CROSS:
+        return RedirectResponse(url, status_code=307)
     if plan is not None:
         store.read_job(plan)  # 404 for unknown ids
         request.app.state.studio_open({"plan": plan})
