@@ -16,8 +16,9 @@ def chromium_path() -> str | None:
     return None
 
 
-def launch(pw):
+def launch(pw, *extra: str):
+    """Headless Chromium with ``ARGS`` and any ``extra`` command-line switches."""
     path = chromium_path()
     if path is None:
         raise RuntimeError("Debian's chromium is not installed: `apt-get install -y chromium` (make test does this)")
-    return pw.chromium.launch(executable_path=path, headless=True, args=ARGS)
+    return pw.chromium.launch(executable_path=path, headless=True, args=[*ARGS, *extra])

@@ -42,7 +42,8 @@ class Guard:
         if not preflight and not access.admits(headers.get("authorization"), headers.get("cookie"), query):
             return await refuse(401, Access.UNAUTHORIZED, {"WWW-Authenticate": "Bearer"})
         if method in STATE_CHANGING and (why := access.origin_refusal(
-                headers.get("origin"), headers.get("sec-fetch-site"), host, local, f"{method} {path[:100]}")) is not None:
+                headers.get("origin"), headers.get("sec-fetch-site"), host, local, f"{method} {path[:100]}",
+                scope.get("scheme", "http"))) is not None:
             return await refuse(403, why)
         if method in ("GET", "HEAD") and access.token_in_query(query):  # a token link: remember it, drop it
             response = RedirectResponse(without_token(path, query), status_code=303,

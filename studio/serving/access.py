@@ -56,8 +56,9 @@ def split_host(value: str) -> tuple[str, int | None]:
         port = rest[1:] if rest.startswith(":") else ""
     else:
         name, _, port = value.rpartition(":") if value.count(":") == 1 else (value, "", "")
-    name = name.rstrip(".")
-    return name, int(port) if port.isdigit() else None
+    if port and not port.isdigit():  # a malformed port: a name that matches none
+        return value, None
+    return name.rstrip("."), int(port) if port else None
 
 
 def _address(name: str) -> str:
@@ -126,7 +127,7 @@ class Access:
 
     # Origin ------------------------------------------------------------------------------------
     def origin_refusal(self, origin: str | None, fetch_site: str | None, host: str | None,
-                       local: str | None = None, what: str = "this request") -> str | None:
+                       local: str | None = None, what: str = "this request", scheme: str = "http") -> str | None:
         """Why a state-changing request from a web page is refused (None: it is not): its ``Origin``
         (or, without one, its ``Sec-Fetch-Site``) is neither this server's own, a peer's nor trusted."""
         if origin is None:
@@ -136,25 +137,25 @@ class Access:
                         "A trusted site's page sends its Origin: allow it with --allow-origin ORIGIN "
                         "(or HSTUDIO_CORS_ORIGINS)")
             return None
-        if self.trusts(origin, host, local):
+        if self.trusts(origin, host, local, scheme):
             return None
         return (f"refused: {what} comes from the web page at {origin[:100]!r}, which is not this server's "
                 "own (a guard against cross-site request forgery: any site you visit could otherwise drive "
                 "the studio). To allow that origin, start the server with "
                 f"--allow-origin {origin[:100]} (or HSTUDIO_CORS_ORIGINS='[\"{origin[:100]}\"]')")
 
-    def trusts(self, origin: str, host: str | None, local: str | None = None) -> bool:
-        """Is ``origin`` this server's own (as its Host names it), a peer's on a name of this
-        server, or one of ``origins``?"""
+    def trusts(self, origin: str, host: str | None, local: str | None = None, scheme: str = "http") -> bool:
+        """Is ``origin`` this server's own (``scheme`` and the name its Host gives), a peer's on a
+        name of this server, or one of ``origins``?"""
         parsed = _origin(origin)
         if parsed is None:  # "null" (sandboxed frames, file: pages) and garbage
             return False
         if any(_origin(o) == parsed for o in self.origins):
             return True
-        if host is not None and _origin(f"{parsed[0]}://{host}") == parsed:
+        if host is not None and _origin(f"{scheme}://{host}") == parsed:
             return True
-        scheme, name, port = parsed
-        return port in self.peers and self.host_refusal(f"{_shown(name)}:{port}", local) is None
+        _, name, port = parsed
+        return parsed[0] == scheme and port in self.peers and self.host_refusal(f"{_shown(name)}:{port}", local) is None
 
     # Token -------------------------------------------------------------------------------------
     @property
