@@ -167,3 +167,32 @@ def test_a_page_of_another_origin_or_a_rebound_name_cannot_open_the_studios_webs
         wait_until(lambda: set(studio.sessions) - before, what="the studio page's session")
     finally:
         page.close()
+
+
+def test_a_browser_opens_the_printed_token_link_once_then_uses_the_pages_and_the_studio(tmp_path, browser):
+    """A server with a token (as ``--host 0.0.0.0`` makes it): without it the pages and the studio
+    say 401; after the API's printed link once, the landing page loads its lists and the studio
+    connects in the same browser (the cookie is the host's, for both ports)."""
+    from studio.api import Settings
+    from studio.serving.launch import launch as launch_pair
+
+    token = "a-browser-token-0123456789abcdef"
+    running = launch_pair(Settings(data_dir=tmp_path, port=0, workers=1, token=token), studio_port=0)
+    context = browser.new_context()
+    try:
+        page = context.new_page()
+        assert page.goto(f"{running.api_url}/").status == 401
+        assert page.goto(running.studio.url).status == 401
+        before = set(running.studio.sessions)
+        page.goto(f"{running.api_url}/?token={token}")
+        page.wait_for_function("() => document.body.dataset.loaded === '1'", timeout=90000)
+        assert page.url == f"{running.api_url}/" and page.locator("#objects tbody tr").count() >= 12
+        page.goto(running.studio.url)
+        page.wait_for_function("() => !document.body.innerText.includes('Connecting')", timeout=60000)
+        wait_until(lambda: set(running.studio.sessions) - before, what="the studio's session")
+        other = browser.new_page()  # another browser profile has no cookie
+        assert other.goto(f"{running.api_url}/").status == 401
+        other.close()
+    finally:
+        context.close()
+        running.stop()
