@@ -84,7 +84,8 @@ def _origin(value: str) -> tuple[str, str, int] | None:
 
 
 def _shown(name: str) -> str:
-    return f"[{name}]" if ":" in name else name
+    """A name as a Host gives it: an IPv6 address in brackets."""
+    return f"[{name}]" if name.count(":") > 1 and not name.startswith("[") else name
 
 
 @dataclass(frozen=True)
