@@ -26,5 +26,10 @@ class Settings(BaseSettings):
     grasp_time_limit: float = Field(60.0, gt=0, le=3600, description="[s] wall-clock limit of one grasp search (POST "
                                     "/grasps; and of a plan's resting-pose search): past it the answer is 503 with "
                                     "Retry-After, naming the limit (the planner config's grasps.time_limit)")
-    cors_origins: list[str] = Field(default_factory=list, description="origins allowed by CORS (none by default)")
+    cors_origins: list[str] = Field(default_factory=list, description="origins trusted besides the server's own: "
+                                    "CORS, state-changing requests and the studio's WebSocket (none by default)")
+    allowed_hosts: list[str] = Field(default_factory=list, description="names a request's Host may give besides "
+                                     "127.0.0.1, localhost, [::1] and the bound address ('name' or 'name:port')")
+    token: str | None = Field(None, min_length=16, description="access token every request must carry; needed "
+                              "(generated and printed by hstudio when not given) when host is not loopback")
     max_grasp_rows: int = Field(2000, ge=1, description="most grasp candidates returned by POST /grasps")
