@@ -11,6 +11,7 @@ import time
 import viser
 
 from ..serving.services import Services
+from . import viser_loop
 from .session import Session
 
 log = logging.getLogger(__name__)
@@ -22,6 +23,7 @@ class Studio:
     and ``port`` are the studio's own (port 0: any free one)."""
 
     def __init__(self, services: Services, *, host: str = "127.0.0.1", port: int = 8080, default_object: str = "mug"):
+        viser_loop.install()  # (before the server: its message buffers wake on its loop, whoever sets a handle)
         self.store, self.jobs, self.workspace = services.store, services.jobs, services.workspace
         self.host = host
         self.default_object = default_object
@@ -30,13 +32,14 @@ class Studio:
         self._cache_lock = threading.Lock()
         self.sessions: dict[int, Session] = {}
         self._gone: set[int] = set()
+        self._stopped = threading.Event()
+        self._pending: tuple[float, dict] | None = None  # (expiry, intent) for the next tab
+        self._pending_lock = threading.Lock()  # two tabs connecting at once: one of them takes it
+        self._reset_view_set = False
         self.server = viser.ViserServer(host=host, port=port, label="Handover Studio", verbose=False)
         self.port = self.server.get_port()
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
-        self._stopped = threading.Event()
-        self._pending: tuple[float, dict] | None = None  # (expiry, intent) for the next tab
-        self._reset_view_set = False
         threading.Thread(target=self._watch_plans, daemon=True, name="stored-plans").start()
 
     @property
@@ -102,11 +105,13 @@ class Studio:
         """The next tab that connects within ``ttl`` [s] opens ``intent``: {'object': name} or
         {'plan': job id} (the web pages' "open in the studio" links; a browser cannot hand its URL's
         query to a viser session)."""
-        self._pending = (time.monotonic() + ttl, dict(intent))
+        with self._pending_lock:
+            self._pending = (time.monotonic() + ttl, dict(intent))
 
     def _connect(self, client: viser.ClientHandle):
+        with self._pending_lock:  # (first: the tab that connected first takes it, however long it takes to build)
+            pending, self._pending = self._pending, None
         s = self.sessions[client.client_id] = Session(self, client)
-        pending, self._pending = self._pending, None
         if pending is not None and time.monotonic() < pending[0]:
             s.ctx.guard(lambda: s.open(pending[1]))
 
