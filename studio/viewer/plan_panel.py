@@ -80,6 +80,8 @@ class PlanPanel:
                 stage = rec["stage"]
                 self.md_plan.content = self._planning(job_id, stage)
             time.sleep(0.1)
+        if self.ctx.closed():
+            return  # the plan is stored; nobody is left to show it to
         with self.ctx.lock:
             self.pb.visible = False
             self.bt_plan.disabled = False

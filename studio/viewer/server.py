@@ -137,6 +137,8 @@ class Studio:
                 continue
             seen = now
             for s in list(self.sessions.values()):
+                if self.closed(s.client):  # (left since the copy: its handles reach nobody)
+                    continue
                 try:
                     s.ctx.guard(s.plans.refresh_stored)
                 except Exception:  # noqa: BLE001 - told to that tab; the others are still refreshed
