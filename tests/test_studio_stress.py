@@ -158,6 +158,7 @@ def test_many_tabs_open_plans_objects_and_scenes_at_once_with_no_traceback(launc
     exported = httpx.get(f"{api}/api/v1/plans/{jids[0]}/export").json()
     context = browser.new_context(viewport={"width": 1000, "height": 640})
     context.add_init_script(SLOW_FRAMES)
+    context.set_default_timeout(90000)  # [ms] a click on one of eight busy pages, on a loaded machine
     try:
         tabs = _open_tabs(studio, context, 6)
         link_pages = [context.new_page() for _ in range(2)]
