@@ -15,9 +15,15 @@ nothing.
   ``--cap-gb``) and a wall-clock cap (``--cap-s``): seconds, peak RSS, outcome. ``--before TREE`` runs
   the same worker on an earlier checkout of the project (``git archive <rev> | tar -x -C TREE``) for
   the before -> after figures; capped, so an old quadratic or endless search is a row, not an OOM.
+- **Hostile inputs** (issue 26) against a fresh `hstudio api`: six billion-laughs YAML uploads at once
+  (object.yaml, robot.yaml, scene) while /health is polled (answers, slowest /health); a robot zip
+  whose headers lie (300 MB behind a claimed 1 KB: answer, time, the server's RSS before and after);
+  a state-changing request with another site's Origin; SIGTERM with a plan job, a grasp search on an
+  instanced grid and an upload in flight (seconds until the server and its workers are gone).
 
     .venv/bin/python bench/reliability.py [--uploads 8] [--faces 5120,20480,81920,327680]
     .venv/bin/python bench/reliability.py --only degenerate [--before /tmp/base] [--cap-gb 6] [--cap-s 300]
+    .venv/bin/python bench/reliability.py --only hostile
 """
 
 from __future__ import annotations
@@ -283,11 +289,81 @@ def _degenerate_table(console: Console, rows: list[dict], title: str) -> None:
     console.print(t)
 
 
+def _gone_after_sigterm(srv: Server) -> tuple[int, float]:
+    procs = _descendants(srv.proc.pid) | {srv.proc.pid}
+    t0 = time.perf_counter()
+    srv.proc.terminate()
+    while any(Path(f"/proc/{p}/status").exists() and "zombie" not in Path(f"/proc/{p}/status").read_text().lower()
+              for p in procs if Path(f"/proc/{p}/status").exists()) and time.perf_counter() - t0 < 30:
+        time.sleep(0.02)
+    gone = time.perf_counter() - t0
+    srv.proc.wait(5)
+    return len(procs), gone
+
+
+def hostile() -> dict:
+    """The figures of the hostile-input promises (docs/reliability.md, issue 26)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import trimesh
+
+    from studio.objects.meshgen import degenerate_meshes
+    from tests.test_archives import lying_zip
+    from tests.test_safe_yaml import laughs
+
+    out: dict = {}
+    srv = Server()
+    try:
+        stl = trimesh.creation.box((0.04, 0.06, 0.2)).export(file_type="stl")
+        sends = [lambda: httpx.post(f"{srv.url}/objects", timeout=120, files={
+                     "mesh": ("box.stl", stl), "annotation": ("object.yaml", laughs().encode())}),
+                 lambda: httpx.post(f"{srv.url}/robots", timeout=120, files={
+                     "archive": ("r.zip", lying_zip({"robot.yaml": (laughs() + "kind: dh\n").encode()}, "x.txt", 10, 10))}),
+                 lambda: httpx.post(f"{srv.url}/scenes", timeout=120, files={"archive": ("s.yaml", laughs().encode())})] * 2
+        health, done = [], threading.Event()
+
+        def poll():
+            while not done.is_set():
+                t = time.perf_counter()
+                code = httpx.get(f"{srv.url}/health", timeout=60).status_code
+                health.append((code, time.perf_counter() - t))
+
+        poller = threading.Thread(target=poll)
+        poller.start()
+        t0 = time.perf_counter()
+        with ThreadPoolExecutor(len(sends)) as ex:
+            codes = [r.status_code for r in ex.map(lambda f: f(), sends)]
+        out["laughs"] = {"codes": codes, "wall": time.perf_counter() - t0}
+        done.set()
+        poller.join()
+        out["health"] = {"n": len(health), "codes": sorted({c for c, _ in health}), "slowest": max(s for _, s in health)}
+        liar = lying_zip({"robot.yaml": b"name: liar\nkind: dh\n"}, "meshes/big.stl")
+        rss0, t0 = srv.rss_mb(), time.perf_counter()
+        r = httpx.post(f"{srv.url}/robots", files={"archive": ("lie.zip", liar)}, timeout=120)
+        out["zip"] = {"code": r.status_code, "s": time.perf_counter() - t0, "rss0": rss0, "rss1": srv.rss_mb()}
+        r = httpx.delete(f"{srv.url}/objects/nothing", headers={"Origin": "https://evil.example"})
+        out["origin"] = r.status_code
+    finally:
+        srv.stop()
+    srv = Server("--workers", "2")
+    file_name, body = degenerate_meshes()["instanced_grid"]
+    r = httpx.post(f"{srv.url}/objects", files={"mesh": (file_name, body)}, data={"name": "instanced_grid"}, timeout=120)
+    name = r.json()["name"] if r.status_code == 201 else None
+    httpx.post(f"{srv.url}/plans", json={"object": "mug", "mode": "h2g2"})
+    flights = [threading.Thread(target=lambda: httpx.post(f"{srv.url}/grasps", json={"object": name}, timeout=120),
+                                daemon=True)] if name else []
+    for th in flights:
+        th.start()
+    time.sleep(1.5)  # (the job and the search are running)
+    out["sigterm"] = _gone_after_sigterm(srv)
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--uploads", type=int, default=8)
     ap.add_argument("--faces", default="5120,20480,81920,327680")
-    ap.add_argument("--only", choices=("all", "degenerate"), default="all")
+    ap.add_argument("--only", choices=("all", "degenerate", "hostile"), default="all")
     ap.add_argument("--before", type=Path, help="an earlier checkout: the degenerate meshes' figures before")
     ap.add_argument("--cap-gb", type=float, default=6.0, help="address-space cap of each degenerate-mesh worker [GB]")
     ap.add_argument("--cap-s", type=float, default=300.0, help="wall-clock cap of each degenerate-mesh worker [s]")
@@ -295,6 +371,20 @@ def main(argv: list[str] | None = None) -> None:
     console = Console(width=160)
     console.print(f"{platform.node()}: {os.cpu_count()} cores, Python {platform.python_version()}; machine speed "
                   f"{machine_speed():.3f} s for 3M Python additions (lower is faster)")
+    if args.only in ("all", "hostile"):
+        h = hostile()
+        console.print(f"[bold]six billion-laughs uploads at once[/]: answers {h['laughs']['codes']} in "
+                      f"{h['laughs']['wall']:.2f} s; /health polled {h['health']['n']} times meanwhile, answers "
+                      f"{h['health']['codes']}, slowest {h['health']['slowest']:.2f} s")
+        z = h["zip"]
+        console.print(f"[bold]a robot zip whose headers lie[/] (300 MB behind 1 KB): {z['code']} in {z['s']:.3f} s; "
+                      f"server RSS {z['rss0']:.0f} -> {z['rss1']:.0f} MB")
+        console.print(f"[bold]DELETE with Origin: https://evil.example[/]: {h['origin']}")
+        n, gone = h["sigterm"]
+        console.print(f"[bold]SIGTERM[/] with a plan, a grasp search on an instanced grid and its upload's server: "
+                      f"the server and its {n - 1} child processes gone in {gone:.2f} s")
+        if args.only == "hostile":
+            return
     if args.before is not None:
         _degenerate_table(console, degenerate(args.before.resolve(), args.cap_gb, args.cap_s),
                           f"degenerate meshes, before ({args.before}; caps {args.cap_gb:g} GB, {args.cap_s:g} s)")

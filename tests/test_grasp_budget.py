@@ -25,7 +25,7 @@ from studio.objects.meshgen import degenerate_meshes
 from tests.waiting import wait_job, wait_until
 
 API = "/api/v1"
-BUDGET = 20.0  # [s] the test servers' grasp time limit (HSTUDIO_GRASP_TIME_LIMIT)
+BUDGET = 8.0  # [s] the test servers' grasp time limit (HSTUDIO_GRASP_TIME_LIMIT)
 SLACK = 15.0  # [s] beyond the budget: answering, uploading and a loaded machine
 MAX_RSS = 3 * 2**30  # [bytes] the server's peak resident memory across the corpus (before: OOM at 20.8 GB)
 FAMILIES = degenerate_meshes()

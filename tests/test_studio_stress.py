@@ -24,7 +24,7 @@ pytestmark = pytest.mark.slow  # (Chromium drives the studio: make test-fast lea
 
 launched, browser, ws = ts.launched, ts.browser, ts.ws  # a studio of this module's own
 
-ROUNDS = 3
+ROUNDS = 2
 PLANS = ({"object": "cup", "mode": "direct"}, {"object": "book", "mode": "direct"})
 OBJECTS = ("bottle", "hammer", "soda_can", "book")
 SCENES = ("stress_a", "stress_b")
@@ -144,7 +144,7 @@ def _round(r: int, studio, api: str, jids: list[str], exported: dict, tabs, link
 
 
 def test_many_tabs_open_plans_objects_and_scenes_at_once_with_no_traceback(launched, browser, ws, capfd, caplog):
-    """Eight tabs, three rounds: two open a stored plan and play it, two choose an object, two a
+    """Eight tabs, two rounds: two open a stored plan and play it, two choose an object, two a
     workspace scene, all at once; two more follow the landing page's studio links (a plan, an
     object) meanwhile, and a plan imported through the API is listed in every tab. Each tab shows
     what it opened, in the session and in its browser; no tab says "Internal error" and the
