@@ -339,7 +339,8 @@ def test_an_upload_that_displaces_scene_objects_says_which(studio, browser, tmp_
         assert aside and not planned & set(aside), (aside, planned)
         text = f"Set aside to make room for it: {', '.join(aside)}"
         wait_until(lambda: page.get_by_text(text).count() > 0, what="the names in the panel")
-        assert not {f"/objects/{n}" for n in aside} & live_nodes(page)  # and they are not drawn
+        drawn = {f"/objects/{n}" for n in aside}  # and they are not drawn (the browser applies the removals
+        wait_until(lambda: not drawn & live_nodes(page), what="the set-aside objects gone from the scene")  # in its time)
     finally:
         page.close()
 
