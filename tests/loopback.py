@@ -31,7 +31,7 @@ def free_port() -> int:
 def api_server(data: Path, **settings) -> Iterator[str]:
     """The base URL of a real server on 127.0.0.1 over ``data`` (also its workspace)."""
     port = free_port()
-    s = Settings(data_dir=data, workers=1, queue_size=4, **settings)
+    s = Settings(**{"data_dir": data, "workers": 1, "queue_size": 4, **settings})
     app = create_app(s, services_for(s, data_is_workspace=True))
     srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", http=ProblemH11Protocol))
     th = threading.Thread(target=srv.run, daemon=True)

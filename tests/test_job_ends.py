@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import io
 import os
-import threading
 import time
 import zipfile
 from pathlib import Path
@@ -16,16 +15,12 @@ from pathlib import Path
 import httpx
 import pytest
 import trimesh
-import uvicorn
 import yaml
 
-from studio.api import Settings, create_app
-from studio.api.app import services_for
-from studio.api.http import ProblemH11Protocol
 from studio.serving.jobs import PlanJobs, run_plan_job
 from studio.serving.store import DataStore
-from tests.test_api_server import _free_port
-from tests.waiting import wait_job, wait_until
+from tests.loopback import api_server
+from tests.waiting import wait_job
 
 pytestmark = pytest.mark.slow  # (a real uvicorn server, plan jobs in worker processes)
 
@@ -37,16 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def server(tmp_path):
     """``hstudio api``'s app on loopback with one plan worker; its data folder is the workspace."""
     data = tmp_path / "data"
-    settings = Settings(data_dir=data, workers=1, queue_size=8)
-    app = create_app(settings, services_for(settings, data_is_workspace=True))
-    port = _free_port()
-    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", http=ProblemH11Protocol))
-    th = threading.Thread(target=srv.run, daemon=True)
-    th.start()
-    wait_until(lambda: srv.started, what="uvicorn to start")
-    yield f"http://127.0.0.1:{port}{API}", data
-    srv.should_exit = True
-    th.join(timeout=30)
+    with api_server(data, queue_size=8) as base:
+        yield f"{base}{API}", data
 
 
 def _zip(members: dict[str, str]) -> bytes:
