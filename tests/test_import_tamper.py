@@ -15,25 +15,21 @@ import copy
 import json
 import math
 import re
-import socket
 import subprocess
 import sys
-import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import httpx
 import numpy as np
 import pytest
-import uvicorn
 from typer.testing import CliRunner
 
-from studio.api import Settings, create_app
-from studio.api.http import ProblemH11Protocol
 from studio.cli import app as cli
 from studio.geometry import RIGID_TOL
 from studio.planner.plan_json import plan_json
-from tests.waiting import wait_job, wait_until
+from tests.loopback import api_server
+from tests.waiting import wait_job
 
 pytestmark = pytest.mark.slow  # (a real uvicorn server and a plan job)
 
@@ -41,23 +37,10 @@ API = "/api/v1"
 HUGE = ("nan", "inf", "-inf", "1e308", "-1e308", "int", "text")  # what every kind of number field is set to
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    port = _free_port()
-    app = create_app(Settings(data_dir=tmp_path_factory.mktemp("srv"), workers=1, queue_size=4))
-    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", http=ProblemH11Protocol))
-    th = threading.Thread(target=srv.run, daemon=True)
-    th.start()
-    wait_until(lambda: srv.started, what="uvicorn to start")
-    yield f"http://127.0.0.1:{port}"
-    srv.should_exit = True
-    th.join(timeout=30)
+    with api_server(tmp_path_factory.mktemp("srv")) as base:
+        yield base
 
 
 @pytest.fixture(scope="module")
