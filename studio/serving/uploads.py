@@ -8,14 +8,13 @@ import io
 import re
 import zipfile
 
+from ..archives import MAX_INFLATE_RATIO, MAX_INFLATED_BYTES  # (one pair of limits: the inflater's)
 from ..config import validate_model, yaml_load
 from ..errors import AnnotationError, MeshError, StudioError
 from ..objects.model import Annotation
 
 NAME_RE = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")  # fullmatch: "mug\n" is not "mug"
 UPLOAD_SUFFIXES = ("stl", "obj", "ply", "off", "glb", "gltf", "3mf")
-MAX_INFLATE_RATIO = 200  # archive bombs: refuse a zip whose content is > 200x its size…
-MAX_INFLATED_BYTES = 200_000_000  # …or over 200 MB inflated
 
 
 class ConflictError(StudioError):
@@ -35,7 +34,8 @@ def check_name(name: str, what: str = "name") -> str:
 
 def guard_archive(data: bytes, file_type: str, source: str) -> None:
     """Refuse zip-based uploads (3MF) that would inflate past MAX_INFLATED_BYTES or more than
-    MAX_INFLATE_RATIO times their size — checked from the zip directory, before inflating anything."""
+    MAX_INFLATE_RATIO times their size by what their directory declares, before inflating anything
+    (``archives.inflate`` then counts the real bytes against the same limits: headers can lie)."""
     if file_type != "3mf" and not data[:4] == b"PK\x03\x04":
         return
     try:
